@@ -1,0 +1,341 @@
+"""The obstacle field: an immutable H x W grid of free and obstacle cells.
+
+Cells are numbered row-major from 0 (``i = row * width + col``); the centre of cell
+``(row, col)`` is the point ``(x, y) = (col + 0.5, row + 0.5)``. This module is the bottom layer
+of the package and depends on numpy only.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from dataclasses import dataclass, field
+from functools import cached_property
+from numbers import Integral
+from pathlib import Path
+
+import numpy as np
+
+#: Characters read as obstacles by :meth:`Field.from_ascii`.
+ASCII_OBSTACLE_CHARS = frozenset("@#")
+#: Characters read as free cells by :meth:`Field.from_ascii`.
+ASCII_FREE_CHARS = frozenset(".")
+#: MovingAI terrain characters that aircraft cannot cross (out of bounds and trees).
+MOVINGAI_OBSTACLE_CHARS = frozenset("@OT")
+#: MovingAI terrain characters that are passable ground, swamp or water: free for aircraft.
+MOVINGAI_FREE_CHARS = frozenset(".GSW")
+
+
+def check_size(value: object, name: str, minimum: int = 1) -> int:
+    """Return ``value`` as an ``int`` after checking it is an integer of at least ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+@dataclass(frozen=True, eq=False)
+class Field:
+    """An immutable grid of free and obstacle cells.
+
+    Args:
+        obstacles: Boolean array of shape ``(height, width)``; ``True`` marks an obstacle.
+            The array is copied and made read-only.
+        name: Optional label used in plots and reports.
+
+    Raises:
+        TypeError: If ``obstacles`` is not a boolean array.
+        ValueError: If it is not two-dimensional, is empty, or has no free cell.
+    """
+
+    obstacles: np.ndarray
+    name: str = field(default="")
+
+    def __post_init__(self) -> None:
+        grid = self.obstacles
+        if not isinstance(grid, np.ndarray):
+            raise TypeError(f"obstacles must be a numpy bool array, got {type(grid).__name__}")
+        if grid.dtype != np.bool_:
+            raise TypeError(f"obstacles must have dtype bool, got {grid.dtype}")
+        if grid.ndim != 2:
+            raise ValueError(f"obstacles must be 2-D (height, width), got shape {grid.shape}")
+        if grid.shape[0] < 1 or grid.shape[1] < 1:
+            raise ValueError(f"field must have at least one row and column, got {grid.shape}")
+        if grid.all():
+            raise ValueError(f"field {grid.shape[0]}x{grid.shape[1]} has no free cell")
+        frozen = np.array(grid, dtype=np.bool_, copy=True, order="C")
+        frozen.setflags(write=False)
+        object.__setattr__(self, "obstacles", frozen)
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a str, got {type(self.name).__name__}")
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def random(
+        cls,
+        height: int,
+        width: int,
+        n_obstacles: int,
+        seed: int | np.random.Generator | None = None,
+    ) -> Field:
+        """The paper's field: exactly ``n_obstacles`` obstacle cells placed uniformly at random.
+
+        Args:
+            height: Number of rows (>= 1).
+            width: Number of columns (>= 1).
+            n_obstacles: Number of obstacle cells, ``0 <= n_obstacles < height * width``.
+            seed: An integer seed (reproducible across runs and machines) or a
+                ``numpy.random.Generator`` to draw from (an environment's ``np_random``).
+        """
+        height = check_size(height, "height")
+        width = check_size(width, "width")
+        n_obstacles = check_size(n_obstacles, "n_obstacles", minimum=0)
+        n_cells = height * width
+        if n_obstacles >= n_cells:
+            raise ValueError(
+                f"n_obstacles={n_obstacles} leaves no free cell in a {height}x{width} field "
+                f"({n_cells} cells)"
+            )
+        rng = as_generator(seed)
+        grid = np.zeros(n_cells, dtype=np.bool_)
+        grid[rng.choice(n_cells, size=n_obstacles, replace=False)] = True
+        return cls(grid.reshape(height, width), name=f"random-{height}x{width}-{n_obstacles}")
+
+    @classmethod
+    def from_ascii(cls, text: str, name: str = "") -> Field:
+        """Parse a map drawn with ``.`` for free cells and ``@`` or ``#`` for obstacles.
+
+        Leading and trailing blank lines are ignored and each line is stripped of surrounding
+        white space, so an indented triple-quoted string works.
+        """
+        if not isinstance(text, str):
+            raise TypeError(f"text must be a str, got {type(text).__name__}")
+        rows = [line.strip() for line in text.strip().splitlines()]
+        if not rows or not rows[0]:
+            raise ValueError("ASCII map is empty")
+        return cls(
+            _parse_rows(rows, ASCII_OBSTACLE_CHARS, ASCII_FREE_CHARS, "ASCII map"), name=name
+        )
+
+    @classmethod
+    def from_movingai(cls, path: str | os.PathLike[str]) -> Field:
+        """Load a MovingAI ``.map`` file (``@``, ``O`` and ``T`` are obstacles)."""
+        path = Path(path)
+        lines = path.read_text(encoding="ascii", errors="strict").splitlines()
+        header: dict[str, str] = {}
+        start = None
+        for number, line in enumerate(lines):
+            stripped = line.strip()
+            if stripped == "map":
+                start = number + 1
+                break
+            key, _, value = stripped.partition(" ")
+            if key not in {"type", "height", "width"} or not value:
+                raise ValueError(f"{path}: line {number + 1}: unexpected header line {line!r}")
+            header[key] = value.strip()
+        if start is None:
+            raise ValueError(f"{path}: no 'map' line")
+        for key in ("height", "width"):
+            if key not in header:
+                raise ValueError(f"{path}: header has no {key!r} line")
+            if not header[key].isdigit() or int(header[key]) < 1:
+                raise ValueError(f"{path}: {key} must be a positive integer, got {header[key]!r}")
+        height, width = int(header["height"]), int(header["width"])
+        rows = [line.rstrip("\r\n") for line in lines[start:]]
+        while rows and not rows[-1].strip():
+            rows.pop()
+        if len(rows) != height:
+            raise ValueError(f"{path}: header says height {height}, found {len(rows)} map rows")
+        grid = _parse_rows(rows, MOVINGAI_OBSTACLE_CHARS, MOVINGAI_FREE_CHARS, str(path))
+        if grid.shape[1] != width:
+            raise ValueError(f"{path}: header says width {width}, rows have {grid.shape[1]}")
+        return cls(grid, name=path.stem)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def height(self) -> int:
+        """Number of rows."""
+        return int(self.obstacles.shape[0])
+
+    @property
+    def width(self) -> int:
+        """Number of columns."""
+        return int(self.obstacles.shape[1])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(height, width)``."""
+        return (self.height, self.width)
+
+    @property
+    def n_cells(self) -> int:
+        """Number of cells, free or not."""
+        return self.height * self.width
+
+    @cached_property
+    def n_obstacles(self) -> int:
+        """Number of obstacle cells."""
+        return int(self.obstacles.sum())
+
+    @property
+    def n_free(self) -> int:
+        """Number of free cells."""
+        return self.n_cells - self.n_obstacles
+
+    @cached_property
+    def free_cells(self) -> np.ndarray:
+        """Sorted indices of the free cells (read-only ``int64`` array)."""
+        cells = np.flatnonzero(~self.obstacles.ravel()).astype(np.int64)
+        cells.setflags(write=False)
+        return cells
+
+    # ------------------------------------------------------------------ cells
+    def cell_index(self, row: int, col: int) -> int:
+        """Index of cell ``(row, col)``; raises ``ValueError`` outside the grid."""
+        row = _check_int(row, "row")
+        col = _check_int(col, "col")
+        if not (0 <= row < self.height and 0 <= col < self.width):
+            raise ValueError(f"cell ({row}, {col}) is outside the {self.height}x{self.width} field")
+        return row * self.width + col
+
+    def cell_rc(self, cell: int) -> tuple[int, int]:
+        """``(row, col)`` of a cell index."""
+        cell = self.check_in_grid(cell)
+        return divmod(cell, self.width)
+
+    def cell_center(self, cell: int) -> tuple[float, float]:
+        """``(x, y)`` of a cell's centre, in cell units."""
+        row, col = self.cell_rc(cell)
+        return (col + 0.5, row + 0.5)
+
+    def is_free(self, cell: int) -> bool:
+        """Whether a cell index inside the grid is free."""
+        cell = self.check_in_grid(cell)
+        return not bool(self.obstacles.flat[cell])
+
+    def check_in_grid(self, cell: object, name: str = "cell") -> int:
+        """Return ``cell`` as ``int`` after checking it is an index inside the grid."""
+        index = _check_int(cell, name)
+        if not 0 <= index < self.n_cells:
+            raise ValueError(
+                f"{name}={index} is outside the {self.height}x{self.width} field "
+                f"(valid indices 0..{self.n_cells - 1})"
+            )
+        return index
+
+    def check_free(self, cell: object, name: str = "cell") -> int:
+        """Return ``cell`` as ``int`` after checking it is a free cell inside the grid."""
+        index = self.check_in_grid(cell, name)
+        if self.obstacles.flat[index]:
+            row, col = divmod(index, self.width)
+            raise ValueError(f"{name}={index} (row {row}, col {col}) is an obstacle")
+        return index
+
+    # ------------------------------------------------------------------ connectivity
+    @cached_property
+    def components(self) -> np.ndarray:
+        """Connected component label of every cell (read-only ``int32``, ``-1`` on obstacles).
+
+        Two free cells are connected when some obstacle-free path joins them. Under the
+        closed-square visibility rule every visible segment crosses a 4-connected chain of free
+        cells, and 4-neighbours always see each other, so these are the 4-connected components
+        of the free cells. Labels are numbered from 0 in row-major order of their first cell.
+        """
+        labels = _label_4_connected(self.obstacles)
+        labels.setflags(write=False)
+        return labels
+
+    @cached_property
+    def n_components(self) -> int:
+        """Number of connected components of free cells."""
+        return int(self.components.max()) + 1
+
+    def connected(self, a: int, b: int) -> bool:
+        """Whether free cells ``a`` and ``b`` are joined by some obstacle-free path."""
+        a = self.check_free(a, "a")
+        b = self.check_free(b, "b")
+        return bool(self.components[a] == self.components[b])
+
+    # ------------------------------------------------------------------ conversions
+    def to_ascii(self) -> str:
+        """The field drawn with ``.`` (free) and ``@`` (obstacle), one line per row."""
+        return "\n".join("".join("@" if v else "." for v in row) for row in self.obstacles)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Field):
+            return NotImplemented
+        return self.shape == other.shape and bool(np.array_equal(self.obstacles, other.obstacles))
+
+    def __hash__(self) -> int:
+        return hash((self.shape, self.obstacles.tobytes()))
+
+    def __repr__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return (
+            f"Field{label}({self.height}x{self.width}, {self.n_obstacles} obstacles, "
+            f"{self.n_components} component{'s' if self.n_components != 1 else ''})"
+        )
+
+
+def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
+    """A numpy ``Generator`` from an integer seed, a generator (used as is) or ``None``."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is not None:
+        seed = check_size(seed, "seed", minimum=0)
+    return np.random.default_rng(seed)
+
+
+def _check_int(value: object, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
+    return int(value)
+
+
+def _parse_rows(
+    rows: list[str], obstacle_chars: frozenset[str], free_chars: frozenset[str], source: str
+) -> np.ndarray:
+    width = len(rows[0])
+    grid = np.zeros((len(rows), width), dtype=np.bool_)
+    for r, row in enumerate(rows):
+        if len(row) != width:
+            raise ValueError(
+                f"{source}: row {r} has {len(row)} characters, row 0 has {width} (ragged rows)"
+            )
+        for c, char in enumerate(row):
+            if char in obstacle_chars:
+                grid[r, c] = True
+            elif char not in free_chars:
+                allowed = "".join(sorted(obstacle_chars | free_chars))
+                raise ValueError(
+                    f"{source}: unknown character {char!r} at row {r}, col {c} "
+                    f"(allowed: {allowed!r})"
+                )
+    return grid
+
+
+def _label_4_connected(obstacles: np.ndarray) -> np.ndarray:
+    height, width = obstacles.shape
+    free = ~obstacles.ravel()
+    labels = np.full(height * width, -1, dtype=np.int32)
+    next_label = 0
+    for start in np.flatnonzero(free):
+        if labels[start] >= 0:
+            continue
+        labels[start] = next_label
+        queue = deque([int(start)])
+        while queue:
+            cell = queue.popleft()
+            row, col = divmod(cell, width)
+            for nb, ok in (
+                (cell - width, row > 0),
+                (cell + width, row < height - 1),
+                (cell - 1, col > 0),
+                (cell + 1, col < width - 1),
+            ):
+                if ok and free[nb] and labels[nb] < 0:
+                    labels[nb] = next_label
+                    queue.append(nb)
+        next_label += 1
+    return labels
