@@ -1,0 +1,212 @@
+"""Dispatch policies for ``uav_dispatch/Dispatch-v0``: the oracle, naive baselines, and the
+interface learned policies implement.
+
+A policy sees what an agent sees: ``act(obs, info)`` after ``reset(env, seed)``. The env's
+``info`` carries ``etas``, ``action_mask``, ``incident``, ``uav_cells``, ``ready_times``,
+``speeds``, ``time`` and ``idle`` (see the env's docstring); ``reset`` may read the field,
+oracle and config from ``env.unwrapped``.
+
+Policies are made by name with :func:`make_policy`. Plain names come from :data:`POLICIES`;
+a name ``"scheme:argument"`` goes to the factory in :data:`POLICY_SCHEMES` (empty for now:
+issue 5 adds ``"sb3"``, so that ``make_policy("sb3:models/ppo.zip")`` returns
+``SB3Policy("models/ppo.zip")``). Both tables are filled with :func:`register_policy`.
+
+Example:
+    >>> policy = make_policy("oracle")
+    >>> policy.act(None, {"etas": np.array([3.0, 1.0, 1.0])})
+    1
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+#: Relative tolerance for ETA ties when the env's oracle does not say (float32 tables).
+DEFAULT_TIE_RTOL = 1e-5
+
+
+class DispatchPolicy(abc.ABC):
+    """The interface of every dispatch policy, baseline or learned.
+
+    Attributes:
+        name: Short name used in tables and result files.
+    """
+
+    name: str = "policy"
+
+    def reset(self, env: Any, seed: int | None = None) -> None:  # noqa: B027 (optional hook)
+        """Start an episode. ``env`` is the (possibly wrapped) env just reset with ``seed``.
+
+        The default keeps nothing; baselines read ``env.unwrapped.field`` / ``.oracle`` here.
+        """
+
+    @abc.abstractmethod
+    def act(self, obs: Any, info: Mapping[str, Any]) -> int:
+        """The UAV to send to ``info["incident"]`` (an index in ``0..K-1``)."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def _first_min(values: np.ndarray, rtol: float = 0.0) -> int:
+    """Lowest index whose value is within ``rtol`` (relative) of the minimum.
+
+    All values infinite (nothing can reach the incident): index 0, an arbitrary valid action.
+    """
+    best = float(np.min(values))
+    if not np.isfinite(best):
+        return 0
+    limit = best + rtol * max(1.0, abs(best))
+    return int(np.flatnonzero(values <= limit)[0])
+
+
+class OraclePolicy(DispatchPolicy):
+    """The paper's rule: the UAV with the smallest ETA, ties to the lowest index.
+
+    Gives the same UAV as ``env.unwrapped.oracle.dispatch(uav_cells, incident, speeds,
+    ready_times).uav``: it reads the env's ETAs and uses the oracle's tie tolerance. When no
+    UAV can reach the incident it returns 0 (the incident is dropped whatever is chosen).
+    """
+
+    name = "oracle"
+
+    def __init__(self) -> None:
+        self.tie_rtol = DEFAULT_TIE_RTOL
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        oracle = getattr(env.unwrapped, "oracle", None)
+        self.tie_rtol = float(getattr(oracle, "tie_rtol", DEFAULT_TIE_RTOL))
+
+    def act(self, obs: Any, info: Mapping[str, Any]) -> int:
+        return _first_min(np.asarray(info["etas"], dtype=np.float64), self.tie_rtol)
+
+
+class NearestStraightLinePolicy(DispatchPolicy):
+    """Ignores obstacles: the smallest ``ready_time + straight-line distance / speed``.
+
+    The distance is Euclidean between cell centres. It may pick a UAV walled off from the
+    incident (which is then dropped), or one whose real path is long: that is what it
+    measures against the oracle. Ties go to the lowest index.
+    """
+
+    name = "nearest_straight_line"
+
+    def __init__(self) -> None:
+        self.width: int | None = None
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        self.width = int(env.unwrapped.field.width)
+
+    def act(self, obs: Any, info: Mapping[str, Any]) -> int:
+        if self.width is None:
+            raise RuntimeError(f"{type(self).__name__}.reset(env) must be called before act")
+        cells = np.asarray(info["uav_cells"], dtype=np.int64)
+        rows, cols = np.divmod(cells, self.width)
+        target_row, target_col = divmod(int(info["incident"]), self.width)
+        distance = np.hypot(rows - target_row, cols - target_col)
+        etas = np.asarray(info["ready_times"], dtype=np.float64) + distance / np.asarray(
+            info["speeds"], dtype=np.float64
+        )
+        return int(np.argmin(etas))
+
+
+class NearestIdlePolicy(DispatchPolicy):
+    """Sends the idle UAV with the shortest obstacle-free path to the incident.
+
+    Idle UAVs are those with ``info["idle"]``; the distance is the planner's (speeds and
+    ready times are ignored, as a dispatcher who only looks at the map would). When no idle
+    UAV can reach the incident it falls back to the oracle rule (smallest ETA, i.e. the UAV
+    that will be free and there soonest). Ties go to the lowest index.
+    """
+
+    name = "nearest_idle"
+
+    def __init__(self) -> None:
+        self.oracle: Any = None
+        self._fallback = OraclePolicy()
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        self.oracle = env.unwrapped.oracle
+        self._fallback.reset(env, seed)
+
+    def act(self, obs: Any, info: Mapping[str, Any]) -> int:
+        if self.oracle is None:
+            raise RuntimeError(f"{type(self).__name__}.reset(env) must be called before act")
+        idle = np.asarray(info["idle"], dtype=bool)
+        if idle.any():
+            cells = np.asarray(info["uav_cells"], dtype=np.int64)
+            distance = self.oracle.distances_to(int(info["incident"]))[cells]
+            distance[~idle] = np.inf
+            if np.isfinite(distance).any():
+                return int(np.argmin(distance))
+        return self._fallback.act(obs, info)
+
+
+class RandomPolicy(DispatchPolicy):
+    """A UAV drawn uniformly among those that can reach the incident (``action_mask``).
+
+    Draws from its own generator, seeded by ``reset(env, seed)`` (or the constructor), so a
+    run is reproducible and never touches global random state. With an all-false mask it
+    draws among all UAVs.
+    """
+
+    name = "random"
+
+    def __init__(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: Any, info: Mapping[str, Any]) -> int:
+        mask = np.asarray(info["action_mask"], dtype=bool)
+        choices = np.flatnonzero(mask) if mask.any() else np.arange(mask.size)
+        return int(choices[self.rng.integers(choices.size)])
+
+
+#: Policy name -> factory taking no argument.
+POLICIES: dict[str, Callable[[], DispatchPolicy]] = {
+    "oracle": OraclePolicy,
+    "nearest_straight_line": NearestStraightLinePolicy,
+    "nearest_idle": NearestIdlePolicy,
+    "random": RandomPolicy,
+}
+#: Scheme -> factory taking the text after ``"scheme:"`` (e.g. a model path).
+POLICY_SCHEMES: dict[str, Callable[[str], DispatchPolicy]] = {}
+
+
+def register_policy(
+    name: str, factory: Callable[..., DispatchPolicy], *, scheme: bool = False
+) -> Callable[..., DispatchPolicy]:
+    """Add a policy factory under ``name`` (or a ``"name:..."`` scheme); returns ``factory``."""
+    if not name.isidentifier():
+        raise ValueError(f"policy name must be an identifier, got {name!r}")
+    (POLICY_SCHEMES if scheme else POLICIES)[name] = factory
+    return factory
+
+
+def make_policy(spec: str) -> DispatchPolicy:
+    """A new policy from its name (``"oracle"``) or ``"scheme:argument"`` spec.
+
+    Raises:
+        TypeError: ``spec`` is not a string.
+        ValueError: An unknown name or scheme (the message lists the known ones).
+    """
+    if not isinstance(spec, str):
+        raise TypeError(f"policy must be given by name (str), got {type(spec).__name__}")
+    name = spec.strip()
+    scheme, sep, argument = name.partition(":")
+    if sep:
+        factory = POLICY_SCHEMES.get(scheme)
+        if factory is None or not argument:
+            known = ", ".join(f"{s}:..." for s in sorted(POLICY_SCHEMES)) or "none yet"
+            raise ValueError(f"unknown policy {spec!r}: known schemes are {known}")
+        return factory(argument)
+    if name not in POLICIES:
+        raise ValueError(f"unknown policy {spec!r}; known policies: {', '.join(POLICIES)}")
+    return POLICIES[name]()
