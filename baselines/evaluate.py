@@ -1,0 +1,494 @@
+"""``uav-dispatch evaluate``: run dispatch policies on the same seeded episodes and compare.
+
+Episode ``i`` is reset with seed ``seed + i`` for every policy. The env's field and incident
+stream depend only on that seed, so the policies face identical episodes (paired samples):
+the regret of a policy is the per-episode difference of its mean response time from the
+oracle's, averaged, with its own interval.
+
+Intervals are two-sided 95 % Student t intervals over episodes (of the per-episode mean
+response time, and of the paired per-episode differences for the regret).
+
+Python API: :func:`evaluate` returns an :class:`Evaluation` (plain dataclasses, no pandas);
+:func:`write_outputs` writes ``results.csv``, ``summary.csv``, ``summary.json`` and
+``response_times.png``, each atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import platform
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.policies import POLICIES, DispatchPolicy, make_policy
+
+DESCRIPTION = "run policies on the same seeded episodes and compare"
+#: The policy whose mean response time the regret is measured against.
+REFERENCE = "oracle"
+DEFAULT_POLICIES = ",".join(POLICIES)
+#: Per-episode columns of ``results.csv``, in order.
+EPISODE_FIELDS = (
+    "policy",
+    "episode",
+    "seed",
+    "n_incidents",
+    "served",
+    "dropped",
+    "mean_response_time",
+    "p50_response_time",
+    "p90_response_time",
+    "episode_return",
+    "steps",
+)
+#: Columns of ``summary.csv``, in order.
+SUMMARY_FIELDS = (
+    "policy",
+    "episodes",
+    "mean_response_time",
+    "ci95_low",
+    "ci95_high",
+    "p50_response_time",
+    "p90_response_time",
+    "served",
+    "dropped",
+    "n_incidents",
+    "drop_rate",
+    "mean_return",
+    "regret",
+    "regret_ci95_low",
+    "regret_ci95_high",
+)
+INTERVAL = "two-sided 95% Student t interval over episodes (paired differences for regret)"
+# Student t 0.975 quantiles for 1..30 degrees of freedom (scipy.stats.t.ppf, 6 decimals).
+_T975 = (12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004,
+         2.262157, 2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905,
+         2.109816, 2.100922, 2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899,
+         2.059539, 2.055529, 2.051831, 2.048407, 2.045230, 2.042272)  # fmt: skip
+_Z975 = 1.959963984540054
+
+
+def t_quantile_975(df: int) -> float:
+    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (``df >= 1``).
+
+    A table up to 30, then the Cornish-Fisher expansion (error below 1e-7), so no scipy.
+    """
+    if df < 1:
+        raise ValueError(f"degrees of freedom must be >= 1, got {df}")
+    if df <= len(_T975):
+        return _T975[df - 1]
+    z = _Z975
+    terms = (
+        (z**3 + z) / 4,
+        (5 * z**5 + 16 * z**3 + 3 * z) / 96,
+        (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384,
+        (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160,
+    )
+    return z + sum(g / df ** (i + 1) for i, g in enumerate(terms))
+
+
+def mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
+    """``(mean, low, high)``: the mean of the finite values and its 95 % t interval.
+
+    ``nan`` for the mean when no value is finite, and for the bounds with fewer than two.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(x.mean())
+    if x.size < 2:
+        return mean, math.nan, math.nan
+    half = t_quantile_975(x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    return mean, mean - half, mean + half
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeResult:
+    """The metrics of one policy on one episode (the env's ``info["metrics"]``)."""
+
+    policy: str
+    episode: int
+    seed: int
+    n_incidents: int
+    served: int
+    dropped: int
+    mean_response_time: float
+    p50_response_time: float
+    p90_response_time: float
+    episode_return: float
+    steps: int
+    response_times: tuple[float, ...]
+
+    def row(self) -> dict[str, Any]:
+        """The ``results.csv`` row."""
+        return {name: getattr(self, name) for name in EPISODE_FIELDS}
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """Everything one evaluation produced; :meth:`summary` aggregates it per policy.
+
+    Attributes:
+        env_id: The env evaluated.
+        env_kwargs: Keyword arguments given to ``gymnasium.make``.
+        config: The env's resolved config as plain data (``env.unwrapped.config``).
+        policies: Policy names, in order.
+        seeds: Reset seed of each episode (the same for every policy).
+        episodes: One result per policy and episode, episode-major.
+        wall_seconds: Time the episodes took.
+    """
+
+    env_id: str
+    env_kwargs: Mapping[str, Any]
+    config: Any
+    policies: tuple[str, ...]
+    seeds: tuple[int, ...]
+    episodes: tuple[EpisodeResult, ...]
+    wall_seconds: float
+
+    def of(self, policy: str) -> list[EpisodeResult]:
+        """The episodes of one policy, in seed order."""
+        return [e for e in self.episodes if e.policy == policy]
+
+    def summary(self) -> list[dict[str, Any]]:
+        """One ``summary.csv`` row per policy (see :data:`SUMMARY_FIELDS`)."""
+        reference = self.of(REFERENCE) if REFERENCE in self.policies else None
+        return [self._summarise(name, reference) for name in self.policies]
+
+    def _summarise(self, name: str, reference: list[EpisodeResult] | None) -> dict[str, Any]:
+        runs = self.of(name)
+        mean, low, high = mean_interval([e.mean_response_time for e in runs])
+        times = np.concatenate([np.asarray(e.response_times, dtype=float) for e in runs])
+        p50, p90 = np.percentile(times, [50, 90]).tolist() if times.size else (math.nan,) * 2
+        served = sum(e.served for e in runs)
+        dropped = sum(e.dropped for e in runs)
+        n_incidents = sum(e.n_incidents for e in runs)
+        regret = (math.nan,) * 3
+        if reference is not None:
+            gaps = [
+                a.mean_response_time - b.mean_response_time
+                for a, b in zip(runs, reference, strict=True)
+            ]
+            regret = mean_interval(gaps)
+        return dict(
+            zip(
+                SUMMARY_FIELDS,
+                (name, len(runs), mean, low, high, p50, p90, served, dropped, n_incidents,
+                 dropped / n_incidents if n_incidents else math.nan,
+                 float(np.mean([e.episode_return for e in runs])), *regret),
+                strict=True,
+            )
+        )  # fmt: skip
+
+
+def _resolve_policies(policies: Sequence[str | DispatchPolicy]) -> list[DispatchPolicy]:
+    if isinstance(policies, str):
+        policies = [p for p in policies.split(",") if p.strip()]
+    made = [make_policy(p) if isinstance(p, str) else p for p in policies]
+    if not made:
+        raise ValueError("no policy given")
+    for policy in made:
+        if not isinstance(policy, DispatchPolicy):
+            raise TypeError(f"policy {policy!r} is neither a name nor a DispatchPolicy")
+    names = [p.name for p in made]
+    if len(set(names)) != len(names):
+        raise ValueError(f"policy names must be unique, got {names}")
+    return made
+
+
+def _check_count(value: object, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def evaluate(
+    env_id: str,
+    env_kwargs: Mapping[str, Any] | None,
+    policies: Sequence[str | DispatchPolicy],
+    episodes: int,
+    seed: int = 0,
+    *,
+    progress: bool = False,
+) -> Evaluation:
+    """Run every policy on episodes seeded ``seed, seed + 1, ...`` of one env.
+
+    Args:
+        env_id: A registered env id (``"uav_dispatch/Dispatch-v0"``).
+        env_kwargs: Keyword arguments for ``gymnasium.make`` (e.g. from ``load_scenario``).
+        policies: Names for :func:`~baselines.policies.make_policy`, or policy objects.
+        episodes: Episodes per policy (>= 1).
+        seed: Seed of episode 0 (>= 0).
+        progress: Show a tqdm progress bar on stderr.
+
+    Returns:
+        The :class:`Evaluation`.
+
+    Raises:
+        ValueError, TypeError: Bad arguments, raised before any episode runs.
+    """
+    import gymnasium as gym
+
+    import uav_dispatch  # noqa: F401 (registers the envs)
+
+    episodes = _check_count(episodes, "episodes", 1)
+    seed = _check_count(seed, "seed", 0)
+    made = _resolve_policies(policies)
+    kwargs = dict(env_kwargs or {})
+    # The passive checker only inspects the first steps; the env has its own check_env tests.
+    env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    try:
+        return _run(env, env_id, kwargs, made, episodes, seed, progress)
+    finally:
+        env.close()
+
+
+def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
+    from tqdm import tqdm
+
+    seeds = tuple(seed + i for i in range(episodes))
+    results = []
+    start = time.perf_counter()
+    bar = tqdm(
+        total=episodes * len(policies), desc="evaluate", unit="episode", file=sys.stderr,
+        disable=not progress, dynamic_ncols=True,
+    )  # fmt: skip
+    with bar:
+        for i, episode_seed in enumerate(seeds):
+            for policy in policies:
+                results.append(_episode(env, policy, i, episode_seed))
+                bar.update(1)
+    return Evaluation(
+        env_id=env_id,
+        env_kwargs=kwargs,
+        config=_plain_config(getattr(env.unwrapped, "config", None)),
+        policies=tuple(p.name for p in policies),
+        seeds=seeds,
+        episodes=tuple(results),
+        wall_seconds=time.perf_counter() - start,
+    )
+
+
+def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResult:
+    obs, info = env.reset(seed=seed)
+    policy.reset(env, seed=seed)
+    total, steps, done = 0.0, 0, False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs, info))
+        total += float(reward)
+        steps += 1
+        done = terminated or truncated
+    if "metrics" not in info:
+        raise RuntimeError(f"{env.spec.id if env.spec else env}: last step has no info['metrics']")
+    m = info["metrics"]
+    return EpisodeResult(
+        policy=policy.name,
+        episode=index,
+        seed=seed,
+        n_incidents=int(m["n_incidents"]),
+        served=int(m["served"]),
+        dropped=int(m["dropped"]),
+        mean_response_time=float(m["mean_response_time"]),
+        p50_response_time=float(m["p50_response_time"]),
+        p90_response_time=float(m["p90_response_time"]),
+        episode_return=total,
+        steps=steps,
+        response_times=tuple(float(t) for t in m["response_times"]),
+    )
+
+
+def _plain_config(config: Any) -> Any:
+    if config is None:
+        return None
+    return config.to_dict() if hasattr(config, "to_dict") else config
+
+
+def versions() -> dict[str, str]:
+    """Library and platform versions recorded beside every result."""
+    import gymnasium
+    import numba
+
+    import uav_dispatch
+
+    return {
+        "uav_dispatch": uav_dispatch.__version__,
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "gymnasium": gymnasium.__version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+
+
+def plot_results(result: Evaluation):
+    """Per policy: a box plot of every served incident's response time, and the mean of the
+    episode means with its 95 % interval (red); returns a headless matplotlib ``Figure``."""
+    from uav_dispatch.render.charts import plot_response_times
+
+    rows = result.summary()
+    return plot_response_times(
+        result.policies,
+        [[t for e in result.of(name) for t in e.response_times] for name in result.policies],
+        [(r["mean_response_time"], r["ci95_low"], r["ci95_high"]) for r in rows],
+        title=f"{result.env_id}, {len(result.seeds)} episodes: boxes over all incidents, "
+        "red: mean with 95% t interval",
+    )
+
+
+def write_outputs(
+    result: Evaluation, out: str | Path, extra: Mapping[str, Any] | None = None
+) -> list[Path]:
+    """Write the result files into folder ``out`` (created if needed), each atomically.
+
+    Args:
+        result: The evaluation.
+        out: The folder.
+        extra: More entries for ``summary.json`` (the CLI adds the config file and command).
+
+    Returns:
+        The paths written.
+    """
+    from baselines.io import save_figure, write_csv, write_json
+
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    summary = result.summary()
+    document = {
+        "env_id": result.env_id,
+        "env_kwargs": result.env_kwargs,
+        "config": result.config,
+        "policies": list(result.policies),
+        "episodes": len(result.seeds),
+        "seeds": list(result.seeds),
+        "interval": INTERVAL,
+        "reference_policy": REFERENCE if REFERENCE in result.policies else None,
+        "summary": summary,
+        "wall_seconds": result.wall_seconds,
+        "versions": versions(),
+        **(extra or {}),
+    }
+    return [
+        write_csv(folder / "results.csv", (e.row() for e in result.episodes), EPISODE_FIELDS),
+        write_csv(folder / "summary.csv", summary, SUMMARY_FIELDS),
+        write_json(folder / "summary.json", document),
+        save_figure(plot_results(result), folder / "response_times.png", dpi=110),
+    ]
+
+
+def format_table(result: Evaluation) -> str:
+    """The summary as an aligned text table."""
+
+    def number(x: float, width: int = 8) -> str:
+        return f"{x:{width}.3f}" if math.isfinite(x) else f"{'-':>{width}}"
+
+    def interval(low: float, high: float) -> str:
+        return f"[{number(low, 0)}, {number(high, 0)}]" if math.isfinite(low) else "n/a"
+
+    header = (
+        f"{'policy':<24}{'mean RT':>9} {'95% CI':<20}{'p90':>9}{'served':>8}{'dropped':>8}"
+        f"{'regret':>9} {'95% CI':<20}"
+    )
+    lines = [header, "-" * len(header)]
+    for row in result.summary():
+        lines.append(
+            f"{row['policy']:<24}{number(row['mean_response_time'], 9)} "
+            f"{interval(row['ci95_low'], row['ci95_high']):<20}"
+            f"{number(row['p90_response_time'], 9)}{row['served']:>8}{row['dropped']:>8}"
+            f"{number(row['regret'], 9)} "
+            f"{interval(row['regret_ci95_low'], row['regret_ci95_high']):<20}"
+        )
+    lines.append(f"{len(result.seeds)} episodes (seeds {result.seeds[0]}..{result.seeds[-1]}).")
+    lines.append(f"CI: {INTERVAL}; p90 over all served incidents; regret: vs {REFERENCE}.")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- command line
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the evaluate options to its subcommand parser."""
+    parser.add_argument("--config", required=True, help="scenario YAML (configs/<name>.yaml)")
+    parser.add_argument(
+        "--policies",
+        default=DEFAULT_POLICIES,
+        help=f"comma-separated policy names (default {DEFAULT_POLICIES})",
+    )
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per policy (20)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default 0)")
+    parser.add_argument("--out", default="results", help="output folder (default ./results)")
+    parser.add_argument(
+        "--env-kwarg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``"a.b=3"`` -> ``(["a", "b"], 3)``; the value is parsed as YAML (safe loader)."""
+    import yaml
+
+    key, sep, value = text.partition("=")
+    parts = key.strip().split(".")
+    if not sep or not all(part.strip() for part in parts):
+        raise ValueError(f"--env-kwarg must look like KEY=VALUE, got {text!r}")
+    try:
+        return [part.strip() for part in parts], yaml.safe_load(value)
+    except yaml.YAMLError as error:
+        raise ValueError(f"--env-kwarg {text!r}: value is not valid YAML ({error})") from None
+
+
+def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """A copy of ``kwargs`` with each ``KEY=VALUE`` override set (nested dicts by dotted key)."""
+    import copy
+
+    merged = copy.deepcopy(dict(kwargs))
+    for text in overrides:
+        parts, value = parse_override(text)
+        node = merged
+        for depth, part in enumerate(parts[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ValueError(
+                    f"--env-kwarg {text!r}: {'.'.join(parts[: depth + 1])} is not a mapping"
+                )
+            node = child
+        node[parts[-1]] = value
+    return merged
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check every input, run the evaluation, print the table and write the files."""
+    from uav_dispatch.envs.config import load_scenario
+
+    config = Path(args.config)
+    if not config.is_file():
+        raise FileNotFoundError(f"config file {str(config)!r} not found")
+    episodes = _check_count(args.episodes, "--episodes", 1)
+    seed = _check_count(args.seed, "--seed", 0)
+    policies = _resolve_policies(args.policies)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    env_id, env_kwargs = load_scenario(config)
+    if args.env_kwarg:
+        # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
+        from uav_dispatch.envs.registry import registered_kwargs
+
+        env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
+    progress = not args.no_progress and sys.stderr.isatty()
+    result = evaluate(env_id, env_kwargs, policies, episodes, seed, progress=progress)
+    print(format_table(result))
+    extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
+    for path in write_outputs(result, out, extra):
+        print(f"wrote {path}")
+    return 0
