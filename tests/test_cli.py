@@ -1,0 +1,80 @@
+"""The ``uav-dispatch`` command line: the demo and one-line errors."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+
+import pytest
+from PIL import Image
+
+from baselines import cli
+from baselines.cli import COMMANDS, main
+
+
+def demo(*extra: str) -> list[str]:
+    return ["demo", "--size", "10", "--obstacles", "20", "--uavs", "4", *extra]
+
+
+def test_demo_prints_the_decision_and_writes_the_png(tmp_path, capsys):
+    out = tmp_path / "dispatch.png"
+    assert main([*demo("--seed", "3"), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert re.search(r"decision: UAV \d at \(\d, \d\), ETA \d+\.\d{3}", printed)
+    assert re.search(r"path \(row, col\): \(\d, \d\)( -> \(\d, \d\))+", printed)
+    assert "dispatch query" in printed and "floyd_warshall" in printed
+    assert len(re.findall(r"^\s+\d  \(\d, \d\)", printed, flags=re.MULTILINE)) == 4
+    with Image.open(out) as image:
+        assert image.format == "PNG" and min(image.size) > 300
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dispatch.png"]
+
+
+def test_demo_reports_unreachable_uavs(tmp_path, capsys):
+    # Seed 4 on a 10x10 field with 30 obstacles walls UAVs 2 and 5 off the target.
+    args = ["demo", "--size", "10", "--obstacles", "30", "--uavs", "6", "--seed", "4"]
+    assert main([*args, "--out", str(tmp_path / "d.png")]) == 0
+    printed = capsys.readouterr().out
+    assert "unreachable UAVs: [2, 5]" in printed
+    rows = re.findall(r"^\s+(\d)  \(\d, \d\)\s+unreachable$", printed, flags=re.MULTILINE)
+    assert rows == ["2", "5"]
+
+
+def test_demo_writes_into_the_current_folder_by_default(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(demo()) == 0
+    assert (tmp_path / "dispatch.png").is_file()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["nonsense"], "invalid choice"),
+        (["demo", "--size", "1"], "--size"),
+        (["demo", "--uavs", "0"], "--uavs"),
+        (["demo", "--size", "4", "--obstacles", "15"], "--obstacles"),
+        (["demo", "--size", "ten"], "invalid int"),
+        (["demo", "--out", "plot.jpg"], ".png"),
+        (["demo", "--out", "no/such/folder/d.png"], "does not exist"),
+        (["evaluate", "--config", "no-such.yaml"], "not found"),
+        (["evaluate"], "--config"),
+    ],
+)
+def test_bad_input_is_one_line_on_stderr_and_a_non_zero_exit(
+    tmp_path, monkeypatch, capsys, args, message
+):
+    monkeypatch.chdir(tmp_path)
+    # An unknown command builds every subcommand's parser; other subcommands' modules are
+    # tested by their owners, so only the ones present here take part.
+    present = {k: v for k, v in COMMANDS.items() if importlib.util.find_spec(v[0]) is not None}
+    monkeypatch.setattr(cli, "COMMANDS", present)
+    assert main(args) != 0
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]
+    assert "Traceback" not in captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_every_listed_subcommand_of_mine_is_in_the_table():
+    assert COMMANDS["demo"][0] == "baselines.demo"
+    assert COMMANDS["evaluate"][0] == "baselines.evaluate"
