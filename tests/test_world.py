@@ -400,14 +400,13 @@ def test_field_is_immutable_copy() -> None:
     assert hash(Field(source, name="a")) == hash(Field(source.copy()))
 
 
-@pytest.mark.xfail(
-    strict=True, reason="field.py: pickling or copying a Field gives back writeable arrays"
-)
 def test_field_stays_read_only_after_pickle() -> None:
     field = Field.random(5, 5, 3, seed=0)
+    _ = field.components
     for clone in (pickle.loads(pickle.dumps(field)), copy.deepcopy(field)):
-        assert clone == field
+        assert clone == field and clone.name == field.name
         assert not clone.obstacles.flags.writeable
+        assert not clone.components.flags.writeable
 
 
 def test_cells_and_checks() -> None:

@@ -232,10 +232,19 @@ class Field:
             raise ValueError(f"{name}={index} (row {row}, col {col}) is an obstacle")
         return index
 
+    def path_length(self, path: list[int] | np.ndarray) -> float:
+        """Sum of the centre-to-centre distances along a list of cell indices."""
+        cells = np.asarray(path, dtype=np.int64)
+        if cells.ndim != 1 or cells.size == 0:
+            raise ValueError(f"path must be a non-empty 1-D sequence of cells, got {path!r}")
+        rows, cols = np.divmod(cells, self.width)
+        return float(np.hypot(np.diff(rows), np.diff(cols)).sum())
+
     # ------------------------------------------------------------------ connectivity
     @cached_property
     def components(self) -> np.ndarray:
-        """Connected component label of every cell (read-only ``int32``, ``-1`` on obstacles).
+        """Component label of every cell, indexed by cell number: read-only ``int32`` array of
+        shape ``(n_cells,)``, ``-1`` on obstacles.
 
         Two free cells are connected when some obstacle-free path joins them. Under the
         closed-square visibility rule every visible segment crosses a 4-connected chain of free
@@ -262,7 +271,12 @@ class Field:
         """The field drawn with ``.`` (free) and ``@`` (obstacle), one line per row."""
         return "\n".join("".join("@" if v else "." for v in row) for row in self.obstacles)
 
+    def __reduce__(self) -> tuple[type[Field], tuple[np.ndarray, str]]:
+        # Rebuild through the constructor so a pickled or deep-copied field is read-only too.
+        return (Field, (np.array(self.obstacles), self.name))
+
     def __eq__(self, other: object) -> bool:
+        # Two fields are equal when their grids are; the name is only a label.
         if not isinstance(other, Field):
             return NotImplemented
         return self.shape == other.shape and bool(np.array_equal(self.obstacles, other.obstacles))

@@ -1,0 +1,86 @@
+"""The ``uav-dispatch`` command line: one subcommand per module, listed in one table.
+
+Each subcommand module defines ``DESCRIPTION`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int``; it is imported only when its subcommand runs, so ``uav-dispatch --help``
+stays fast. Bad input ends with one line on stderr and a non-zero exit code, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+#: Subcommand name -> (module, one-line help).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("baselines.demo", "plan on a field, print the dispatch decision, save a PNG"),
+    "bench": ("baselines.bench", "time the planner (planner table, paper scenarios 2-4)"),
+    "evaluate": ("baselines.evaluate", "run policies on the same seeded episodes and compare"),
+    "train": ("baselines.train", "train a stable-baselines3 policy from a YAML config"),
+}
+
+#: Exceptions that mean "bad input": reported in one line, exit code 2.
+USER_ERRORS = (ValueError, TypeError, KeyError, FileNotFoundError, PermissionError)
+
+
+class CliError(Exception):
+    """A problem to report to the user in one line."""
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse prints usage plus a message on bad arguments; we print one line."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CliError(f"{self.prog}: {message}")
+
+
+def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser; only the subcommands in ``commands`` are imported (default all)."""
+    parser = _OneLineParser(
+        prog="uav-dispatch", description="Multi-UAV dispatch environments and oracle planner."
+    )
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
+    for name in commands if commands is not None else COMMANDS:
+        module_name, help_text = COMMANDS[name]
+        command = sub.add_parser(name, help=help_text, description=help_text)
+        _load(module_name).add_arguments(command)
+    return parser
+
+
+def _load(module_name: str):
+    return importlib.import_module(module_name)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    # Import only the subcommand that runs (numba kernels and torch load slowly).
+    chosen = next((a for a in args_list if a in COMMANDS), None)
+    try:
+        parser = build_parser([chosen] if chosen else None)
+        args = parser.parse_args(args_list)
+        if args.version:
+            from uav_dispatch import __version__
+
+            print(__version__)
+            return 0
+        if args.command is None:
+            parser.print_help()
+            return 2
+        return int(_load(COMMANDS[args.command][0]).run(args) or 0)
+    except CliError as error:
+        print(str(error), file=sys.stderr)
+        return 2
+    except USER_ERRORS as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        print(f"uav-dispatch: error: {message}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uav-dispatch: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
