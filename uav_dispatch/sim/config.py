@@ -1,0 +1,318 @@
+"""Frozen, validated configuration of the simulator: field, fleet and incident stream.
+
+Each config is a frozen dataclass checked in ``__post_init__`` (errors name the option, e.g.
+``incidents.rate must be > 0``) with ``from_dict`` (unknown keys are an error) and
+``to_dict`` (plain lists, dicts and scalars: YAML/JSON ready, and ``from_dict(to_dict())`` gives
+the same config). The gym-free simulator and every environment share them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from uav_dispatch.sim import checks
+from uav_dispatch.world import GENERATORS, Field, make_field
+
+FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai"]
+Engine = Literal["auto", "floyd_warshall", "dijkstra"]
+AfterService = Literal["return", "stay"]
+ServiceDistribution = Literal["constant", "exponential", "uniform"]
+CellSpec = int | tuple[int, int]
+
+#: Field used when ``field.params`` is omitted for ``kind="uniform"``: the paper's small field.
+PAPER_SMALL_FIELD = {"height": 10, "width": 10, "n_obstacles": 20}
+
+
+class _ConfigMixin:
+    """``from_dict`` / ``to_dict`` for the config dataclasses."""
+
+    #: Name used in error messages (``field``, ``incidents``...).
+    OWNER: ClassVar[str] = "config"
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any] | None = None, **overrides: Any) -> Any:
+        """Build from a mapping (a YAML block); unknown keys raise ``ValueError``."""
+        merged = {**(values or {}), **overrides}
+        checks.check_keys(merged, [f.name for f in dataclasses.fields(cls)], cls.OWNER)
+        return cls(**merged)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (lists, dicts, scalars) that ``from_dict`` turns back into this config."""
+        return {f.name: checks.thaw(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldConfig(_ConfigMixin):
+    """Where the obstacle field comes from.
+
+    Args:
+        kind: A generator of :data:`uav_dispatch.world.GENERATORS` (``"uniform"``,
+            ``"clustered"``, ``"city"``, ``"rooms"``), ``"ascii"`` (the map in ``ascii``) or
+            ``"movingai"`` (the ``.map`` file at ``path``).
+        params: The generator's keyword arguments (``height``, ``width``, ...; not ``seed``).
+            Omitted for ``"uniform"``: the paper's 10x10 field with 20 obstacles.
+        seed: Seed of a fixed generated field (used when ``regenerate`` is false).
+        regenerate: Draw a new field at every reset from the environment's ``np_random``
+            (generator kinds only); otherwise the field is fixed and its oracle is built once.
+        ascii: The map for ``kind="ascii"`` (``.`` free, ``@``/``#`` obstacle).
+        path: The MovingAI ``.map`` file for ``kind="movingai"``.
+        engine: The oracle engine (:class:`uav_dispatch.planner.Oracle`).
+    """
+
+    OWNER: ClassVar[str] = "field"
+
+    kind: FieldKind = "uniform"
+    params: Any = None
+    seed: int | None = 0
+    regenerate: bool = False
+    ascii: str | None = None
+    path: str | None = None
+    engine: Engine = "auto"
+
+    def __post_init__(self) -> None:
+        kind = checks.check_literal(self.kind, FieldKind, "field.kind")
+        checks.check_literal(self.engine, Engine, "field.engine")
+        checks.check_bool(self.regenerate, "field.regenerate")
+        checks.check_optional_str(self.ascii, "field.ascii")
+        checks.check_optional_str(self.path, "field.path")
+        generated = kind in GENERATORS
+        params = self.params
+        if params is None:
+            params = PAPER_SMALL_FIELD if kind == "uniform" else {}
+        if isinstance(params, tuple):  # already frozen (dataclasses.replace)
+            params = dict(params)
+        checks.check_keys(params, _generator_args(kind) if generated else [], "field.params")
+        if "seed" in params:
+            raise ValueError("field.params must not hold 'seed': use field.seed")
+        object.__setattr__(self, "params", tuple(sorted(checks.freeze(dict(params)).items())))
+        if self.seed is not None:
+            checks.check_int(self.seed, "field.seed", minimum=0)
+        if generated:
+            self._check_generated()
+        else:
+            self._check_loaded(kind)
+        self.sample()  # builds (and caches) the field: bad generator arguments fail here
+
+    def _check_generated(self) -> None:
+        if self.ascii is not None or self.path is not None:
+            raise ValueError(f"field.ascii and field.path are not used with kind {self.kind!r}")
+        if not self.regenerate and self.seed is None:
+            raise ValueError(
+                "field.seed must be an integer for a fixed generated field "
+                "(or set field.regenerate to true)"
+            )
+
+    def _check_loaded(self, kind: str) -> None:
+        if self.regenerate:
+            raise ValueError(f"field.regenerate needs a generator kind, not {kind!r}")
+        source, other = ("ascii", "path") if kind == "ascii" else ("path", "ascii")
+        if getattr(self, source) is None:
+            raise ValueError(f"field.{source} is required for kind {kind!r}")
+        if getattr(self, other) is not None:
+            raise ValueError(f"field.{other} is not used with kind {kind!r}")
+
+    @property
+    def kwargs(self) -> dict[str, Any]:
+        """The generator arguments as a dict (lists come back as tuples)."""
+        return dict(self.params)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data; ``params`` as a dict."""
+        out = super().to_dict()
+        out["params"] = {key: checks.thaw(value) for key, value in self.params}
+        return out
+
+    def sample(self) -> Field:
+        """The fixed field, or for ``regenerate`` an example drawn with seed 0 (cached)."""
+        return _build_fixed(self)
+
+    def build(self, rng: np.random.Generator | None = None) -> Field:
+        """The field of one episode: the fixed field, or a new one drawn from ``rng``."""
+        if not self.regenerate:
+            return _build_fixed(self)
+        if rng is None:
+            raise ValueError("field.regenerate needs a random generator to draw the field")
+        return make_field(self.kind, **self.kwargs, seed=rng)
+
+
+@functools.lru_cache(maxsize=64)
+def _build_fixed(config: FieldConfig) -> Field:
+    if config.kind == "ascii":
+        return Field.from_ascii(config.ascii, name="ascii")  # type: ignore[arg-type]
+    if config.kind == "movingai":
+        return Field.from_movingai(Path(config.path))  # type: ignore[arg-type]
+    seed = 0 if config.regenerate else config.seed
+    return make_field(config.kind, **config.kwargs, seed=seed)
+
+
+def _generator_args(kind: str) -> list[str]:
+    import inspect
+
+    return [name for name in inspect.signature(GENERATORS[kind]).parameters if name != "seed"]
+
+
+@dataclasses.dataclass(frozen=True)
+class FleetConfig(_ConfigMixin):
+    """The UAVs: how many, how fast, where they live, what they do after a service.
+
+    Args:
+        n_uavs: Number of UAVs K (>= 1, at most the number of free cells).
+        speeds: One speed for all or one per UAV, in cells per unit time (> 0).
+        bases: ``"random"`` (K distinct free cells drawn at every reset) or one base per UAV,
+            each a cell index or ``(row, col)`` (fixed fields only).
+        after_service: ``"return"`` to base (interruptible) or ``"stay"`` where the service was.
+    """
+
+    OWNER: ClassVar[str] = "fleet"
+
+    n_uavs: int = 3
+    speeds: float | tuple[float, ...] = 1.0
+    bases: str | tuple[CellSpec, ...] = "random"
+    after_service: AfterService = "return"
+
+    def __post_init__(self) -> None:
+        k = checks.check_int(self.n_uavs, "n_uavs", minimum=1)
+        checks.check_literal(self.after_service, AfterService, "after_service")
+        if isinstance(self.speeds, (list, tuple, np.ndarray)):
+            if len(self.speeds) != k:
+                raise ValueError(f"speeds has {len(self.speeds)} entries for n_uavs={k}")
+            speeds = tuple(
+                checks.check_real(s, f"speeds[{i}]", 0.0, strict=True)
+                for i, s in enumerate(self.speeds)
+            )
+        else:
+            speeds = checks.check_real(self.speeds, "speeds", 0.0, strict=True)
+        object.__setattr__(self, "speeds", speeds)
+        if isinstance(self.bases, str):
+            if self.bases != "random":
+                raise ValueError(f"bases must be 'random' or a list of cells, got {self.bases!r}")
+        elif isinstance(self.bases, (list, tuple)):
+            if len(self.bases) != k:
+                raise ValueError(f"bases has {len(self.bases)} entries for n_uavs={k}")
+            bases = tuple(
+                checks.check_cell_spec(b, f"bases[{i}]") for i, b in enumerate(self.bases)
+            )
+            object.__setattr__(self, "bases", bases)
+        else:
+            raise TypeError(f"bases must be 'random' or a list of cells, got {self.bases!r}")
+
+    def speed_array(self) -> np.ndarray:
+        """Read-only float64 ``(K,)`` speeds."""
+        speeds = np.broadcast_to(np.asarray(self.speeds, dtype=np.float64), (self.n_uavs,))
+        out = np.array(speeds)
+        out.setflags(write=False)
+        return out
+
+    def check_field(self, field: Field) -> None:
+        """Check the fleet fits ``field``: K free cells, fixed bases inside and free."""
+        if self.n_uavs > field.n_free:
+            raise ValueError(
+                f"n_uavs={self.n_uavs} is more than the {field.n_free} free cells of {field!r}"
+            )
+        if isinstance(self.bases, tuple):
+            for i, spec in enumerate(self.bases):
+                cell = checks.resolve_cell(spec, field.shape, f"bases[{i}]")
+                field.check_free(cell, f"bases[{i}]")
+
+    def draw_bases(self, field: Field, rng: np.random.Generator) -> np.ndarray:
+        """The base cells of one episode (``int64 (K,)``): fixed, or K distinct free cells."""
+        if isinstance(self.bases, tuple):
+            return np.array(
+                [checks.resolve_cell(b, field.shape, "bases") for b in self.bases], dtype=np.int64
+            )
+        self.check_field(field)
+        return rng.choice(field.free_cells, size=self.n_uavs, replace=False).astype(np.int64)
+
+
+@dataclasses.dataclass(frozen=True)
+class Hotspot(_ConfigMixin):
+    """A disc of cells where incidents are more likely.
+
+    Args:
+        cell: Centre, a cell index or ``(row, col)``.
+        radius: Cells whose centre lies within this Euclidean distance of the centre's belong.
+        weight: Added to the sampling weight of each free cell of the disc.
+    """
+
+    OWNER: ClassVar[str] = "incidents.hotspots[]"
+
+    cell: CellSpec = 0
+    radius: float = 2.0
+    weight: float = 10.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cell", checks.check_cell_spec(self.cell, "hotspot.cell"))
+        checks.check_real(self.radius, "hotspot.radius", 0.0)
+        checks.check_real(self.weight, "hotspot.weight", 0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class IncidentConfig(_ConfigMixin):
+    """The incident stream of an episode.
+
+    Args:
+        rate: Poisson arrival rate, incidents per unit time (> 0).
+        n_incidents: Incidents per episode (>= 1); one dispatch decision each.
+        service_time: Mean time a UAV spends at an incident (>= 0).
+        service_distribution: ``"constant"``, ``"exponential"`` (with that mean) or
+            ``"uniform"`` on ``[0, 2 * service_time]``.
+        hotspots: Discs of extra weight (:class:`Hotspot`, or dicts / ``[cell, radius,
+            weight]`` lists). A free cell is drawn with probability proportional to
+            ``background_weight + sum of the weights of the hotspots covering it``.
+        background_weight: Weight of every free cell (>= 0).
+    """
+
+    OWNER: ClassVar[str] = "incidents"
+
+    rate: float = 0.2
+    n_incidents: int = 50
+    service_time: float = 1.0
+    service_distribution: ServiceDistribution = "constant"
+    hotspots: tuple[Hotspot, ...] = ()
+    background_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        checks.check_real(self.rate, "incidents.rate", 0.0, strict=True)
+        checks.check_int(self.n_incidents, "incidents.n_incidents", minimum=1)
+        checks.check_real(self.service_time, "incidents.service_time", 0.0)
+        checks.check_literal(
+            self.service_distribution, ServiceDistribution, "incidents.service_distribution"
+        )
+        checks.check_real(self.background_weight, "incidents.background_weight", 0.0)
+        if not isinstance(self.hotspots, (list, tuple)):
+            raise TypeError(
+                f"incidents.hotspots must be a list, got {type(self.hotspots).__name__}"
+            )
+        spots = tuple(_as_hotspot(h, i) for i, h in enumerate(self.hotspots))
+        object.__setattr__(self, "hotspots", spots)
+        if self.background_weight == 0 and not any(h.weight > 0 for h in spots):
+            raise ValueError("incidents.background_weight is 0 and no hotspot has a weight > 0")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data; hotspots as dicts."""
+        out = super().to_dict()
+        out["hotspots"] = [h.to_dict() for h in self.hotspots]
+        return out
+
+    def check_field(self, shape: tuple[int, int]) -> None:
+        """Check that every hotspot centre lies inside a grid of ``shape``."""
+        for i, spot in enumerate(self.hotspots):
+            checks.resolve_cell(spot.cell, shape, f"incidents.hotspots[{i}].cell")
+
+
+def _as_hotspot(value: object, index: int) -> Hotspot:
+    name = f"incidents.hotspots[{index}]"
+    if isinstance(value, Hotspot):
+        return value
+    if isinstance(value, Mapping):
+        checks.check_keys(value, ["cell", "radius", "weight"], name)
+        return Hotspot(**value)
+    if isinstance(value, (list, tuple)) and len(value) == 3:
+        return Hotspot(cell=value[0], radius=value[1], weight=value[2])
+    raise TypeError(f"{name} must be a dict or a [cell, radius, weight] list, got {value!r}")

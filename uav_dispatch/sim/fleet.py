@@ -1,0 +1,252 @@
+"""The fleet: where each UAV is, when it becomes free, and what it does meanwhile.
+
+Continuous time, cell units. A UAV's future is a FIFO of *legs* (fly to an incident, serve it,
+fly back towards base); the simulator reads two numbers per UAV at each decision, computed by
+:meth:`Fleet.ready_state`:
+
+- a busy UAV (its queued work ends after ``t``) becomes free at its last queued incident's
+  cell when that service ends;
+- an idle UAV becomes free at its current cell, now (``ready_time == t``);
+- a UAV flying back to base (``after_service="return"``) can be interrupted: it becomes free
+  at the next waypoint cell of its return path, when it reaches it. Paths run from cell centre
+  to cell centre, so this is exact within the cost model (DESIGN section 1): the UAV never
+  turns between waypoints.
+
+Positions are interpolated along the planner's paths (:meth:`Fleet.position_at`), for the
+renderer and the fleet environment; the hot path (:meth:`ready_state`, :meth:`assign`) only
+does arithmetic on arrays and expands a path only for a UAV on its way back to base.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+
+from uav_dispatch.sim import kernels
+from uav_dispatch.sim.routes import Routes
+
+UAVState = Literal["idle", "flying", "serving", "returning"]
+
+
+class Leg(NamedTuple):
+    """One piece of a UAV's timeline: from ``start`` to ``end`` it flies or serves.
+
+    A flight follows ``routes.route(source, target)``, cut after waypoint ``stop`` when the
+    flight was interrupted (``stop=None``: the whole route). A service stays at ``source``.
+    """
+
+    start: float
+    end: float
+    kind: Literal["flying", "serving", "returning"]
+    source: int
+    target: int
+    stop: int | None = None
+
+
+class Fleet:
+    """State of K UAVs during one episode.
+
+    Args:
+        routes: The field's distances and paths.
+        bases: Base cell of each UAV (int64 ``(K,)``); every UAV starts there, idle, at time 0.
+        speeds: Speed of each UAV in cells per unit time (float64 ``(K,)``).
+        after_service: ``"return"`` (fly back to base, interruptible) or ``"stay"``.
+
+    Attributes:
+        free_cell: Cell where each UAV's queued work ends (its last incident, or its base).
+        free_time: Time at which each UAV's queued work ends.
+        legs: Each UAV's queued (and recent) flights and services, in time order; the return
+            home after the last one is not a leg until it is interrupted (see
+            :meth:`timeline`).
+        time: The latest decision time.
+    """
+
+    def __init__(
+        self,
+        routes: Routes,
+        bases: np.ndarray,
+        speeds: np.ndarray,
+        after_service: Literal["return", "stay"] = "return",
+    ) -> None:
+        self.routes = routes
+        self.bases = np.array(bases, dtype=np.int64)
+        self.bases.setflags(write=False)
+        self.speeds = np.array(speeds, dtype=np.float64)
+        self.speeds.setflags(write=False)
+        self.n_uavs = k = int(self.bases.size)
+        self.returns = after_service == "return"
+        self.free_cell = self.bases.copy()
+        self.free_time = np.zeros(k)
+        self.legs: list[list[Leg]] = [[] for _ in range(k)]
+        self.time = 0.0
+        # Pending return home of each UAV (after its queued work): waypoints and their times.
+        self._plan_cells = np.zeros((k, 8), dtype=np.int64)
+        self._plan_times = np.zeros((k, 8))
+        self._plan_len = np.zeros(k, dtype=np.int64)
+        self._stop = np.full(k, -1, dtype=np.int64)
+
+    # ------------------------------------------------------------------ decisions
+    def ready_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Where (``int64 (K,)``) and when (``float64 (K,)``) each UAV next becomes free.
+
+        ``t`` is the decision time; it must not decrease between calls.
+        """
+        self.time = t
+        return kernels.ready_state(
+            t,
+            self.free_cell,
+            self.free_time,
+            self.bases,
+            self._plan_cells,
+            self._plan_times,
+            self._plan_len,
+            self._stop,
+        )
+
+    def assign(
+        self,
+        k: int,
+        target: int,
+        ready_cell: int,
+        ready_time: float,
+        distance: float,
+        service: float,
+    ) -> float:
+        """Queue an incident at ``target`` for UAV ``k``; returns its arrival time there.
+
+        ``ready_cell`` and ``ready_time`` are UAV ``k``'s entries of the latest
+        :meth:`ready_state`, ``distance`` the planner distance from ``ready_cell`` to
+        ``target`` (finite).
+        """
+        stop = int(self._stop[k])
+        if stop > 0:
+            # Interrupted on the way home: it flies its return path up to waypoint ``stop``.
+            leg = Leg(float(self._plan_times[k, 0]), float(self._plan_times[k, stop]),
+                      "returning", int(self.free_cell[k]), int(self.bases[k]), stop)  # fmt: skip
+            self.legs[k].append(leg)
+        arrival = ready_time + distance / self.speeds[k]
+        if target != ready_cell:
+            self.legs[k].append(Leg(ready_time, arrival, "flying", ready_cell, target))
+        end = arrival + service
+        self.legs[k].append(Leg(arrival, end, "serving", target, target))
+        self.free_cell[k] = target
+        self.free_time[k] = end
+        self._plan_return(k, target, end)
+        self._prune(k)
+        return arrival
+
+    def _plan_return(self, k: int, cell: int, start: float) -> None:
+        self._plan_len[k] = 0
+        self._stop[k] = -1
+        if not self.returns or cell == self.bases[k]:
+            return
+        route = self.routes.route(cell, int(self.bases[k]))
+        if route is None:  # cannot happen: a UAV never leaves its base's component
+            return
+        cells, cumulative = route
+        n = cells.size
+        if n > self._plan_cells.shape[1]:
+            width = max(n, 2 * self._plan_cells.shape[1])
+            self._plan_cells = _widen(self._plan_cells, width)
+            self._plan_times = _widen(self._plan_times, width)
+        self._plan_cells[k, :n] = cells
+        self._plan_times[k, :n] = start + cumulative / self.speeds[k]
+        self._plan_len[k] = n
+
+    def _prune(self, k: int) -> None:
+        legs = self.legs[k]
+        cut = 0
+        while cut < len(legs) - 1 and legs[cut].end < self.time:
+            cut += 1
+        if cut:
+            del legs[:cut]
+
+    # ------------------------------------------------------------------ trajectories
+    def timeline(self, k: int) -> list[Leg]:
+        """UAV ``k``'s legs plus, while a return home is pending, that return as a last leg."""
+        legs = self.legs[k]
+        n = int(self._plan_len[k])
+        if n == 0:
+            return legs
+        home = Leg(float(self._plan_times[k, 0]), float(self._plan_times[k, n - 1]),
+                   "returning", int(self.free_cell[k]), int(self.bases[k]))  # fmt: skip
+        return [*legs, home]
+
+    def _leg_at(self, k: int, t: float) -> Leg | None:
+        """The leg UAV ``k`` is on at time ``t`` (``None``: idle)."""
+        self._check_time(t)
+        for leg in reversed(self.timeline(k)):
+            if leg.start <= t < leg.end:
+                return leg
+            if leg.end <= t:
+                return None
+        return None
+
+    def _check_time(self, t: float) -> None:
+        if not t >= self.time - 1e-9 * max(1.0, abs(self.time)):
+            raise ValueError(f"t={t} is before the fleet's current time {self.time}")
+
+    def _route_of(self, leg: Leg) -> tuple[np.ndarray, np.ndarray]:
+        route = self.routes.route(leg.source, leg.target)
+        if route is None:  # pragma: no cover - legs are only made for reachable targets
+            raise RuntimeError(f"no route from {leg.source} to {leg.target}")
+        cells, cumulative = route
+        if leg.stop is not None:
+            return cells[: leg.stop + 1], cumulative[: leg.stop + 1]
+        return cells, cumulative
+
+    def state_at(self, k: int, t: float) -> UAVState:
+        """``"idle"``, ``"flying"`` (to an incident), ``"serving"`` or ``"returning"``."""
+        leg = self._leg_at(k, t)
+        return "idle" if leg is None else leg.kind
+
+    def cell_at(self, k: int, t: float) -> int:
+        """The cell UAV ``k`` rests at when idle, or the cell its current leg started from."""
+        leg = self._leg_at(k, t)
+        if leg is not None:
+            return leg.source
+        # Idle: no flight is queued after ``t``, so it waits where its work (or return) ended.
+        return int(self.bases[k] if self._plan_len[k] else self.free_cell[k])
+
+    def position_at(self, k: int, t: float) -> tuple[float, float]:
+        """Continuous ``(x, y)`` of UAV ``k`` at time ``t`` (``t >= time``), in cell units."""
+        leg = self._leg_at(k, t)
+        centers = self.routes.centers
+        if leg is None:
+            x, y = centers[self.cell_at(k, t)]
+            return float(x), float(y)
+        if leg.kind == "serving":
+            x, y = centers[leg.source]
+            return float(x), float(y)
+        cells, cumulative = self._route_of(leg)
+        travelled = (t - leg.start) * self.speeds[k]
+        x = np.interp(travelled, cumulative, centers[cells, 0])
+        y = np.interp(travelled, cumulative, centers[cells, 1])
+        return float(x), float(y)
+
+    def positions_at(self, t: float) -> np.ndarray:
+        """``(K, 2)`` float64 positions ``(x, y)`` of all UAVs at time ``t``."""
+        return np.array([self.position_at(k, t) for k in range(self.n_uavs)], dtype=np.float64)
+
+    def flight_path(self, k: int, t: float) -> list[int]:
+        """Cells UAV ``k`` will still fly through after ``t``: the waypoint it last passed (or
+        its current cell), then every remaining waypoint of its queued flights in order."""
+        path: list[int] = []
+        for leg in self.timeline(k):
+            if leg.end <= t or leg.kind == "serving":
+                continue
+            cells, cumulative = self._route_of(leg)
+            if leg.start <= t:
+                passed = int(np.searchsorted(cumulative, (t - leg.start) * self.speeds[k], "right"))
+                cells = cells[max(passed - 1, 0) :]
+            for cell in cells.tolist():
+                if not path or cell != path[-1]:
+                    path.append(cell)
+        return path or [self.cell_at(k, t)]
+
+
+def _widen(array: np.ndarray, width: int) -> np.ndarray:
+    out = np.zeros((array.shape[0], width), dtype=array.dtype)
+    out[:, : array.shape[1]] = array
+    return out

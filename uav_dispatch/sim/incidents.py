@@ -1,0 +1,100 @@
+"""The incident stream: Poisson arrivals at free cells, hotspot weighting, service times.
+
+A whole episode's stream is drawn at once, at reset, from a generator of its own (see
+:func:`uav_dispatch.sim.simulator.spawn_episode_generators`), so it depends on the seed only and
+never on the dispatch decisions: policies compared on the same seeds meet the same incidents.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uav_dispatch.sim.checks import resolve_cell
+from uav_dispatch.sim.config import IncidentConfig
+from uav_dispatch.world import Field
+
+
+@dataclass(frozen=True, eq=False)
+class IncidentStream:
+    """The incidents of one episode, in arrival order (read-only arrays of length N).
+
+    Attributes:
+        times: Arrival times, non-decreasing, float64.
+        cells: Free cell of each incident, int64.
+        service: Service time of each incident, float64.
+    """
+
+    times: np.ndarray
+    cells: np.ndarray
+    service: np.ndarray
+
+    def __post_init__(self) -> None:
+        for array in (self.times, self.cells, self.service):
+            array.setflags(write=False)
+
+    def __len__(self) -> int:
+        return int(self.times.size)
+
+
+def incident_weights(field: Field, config: IncidentConfig) -> np.ndarray:
+    """Sampling weight of every free cell (float64, aligned with ``field.free_cells``).
+
+    ``background_weight`` everywhere plus, for each hotspot, its ``weight`` on the free cells
+    whose centre lies within ``radius`` of the hotspot's centre.
+
+    Raises:
+        ValueError: A hotspot outside the grid, or every free cell has weight 0.
+    """
+    free = field.free_cells
+    weights = np.full(free.size, config.background_weight)
+    rows, cols = np.divmod(free, field.width)
+    for i, spot in enumerate(config.hotspots):
+        centre = resolve_cell(spot.cell, field.shape, f"incidents.hotspots[{i}].cell")
+        row, col = divmod(centre, field.width)
+        inside = np.hypot(rows - row, cols - col) <= spot.radius
+        weights[inside] += spot.weight
+    if not weights.sum() > 0:
+        raise ValueError(f"incident weights are all zero on {field!r} (no free cell in a hotspot)")
+    return weights
+
+
+class IncidentSampler:
+    """Draws incident streams on one field (the weights are prepared once).
+
+    Args:
+        field: The field; incidents land on its free cells.
+        config: The incident options.
+    """
+
+    def __init__(self, field: Field, config: IncidentConfig) -> None:
+        self.field = field
+        self.config = config
+        weights = incident_weights(field, config)
+        cdf = np.cumsum(weights)
+        self._cdf = cdf / cdf[-1]
+        self._uniform = not config.hotspots
+
+    def draw(self, rng: np.random.Generator) -> IncidentStream:
+        """One episode's stream of ``config.n_incidents`` incidents."""
+        config = self.config
+        n = config.n_incidents
+        times = np.cumsum(rng.exponential(1.0 / config.rate, size=n))
+        free = self.field.free_cells
+        if self._uniform:
+            picks = rng.integers(0, free.size, size=n)
+        else:
+            picks = np.searchsorted(self._cdf, rng.random(n), side="right")
+            np.minimum(picks, free.size - 1, out=picks)  # cdf[-1] may round below 1
+        cells = free[picks]
+        return IncidentStream(times=times, cells=cells, service=self._service(rng, n))
+
+    def _service(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        mean = self.config.service_time
+        kind = self.config.service_distribution
+        if kind == "exponential" and mean > 0:
+            return rng.exponential(mean, size=n)
+        if kind == "uniform":
+            return rng.uniform(0.0, 2.0 * mean, size=n)
+        return np.full(n, mean)

@@ -1,0 +1,143 @@
+"""Routes: the oracle's distances and paths in the form the simulator consumes, cached per field.
+
+:func:`routes_for` keeps one :class:`Routes` (and so one :class:`~uav_dispatch.planner.Oracle`)
+per distinct field and engine in a small process-wide LRU cache: a fixed map computes its
+all-pairs table once, however many resets and environment instances use it, and a pickled
+environment re-attaches to the cached tables instead of carrying them.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections import OrderedDict
+
+import numpy as np
+
+from uav_dispatch.planner import Oracle
+from uav_dispatch.sim import kernels
+from uav_dispatch.world import Field
+
+#: How many fields keep their oracle alive (an all-pairs table at 60x60 is about 100 MB).
+ORACLE_CACHE_SIZE = 4
+#: Distance columns (one per target cell) kept per field.
+COLUMN_CACHE_SIZE = 256
+#: Paths (with their cumulative lengths) kept per field.
+PATH_CACHE_SIZE = 32768
+
+
+class Routes:
+    """Distances to targets and shortest paths with cumulative lengths, cached.
+
+    The hot path needs K distances to one target per decision. :meth:`Oracle.distances_to`
+    gathers a whole column of the all-pairs table (about 100 us at 60x60, cache misses), so
+    with the Floyd-Warshall engine the distances are kept here once more, *by target*: row
+    ``t`` of :attr:`_by_target` holds the distances from every free cell to free cell ``t``
+    (the oracle's own values, same dtype, so ETAs equal ``oracle.distance`` exactly) and a
+    decision reads K entries of one row. Rows are filled on first use, or all at once by
+    :meth:`prepare` (a fixed map: part of the one-off distance computation). The single-target
+    engine keeps an LRU cache of columns instead.
+
+    Args:
+        oracle: The field's oracle.
+
+    Attributes:
+        field: The field.
+        oracle: The oracle.
+        centers: ``(n_cells, 2)`` cell centres ``(x, y)``.
+    """
+
+    def __init__(self, oracle: Oracle) -> None:
+        self.oracle = oracle
+        self.field = oracle.field
+        free = self.field.free_cells
+        self._compact = np.full(self.field.n_cells, -1, dtype=np.int64)
+        self._compact[free] = np.arange(free.size)
+        self._table = oracle.engine == "floyd_warshall"
+        self._by_target: np.ndarray | None = None
+        self._filled = np.zeros(free.size, dtype=np.bool_)
+        self._identity = np.arange(self.field.n_cells)
+        self._columns: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._paths: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray] | None] = (
+            OrderedDict()
+        )
+        width = self.field.width
+        cells = np.arange(self.field.n_cells)
+        self.centers = np.stack([cells % width + 0.5, cells // width + 0.5], axis=1)
+        self.centers.setflags(write=False)
+
+    def prepare(self) -> Routes:
+        """Fill every target row now (Floyd-Warshall engine; no-op otherwise); returns self."""
+        if self._table:
+            for target in self.field.free_cells[~self._filled].tolist():
+                self._fill(target)
+        return self
+
+    def _fill(self, target: int) -> np.ndarray:
+        if self._by_target is None:
+            n = self.field.n_free
+            self._by_target = np.empty((n, n), dtype=self.oracle.dtype)
+        row = self._by_target[self._compact[target]]
+        row[:] = self.oracle.distances_to(target)[self.field.free_cells]
+        self._filled[self._compact[target]] = True
+        return row
+
+    def target_row(self, target: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(row, index)`` such that ``row[index[cell]]`` is the distance from free cell
+        ``cell`` to free cell ``target`` (``inf``: unreachable). No validation (hot path)."""
+        if self._table:
+            t = self._compact[target]
+            row = self._by_target[t] if self._filled[t] else self._fill(target)
+            return row, self._compact
+        return self.column(target), self._identity
+
+    def distances(self, sources: np.ndarray, target: int) -> np.ndarray:
+        """Float64 distances from free cells ``sources`` to free cell ``target`` (``inf``:
+        unreachable): the values of :meth:`Oracle.distance`. No validation (hot path)."""
+        row, index = self.target_row(target)
+        return row[index[sources]].astype(np.float64)
+
+    def column(self, target: int) -> np.ndarray:
+        """Distance from every cell to ``target`` (float64 ``(n_cells,)``, read-only)."""
+        column = self._columns.get(target)
+        if column is None:
+            column = self.oracle.distances_to(target)
+            column.setflags(write=False)
+            self._columns[target] = column
+            if len(self._columns) > COLUMN_CACHE_SIZE:
+                self._columns.popitem(last=False)
+        return column
+
+    def route(self, source: int, target: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """A shortest path and its cumulative lengths, or ``None`` when unreachable.
+
+        Returns:
+            ``(cells, cumulative)``: int64 cell indices from ``source`` to ``target`` and the
+            float64 path length up to each of them (``cumulative[0] == 0``, the last entry is
+            the distance). Both read-only.
+        """
+        key = (source, target)
+        if key in self._paths:
+            return self._paths[key]
+        if source == target:
+            result = (np.array([source], dtype=np.int64), np.zeros(1))
+        else:
+            path = self.oracle.path(source, target)
+            result = None if path is None else self._with_lengths(np.asarray(path, np.int64))
+        if result is not None:
+            for array in result:
+                array.setflags(write=False)
+        self._paths[key] = result
+        if len(self._paths) > PATH_CACHE_SIZE:
+            self._paths.popitem(last=False)
+        return result
+
+    def _with_lengths(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # The end is pinned to the oracle's distance: flight times agree with the ETAs exactly.
+        total = float(self.distances(cells[:1], int(cells[-1]))[0])
+        return cells, kernels.path_lengths(cells, self.field.width, total)
+
+
+@functools.lru_cache(maxsize=ORACLE_CACHE_SIZE)
+def routes_for(field: Field, engine: str = "auto") -> Routes:
+    """The shared :class:`Routes` of a field (fields compare and hash by their grid)."""
+    return Routes(Oracle(field, engine=engine))

@@ -1,0 +1,230 @@
+"""The event-driven dispatch simulator: one decision per incident, in arrival order.
+
+Episode life cycle::
+
+    sim = DispatchSimulator(field_config, fleet_config, incident_config)
+    sim.reset(rng)                 # field (fixed or drawn), bases, the whole incident stream
+    while not sim.done:
+        k = int(np.argmin(sim.etas))   # the oracle's choice (the paper's rule)
+        outcome = sim.decide(k)        # queue incident on UAV k, advance to the next arrival
+    sim.metrics()
+
+At each decision (time ``sim.time``, the arrival time of incident ``sim.index`` at cell
+``sim.incident``) the simulator exposes, per UAV ``k``, the cell ``uav_cells[k]`` where it next
+becomes free and the time ``ready_times[k]`` when (see :mod:`uav_dispatch.sim.fleet`), and its
+arrival time at the incident ``etas[k] = ready_times[k] + distance(uav_cells[k], incident) /
+speeds[k]`` (``inf``: it cannot reach it). ``decide(k)`` queues the incident on UAV ``k``: its
+response time is ``etas[k] - time``. When ``etas[k]`` is infinite the incident is dropped and
+UAV ``k`` is left as it was.
+
+Randomness: :meth:`reset` takes one generator (an environment's ``np_random``) and draws three
+child seeds from it, for the field, the bases and the incident stream, so that the episode
+depends on that generator's state only, never on the decisions, and e.g. changing the number of
+UAVs keeps the incidents of a seed.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from uav_dispatch.sim import kernels
+from uav_dispatch.sim.config import FieldConfig, FleetConfig, IncidentConfig
+from uav_dispatch.sim.fleet import Fleet
+from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
+from uav_dispatch.sim.routes import Routes, routes_for
+from uav_dispatch.world import Field
+
+
+class Outcome(NamedTuple):
+    """Result of one decision.
+
+    Attributes:
+        uav: The UAV the incident was given to.
+        served: Whether that UAV can reach it (``False``: dropped).
+        response_time: UAV arrival minus incident arrival (``inf`` when dropped).
+        distance: Planner distance the UAV flies to the incident (``inf`` when dropped).
+    """
+
+    uav: int
+    served: bool
+    response_time: float
+    distance: float
+
+
+def spawn_episode_generators(rng: np.random.Generator) -> tuple[np.random.Generator, ...]:
+    """Three independent generators (field, bases, incidents) seeded from ``rng``.
+
+    Exactly three integers are drawn from ``rng`` whatever the configuration.
+    """
+    seeds = rng.integers(0, 2**63 - 1, size=3, dtype=np.int64)
+    return tuple(np.random.default_rng(int(seed)) for seed in seeds)
+
+
+class DispatchSimulator:
+    """Fleet, field and incident stream of a dispatch episode (no Gymnasium involved).
+
+    Args:
+        field: Where the field comes from (fixed: built and planned once, here).
+        fleet: The UAVs.
+        incidents: The incident stream.
+
+    Attributes:
+        field: The current episode's field.
+        routes: Its distances and paths (``routes.oracle`` is the :class:`Oracle`).
+        fleet: The UAV state (:class:`~uav_dispatch.sim.fleet.Fleet`), after :meth:`reset`.
+        stream: The episode's incidents, after :meth:`reset`.
+        index: Number of incidents decided so far (the one to decide now).
+        time, incident, uav_cells, ready_times, etas: The pending decision (see module doc).
+    """
+
+    def __init__(self, field: FieldConfig, fleet: FleetConfig, incidents: IncidentConfig) -> None:
+        self.field_config = field
+        self.fleet_config = fleet
+        self.incident_config = incidents
+        self.speeds = fleet.speed_array()
+        self.field: Field | None = None
+        self.routes: Routes | None = None
+        self._sampler: IncidentSampler | None = None
+        if not field.regenerate:
+            self._use_field(field.build())
+        self.fleet: Fleet | None = None
+        self.stream: IncidentStream | None = None
+        self.index = 0
+        self.time = 0.0
+        self.incident = -1
+
+    def _use_field(self, field: Field) -> None:
+        if field is self.field:
+            return
+        self.fleet_config.check_field(field)
+        self.field = field
+        self.routes = routes_for(field, self.field_config.engine)
+        if not self.field_config.regenerate:
+            self.routes.prepare()  # once per fixed field (the routes are cached per field)
+        self._sampler = IncidentSampler(field, self.incident_config)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start an episode: draw the field (if regenerated), the bases and all incidents."""
+        field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
+        if self.field_config.regenerate:
+            self._use_field(self.field_config.build(field_rng))
+        bases = self.fleet_config.draw_bases(self.field, base_rng)
+        self.fleet = Fleet(self.routes, bases, self.speeds, self.fleet_config.after_service)
+        self.stream = self._sampler.draw(incident_rng)
+        n = len(self.stream)
+        self.index = 0
+        self.assigned_to = np.full(n, -1, dtype=np.int64)
+        self.response_times = np.full(n, np.inf)
+        self.distances = np.full(n, np.inf)
+        self._prepare(float(self.stream.times[0]), int(self.stream.cells[0]))
+
+    @property
+    def done(self) -> bool:
+        """Whether every incident of the episode has been decided."""
+        return self.stream is not None and self.index >= len(self.stream)
+
+    def _prepare(self, t: float, target: int) -> None:
+        """Compute the pending decision at time ``t`` for an incident at ``target`` (-1: none)."""
+        self.time = t
+        self.incident = target
+        self.uav_cells, self.ready_times = self.fleet.ready_state(t)
+        if target < 0:
+            self._dist = np.full(self.fleet.n_uavs, np.inf)
+            self.etas = self._dist.copy()
+        else:
+            row, index = self.routes.target_row(target)
+            self._dist, self.etas = kernels.etas_from_row(
+                row, index, self.uav_cells, self.ready_times, self.speeds
+            )
+
+    def decide(self, k: int) -> Outcome:
+        """Give the pending incident to UAV ``k`` (a valid index) and advance to the next one."""
+        if self.stream is None:
+            raise RuntimeError("call reset() before decide()")
+        if self.done:
+            raise RuntimeError("the episode is over: every incident has been decided; reset()")
+        i = self.index
+        distance = float(self._dist[k])
+        served = distance != np.inf
+        response = np.inf
+        if served:
+            arrival = self.fleet.assign(
+                k,
+                self.incident,
+                int(self.uav_cells[k]),
+                float(self.ready_times[k]),
+                distance,
+                float(self.stream.service[i]),
+            )
+            response = arrival - self.time
+            self.response_times[i] = response
+            self.distances[i] = distance
+            self.assigned_to[i] = k
+        self.index = i + 1
+        if self.index < len(self.stream):
+            self._prepare(float(self.stream.times[i + 1]), int(self.stream.cells[i + 1]))
+        else:
+            self._prepare(self.time, -1)
+        return Outcome(k, served, response, distance)
+
+    # ------------------------------------------------------------------ read-outs
+    def idle(self) -> np.ndarray:
+        """Bool ``(K,)``: UAVs free at the decision time (``ready_times <= time``)."""
+        return self.ready_times <= self.time
+
+    def pending_incidents(self, t: float | None = None) -> list[int]:
+        """Cells of the decided, served incidents whose UAV has not arrived by ``t``."""
+        t = self.time if t is None else t
+        decided = slice(0, self.index)
+        arrival = self.stream.times[decided] + self.response_times[decided]
+        waiting = np.isfinite(arrival) & (arrival > t)
+        return self.stream.cells[decided][waiting].tolist()
+
+    def metrics(self) -> dict[str, Any]:
+        """Episode metrics so far (served incidents' response times, counts, distances)."""
+        decided = self.response_times[: self.index]
+        served = decided[np.isfinite(decided)]
+        flown = self.distances[: self.index][np.isfinite(decided)]
+
+        def stat(fn: Any, values: np.ndarray) -> float:
+            return float(fn(values)) if values.size else float("nan")
+
+        return {
+            "response_times": served.tolist(),
+            "mean_response_time": stat(np.mean, served),
+            "p50_response_time": stat(np.median, served),
+            "p90_response_time": stat(lambda v: np.percentile(v, 90), served),
+            "max_response_time": stat(np.max, served),
+            "served": int(served.size),
+            "dropped": int(self.index - served.size),
+            "n_incidents": int(self.index),
+            "mean_flight_distance": stat(np.mean, flown),
+            "total_flight_distance": float(flown.sum()),
+            "assigned_per_uav": np.bincount(
+                self.assigned_to[: self.index][self.assigned_to[: self.index] >= 0],
+                minlength=self.fleet.n_uavs,
+            ).tolist(),
+        }
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        # The oracle's tables are rebuilt (or found in the cache) on unpickling.
+        state = self.__dict__.copy()
+        state["routes"] = None
+        if self.fleet is not None:
+            state["fleet"] = {**self.fleet.__dict__, "routes": None}
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        fleet_state = state.pop("fleet")
+        self.__dict__.update(state)
+        if self.field is not None:
+            self.routes = routes_for(self.field, self.field_config.engine)
+        self.fleet = None
+        if fleet_state is not None:
+            self.fleet = Fleet.__new__(Fleet)
+            self.fleet.__dict__.update(fleet_state)
+            self.fleet.routes = self.routes
