@@ -1,0 +1,132 @@
+"""Benchmark of the dispatch env: decisions per second and reset times (a script, not a test).
+
+Measured as Gymnasium's ``gymnasium.utils.performance.benchmark_step`` does (a timed loop of
+``step`` calls, resetting at episode end, for a target duration), but with the oracle policy
+(``argmin(info["etas"])``, first index on ties) instead of random actions. One warm-up episode
+runs first so the one-off distance computation (the Floyd-Warshall table of a fixed map) and
+numba compilation are excluded. Prints the hardware and library versions with the numbers.
+
+Usage::
+
+    python -m baselines.bench_env                    # all three measurements
+    python -m baselines.bench_env --duration 2 --config configs/paper_60x60.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import uav_dispatch
+from uav_dispatch.envs import load_scenario
+
+#: Targets of issue 3 (decisions per second on 60x60; reset times in seconds).
+STEP_TARGET = 20_000
+FIXED_RESET_TARGET = 1e-3
+REGENERATE_RESET_TARGET = 50e-3
+
+
+def hardware() -> dict[str, str]:
+    """CPU model, core count and library versions."""
+    import numba
+
+    model = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            model = next(line.split(":", 1)[1].strip() for line in info if "model name" in line)
+    except (OSError, StopIteration):
+        pass
+    return {
+        "cpu": model,
+        "cores": str(os.cpu_count()),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "gymnasium": gym.__version__,
+        "uav_dispatch": uav_dispatch.__version__,
+    }
+
+
+def oracle_action(info: dict[str, Any]) -> int:
+    """The oracle's choice: the first UAV with the smallest ETA."""
+    return int(np.argmin(info["etas"]))
+
+
+def benchmark_oracle_step(env: gym.Env, target_duration: float = 5.0, seed: int = 0) -> float:
+    """Decisions per second of ``env.step`` under the oracle policy (resets included)."""
+    _, info = env.reset(seed=seed)
+    done = False
+    while not done:  # warm-up episode: distance table, numba, caches
+        _, _, terminated, truncated, info = env.step(oracle_action(info))
+        done = terminated or truncated
+    _, info = env.reset()
+    steps = 0
+    start = time.perf_counter()
+    end = start
+    while end - start < target_duration:
+        for _ in range(256):
+            _, _, terminated, truncated, info = env.step(oracle_action(info))
+            if terminated or truncated:
+                _, info = env.reset()
+        steps += 256
+        end = time.perf_counter()
+    return steps / (end - start)
+
+
+def benchmark_reset(env: gym.Env, target_duration: float = 2.0, seed: int = 0) -> float:
+    """Mean seconds per ``env.reset()`` (a warm-up reset first)."""
+    env.reset(seed=seed)
+    resets = 0
+    start = time.perf_counter()
+    end = start
+    while end - start < target_duration:
+        env.reset()
+        resets += 1
+        end = time.perf_counter()
+    return (end - start) / resets
+
+
+def run_all(config: str, duration: float) -> list[tuple[str, float, str]]:
+    """The three measurements: (name, value, verdict against the target)."""
+    env_id, kwargs = load_scenario(config)
+    rows = []
+    for label, make in (
+        ("gymnasium.make", lambda: gym.make(env_id, **kwargs)),
+        ("unwrapped", lambda: gym.make(env_id, **kwargs).unwrapped),
+    ):
+        rate = benchmark_oracle_step(make(), duration)
+        verdict = "ok" if rate >= STEP_TARGET else f"below {STEP_TARGET:,}"
+        rows.append((f"step, oracle policy, {config} ({label}) [decisions/s]", rate, verdict))
+    seconds = benchmark_reset(gym.make(env_id, **kwargs), duration / 2)
+    verdict = "ok" if seconds < FIXED_RESET_TARGET else "above 1 ms"
+    rows.append((f"reset, fixed map, {config} [ms]", seconds * 1e3, verdict))
+    regenerate = gym.make("uav_dispatch/DispatchRandomField-v0")
+    seconds = benchmark_reset(regenerate, duration / 2)
+    verdict = "ok" if seconds < REGENERATE_RESET_TARGET else "above 50 ms"
+    rows.append(("reset, new 20x20 field per episode [ms]", seconds * 1e3, verdict))
+    return rows
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print hardware, versions and the measurements."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/paper_60x60.yaml", help="scenario YAML")
+    parser.add_argument("--duration", type=float, default=5.0, help="seconds per measurement")
+    args = parser.parse_args(argv)
+    for key, value in hardware().items():
+        print(f"{key:>13}: {value}")
+    print("note: timings on a shared machine vary; compare numbers from one run")
+    for name, value, verdict in run_all(args.config, args.duration):
+        print(f"{value:12,.3f}  {name}  ({verdict})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
