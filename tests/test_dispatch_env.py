@@ -137,6 +137,18 @@ def test_same_seed_same_trajectory_different_seed_differs(env_id: str):
     assert not np.array_equal(runs[0][0][0], runs[2][0][0])
 
 
+def test_golden_episode_of_the_tiny_scenario():
+    # Pins the random streams (bases, incidents) and the simulation: a change shows up here.
+    env_id, kwargs = load_scenario(TINY)
+    env = gym.make(env_id, **kwargs)
+    trace, metrics = _episode(env, 0, _oracle)
+    assert env.unwrapped.sim.fleet.bases.tolist() == [11, 31]
+    first = [(round(info["time"], 6), info["incident"]) for _, _, info in trace[:4]]
+    assert first == [(2.612458, 3), (5.617875, 55), (7.921542, 55), (10.895349, 40)]
+    assert metrics["mean_response_time"] == pytest.approx(2.674059241104806, rel=1e-9)
+    assert metrics["assigned_per_uav"] == [4, 6] and metrics["served"] == 10
+
+
 def test_incident_sequence_is_the_same_under_different_policies():
     env_id, kwargs = load_scenario(TINY)
     env = gym.make(env_id, **kwargs)

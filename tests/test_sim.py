@@ -6,6 +6,8 @@ import pickle
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_dispatch import Field
 from uav_dispatch.sim import (
@@ -169,6 +171,8 @@ def test_position_interpolates_along_the_path_and_states_follow():
     assert fleet.state_at(0, 5.5) == "idle"
     assert fleet.position_at(0, 9.0) == pytest.approx((6.5, 0.5))  # stays
     assert fleet.flight_path(0, 2.0) == [0, 6]
+    np.testing.assert_allclose(fleet.flight_path_xy(0, 2.0), [[2.5, 0.5], [6.5, 0.5]])
+    np.testing.assert_allclose(fleet.flight_path_xy(0, 5.5), [[6.5, 0.5]])
 
 
 def test_position_follows_corners_of_an_obstacle_path():
@@ -350,3 +354,40 @@ def test_simulator_pickles_without_the_distance_tables():
         k = int(np.argmin(sim.etas))
         assert sim.decide(k) == copy.decide(k)
     assert sim.metrics() == copy.metrics()
+
+
+# ---------------------------------------------------------------------- properties
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    shape=st.tuples(st.integers(2, 7), st.integers(2, 7)),
+    n_uavs=st.integers(1, 3),
+    after=st.sampled_from(["return", "stay"]),
+    rate=st.floats(0.05, 3.0),
+)
+def test_decision_invariants_hold_on_random_fields(seed, shape, n_uavs, after, rate):
+    rng = np.random.default_rng(seed)
+    n_obstacles = int(rng.integers(0, shape[0] * shape[1] - n_uavs + 1))
+    params = {"height": shape[0], "width": shape[1], "n_obstacles": n_obstacles}
+    speeds = tuple(float(s) for s in rng.uniform(0.5, 2.0, n_uavs))
+    sim = DispatchSimulator(
+        FieldConfig(params=params, seed=seed % 1000),
+        FleetConfig(n_uavs=n_uavs, speeds=speeds, after_service=after),
+        IncidentConfig(rate=rate, n_incidents=15, service_distribution="exponential"),
+    )
+    sim.reset(rng)
+    oracle, field = sim.routes.oracle, sim.field
+    while not sim.done:
+        t, target, cells, ready = sim.time, sim.incident, sim.uav_cells, sim.ready_times
+        assert (ready >= t).all()
+        distance = np.array([oracle.distance(int(c), target) for c in cells])
+        np.testing.assert_array_equal(sim.etas, ready + distance / sim.speeds)
+        for k in np.flatnonzero(ready == t):  # free now: it is at that cell
+            assert sim.fleet.position_at(int(k), t) == pytest.approx(field.cell_center(cells[k]))
+        k = int(rng.integers(0, n_uavs))
+        outcome = sim.decide(k)
+        assert outcome.served == np.isfinite(distance[k])
+        if outcome.served:
+            assert outcome.response_time == pytest.approx(ready[k] - t + distance[k] / speeds[k])
+    metrics = sim.metrics()
+    assert metrics["served"] + metrics["dropped"] == 15

@@ -288,7 +288,7 @@ class DispatchEnv(gym.Env):
             sim.field,
             bases=sim.fleet.bases.tolist(),
             uav_positions=sim.fleet.positions_at(t),
-            paths=[sim.fleet.flight_path(k, t) for k in range(sim.fleet.n_uavs)],
+            paths=[sim.fleet.flight_path_xy(k, t) for k in range(sim.fleet.n_uavs)],
             incidents=sim.pending_incidents(t),
             target=sim.incident if sim.incident >= 0 else None,
             time=t,

@@ -245,6 +245,15 @@ class Fleet:
                     path.append(cell)
         return path or [self.cell_at(k, t)]
 
+    def flight_path_xy(self, k: int, t: float) -> np.ndarray:
+        """``(N, 2)`` points ``(x, y)``: UAV ``k``'s position at ``t``, then the centres of the
+        waypoints it has still to reach (what a renderer draws as its remaining path)."""
+        cells = self.flight_path(k, t)
+        points = np.empty((len(cells), 2))
+        points[0] = self.position_at(k, t)
+        points[1:] = self.routes.centers[cells[1:]]
+        return points
+
 
 def _widen(array: np.ndarray, width: int) -> np.ndarray:
     out = np.zeros((array.shape[0], width), dtype=array.dtype)
