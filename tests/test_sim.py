@@ -94,13 +94,23 @@ def test_ready_state_kernel_matches_numpy_twin():
             t, free_cell, free_time, bases, plans
         )
         stop = np.zeros(k, dtype=np.int64)
-        fc, ft = free_cell.copy(), free_time.copy()
-        cells, ready = kernels.ready_state(t, fc, ft, bases, plan_cells, plan_times, plan_len, stop)
+        fc, ft, pending = free_cell.copy(), free_time.copy(), plan_len > 0
+        cells, ready, missing = kernels.ready_state(
+            t, fc, ft, bases, plan_cells, plan_times, plan_len, pending, stop
+        )
+        assert missing == 0
         np.testing.assert_array_equal(cells, want_cells)
         np.testing.assert_array_equal(ready, want_ready)
         np.testing.assert_array_equal(stop, want_stop)
         np.testing.assert_array_equal(fc[home], bases[home])
-        assert (plan_len[home] == 0).all()
+        assert (plan_len[home] == 0).all() and not pending[home].any()
+    # A pending return without a plan yet is reported, not guessed.
+    stop = np.zeros(1, dtype=np.int64)
+    args = (np.array([4]), np.array([1.0]), np.array([0]), np.zeros((1, 2), np.int64))
+    _, _, missing = kernels.ready_state(
+        2.0, *args, np.zeros((1, 2)), np.zeros(1, np.int64), np.array([True]), stop
+    )
+    assert missing == 1 and stop[0] == -2
 
 
 def test_etas_and_features_kernels_match_numpy():

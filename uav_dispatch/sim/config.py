@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -152,8 +153,6 @@ def _build_fixed(config: FieldConfig) -> Field:
 
 
 def _generator_args(kind: str) -> list[str]:
-    import inspect
-
     return [name for name in inspect.signature(GENERATORS[kind]).parameters if name != "seed"]
 
 

@@ -84,6 +84,9 @@ class Fleet:
         self._plan_cells = np.zeros((k, 8), dtype=np.int64)
         self._plan_times = np.zeros((k, 8))
         self._plan_len = np.zeros(k, dtype=np.int64)
+        # A return follows the queued work; its plan is made when first needed (lazily: a
+        # UAV that gets more work before its service ends never flies it).
+        self._pending = np.zeros(k, dtype=np.bool_)
         self._stop = np.full(k, -1, dtype=np.int64)
 
     # ------------------------------------------------------------------ decisions
@@ -93,6 +96,14 @@ class Fleet:
         ``t`` is the decision time; it must not decrease between calls.
         """
         self.time = t
+        cells, ready, missing = self._ready_kernel(t)
+        if missing:
+            for k in np.flatnonzero(self._stop == -2).tolist():
+                self._plan_return(k)
+            cells, ready, _ = self._ready_kernel(t)
+        return cells, ready
+
+    def _ready_kernel(self, t: float) -> tuple[np.ndarray, np.ndarray, int]:
         return kernels.ready_state(
             t,
             self.free_cell,
@@ -101,6 +112,7 @@ class Fleet:
             self._plan_cells,
             self._plan_times,
             self._plan_len,
+            self._pending,
             self._stop,
         )
 
@@ -132,17 +144,18 @@ class Fleet:
         self.legs[k].append(Leg(arrival, end, "serving", target, target))
         self.free_cell[k] = target
         self.free_time[k] = end
-        self._plan_return(k, target, end)
+        self._plan_len[k] = 0
+        self._stop[k] = -1
+        self._pending[k] = self.returns and target != self.bases[k]
         self._prune(k)
         return arrival
 
-    def _plan_return(self, k: int, cell: int, start: float) -> None:
-        self._plan_len[k] = 0
-        self._stop[k] = -1
-        if not self.returns or cell == self.bases[k]:
-            return
+    def _plan_return(self, k: int) -> None:
+        """Plan UAV ``k``'s pending return home: waypoints and times from its free time."""
+        cell, start = int(self.free_cell[k]), float(self.free_time[k])
         route = self.routes.route(cell, int(self.bases[k]))
         if route is None:  # cannot happen: a UAV never leaves its base's component
+            self._pending[k] = False
             return
         cells, cumulative = route
         n = cells.size
@@ -166,6 +179,8 @@ class Fleet:
     def timeline(self, k: int) -> list[Leg]:
         """UAV ``k``'s legs plus, while a return home is pending, that return as a last leg."""
         legs = self.legs[k]
+        if self._pending[k] and self._plan_len[k] == 0:
+            self._plan_return(k)
         n = int(self._plan_len[k])
         if n == 0:
             return legs
@@ -207,7 +222,7 @@ class Fleet:
         if leg is not None:
             return leg.source
         # Idle: no flight is queued after ``t``, so it waits where its work (or return) ended.
-        return int(self.bases[k] if self._plan_len[k] else self.free_cell[k])
+        return int(self.bases[k] if self._pending[k] else self.free_cell[k])
 
     def position_at(self, k: int, t: float) -> tuple[float, float]:
         """Continuous ``(x, y)`` of UAV ``k`` at time ``t`` (``t >= time``), in cell units."""

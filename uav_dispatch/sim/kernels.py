@@ -22,8 +22,9 @@ def ready_state(
     plan_cells: np.ndarray,
     plan_times: np.ndarray,
     plan_len: np.ndarray,
+    pending: np.ndarray,
     stop: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, int]:
     """Where and when each UAV next becomes free, at decision time ``t``.
 
     Args:
@@ -34,15 +35,19 @@ def ready_state(
         plan_cells, plan_times: Row ``k``: the waypoints of UAV ``k``'s return home after its
             queued work and the times it reaches them (``plan_len[k]`` entries; 0: no return
             pending). ``plan_len`` is set to 0 in place when the return has finished.
-        stop: Output: the index of the waypoint where a returning UAV becomes free, -1 for a
-            UAV that is not on its way home.
+        pending: Whether a return home follows UAV ``k``'s queued work; its plan may not be
+            computed yet (``plan_len[k] == 0``). Cleared in place when the return is over.
+        stop: Output: the index of the waypoint where a returning UAV becomes free; -1 for a
+            UAV that is not on its way home; -2 for one whose return needs its plan first.
 
     Returns:
-        ``(cells, ready)``: int64 and float64 arrays of length K.
+        ``(cells, ready, missing)``: int64 and float64 arrays of length K, and the number of
+        UAVs marked -2 in ``stop`` (the caller plans their returns and calls again).
     """
     k_count = free_cell.size
     cells = np.empty(k_count, dtype=np.int64)
     ready = np.empty(k_count, dtype=np.float64)
+    missing = 0
     for k in range(k_count):
         stop[k] = -1
         n = plan_len[k]
@@ -61,12 +66,18 @@ def ready_state(
                 free_cell[k] = bases[k]
                 free_time[k] = plan_times[k, n - 1]
                 plan_len[k] = 0
+                pending[k] = False
                 cells[k] = bases[k]
                 ready[k] = t
+        elif pending[k]:
+            stop[k] = -2
+            missing += 1
+            cells[k] = free_cell[k]
+            ready[k] = t
         else:
             cells[k] = free_cell[k]
             ready[k] = t
-    return cells, ready
+    return cells, ready, missing
 
 
 @numba.njit(cache=True)
