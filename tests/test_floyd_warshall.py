@@ -1,0 +1,338 @@
+"""Floyd-Warshall kernel against its twins (textbook numpy, the paper's Figure 4, scipy)."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import math
+
+import numba
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
+
+from uav_dispatch.planner.floyd_warshall import (
+    TILE,
+    _fw_blocked,
+    _fw_blocked_impl,
+    floyd_warshall,
+    floyd_warshall_inplace,
+    initial_successors,
+    successor_dtype,
+)
+from uav_dispatch.planner.reference import (
+    floyd_warshall_python,
+    floyd_warshall_reference,
+    path_from_intermediates,
+)
+
+R2, R5 = math.sqrt(2), math.sqrt(5)
+INF = math.inf
+# The paper's Figure 3 (4x4 field, obstacles in its grids 2, 7, 8, 10), 0-based here. Row 14 of
+# the printed figure lacks its entry at column 11; it is inf (the matrix is symmetric).
+PAPER_W = np.array(
+    [
+        [0, INF, INF, INF, 1, INF, INF, INF, 2, INF, INF, INF, 3, INF, INF, INF],
+        [INF, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
+        [INF, INF, 0, 1, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
+        [INF, INF, 1, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
+        [1, INF, INF, INF, 0, 1, INF, INF, 1, INF, INF, INF, 2, INF, INF, INF],
+        [INF, INF, INF, INF, 1, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
+        [INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF],
+        [INF, INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF, INF, INF],
+        [2, INF, INF, INF, 1, INF, INF, INF, 0, INF, INF, INF, 1, INF, INF, INF],
+        [INF, INF, INF, INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF],
+        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 0, 1, INF, INF, 1, R2],
+        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 1, 0, INF, R5, R2, 1],
+        [3, INF, INF, INF, 2, INF, INF, INF, 1, INF, INF, INF, 0, 1, 2, 3],
+        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, R5, 1, 0, 1, 2],
+        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 1, R2, 2, 1, 0, 1],
+        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, R2, 1, 3, 2, 1, 0],
+    ]
+)
+#: The same kernel source compiled without parallel=True (and without a cache).
+SERIAL_KERNEL = numba.njit(_fw_blocked_impl)
+# Sizes around the tile edges, where blocked kernels go wrong.
+EDGE_SIZES = (1, 2, 3, TILE - 1, TILE, TILE + 1, 2 * TILE + 3)
+
+
+# --------------------------------------------------------------------------- graph generator
+def make_graph(
+    seed: int,
+    n: int,
+    *,
+    density: float = 0.3,
+    integer: bool = False,
+    symmetric: bool = False,
+    isolated: float = 0.0,
+    parts: int = 1,
+    zero_weights: bool = False,
+) -> np.ndarray:
+    """A random weight matrix: inf pattern, optional ties, directedness, isolated vertices and
+    disconnected parts (vertices are dealt into ``parts`` groups with no edges between)."""
+    rng = np.random.default_rng(seed)
+    low = 0 if zero_weights else 1
+    W = rng.integers(low, 4, (n, n)).astype(float) if integer else rng.uniform(0.5, 10, (n, n))
+    W[rng.random((n, n)) >= density] = np.inf
+    group = rng.integers(0, parts, n)
+    W[group[:, None] != group[None, :]] = np.inf
+    if symmetric:
+        W = np.minimum(W, W.T)
+    drop = rng.random(n) < isolated
+    W[drop, :] = np.inf
+    W[:, drop] = np.inf
+    np.fill_diagonal(W, 0.0)
+    return W
+
+
+@st.composite
+def graphs(draw, max_n: int = 2 * TILE + 3, **fixed):
+    n = draw(st.one_of(st.sampled_from(EDGE_SIZES), st.integers(1, 40)))
+    n = min(n, max_n)
+    kw = {
+        "density": draw(st.sampled_from([0.02, 0.1, 0.3, 1.0])),
+        "integer": draw(st.booleans()),
+        "symmetric": draw(st.booleans()),
+        "isolated": draw(st.sampled_from([0.0, 0.0, 0.2, 0.6])),
+        "parts": draw(st.sampled_from([1, 1, 2, 3])),
+    }
+    kw.update(fixed)
+    return make_graph(draw(st.integers(0, 2**32 - 1)), n, **kw)
+
+
+SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+# --------------------------------------------------------------------------- checks
+def walk_lengths(W: np.ndarray, nxt: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Follow every successor path at once; check each hop is an edge; return path lengths."""
+    n = W.shape[0]
+    reach = np.isfinite(dist)
+    rows, cols = np.nonzero(reach)
+    cur = rows.copy()
+    length = np.zeros(rows.size)
+    for _ in range(n):
+        moving = cur != cols
+        if not moving.any():
+            break
+        nxt_v = nxt[cur[moving], cols[moving]].astype(np.int64)
+        assert (nxt_v >= 0).all(), "a successor path runs into -1"
+        hop = W[cur[moving], nxt_v]
+        assert np.isfinite(hop).all(), "a successor path uses a missing edge"
+        length[moving] += hop
+        cur[moving] = nxt_v
+    assert (cur == cols).all(), "a successor path does not arrive within n hops"
+    out = np.full((n, n), np.inf)
+    out[rows, cols] = length
+    return out
+
+
+def rtol_for(dtype) -> float:
+    return 1e-5 if np.dtype(dtype) == np.float32 else 1e-12
+
+
+def assert_close(actual: np.ndarray, expected: np.ndarray, dtype) -> None:
+    np.testing.assert_array_equal(np.isinf(actual), np.isinf(expected))
+    fin = np.isfinite(expected)
+    np.testing.assert_allclose(actual[fin], expected[fin], rtol=rtol_for(dtype), atol=1e-9)
+
+
+# --------------------------------------------------------------------------- properties
+@SETTINGS
+@given(W=graphs(), dtype=st.sampled_from([np.float32, np.float64]))
+def test_matches_reference_and_scipy(W, dtype):
+    ref, _ = floyd_warshall_reference(W)
+    dist, nxt = floyd_warshall(W, dtype=dtype)
+    assert dist.dtype == dtype and dist.shape == W.shape
+    assert_close(dist, ref, dtype)
+    assert_close(dist, scipy_floyd_warshall(W), dtype)
+    # Same kernel, same operations on D: distances-only gives the very same numbers.
+    np.testing.assert_array_equal(floyd_warshall(W, successors=False, dtype=dtype), dist)
+    # Small integer weights add up exactly in both dtypes.
+    if np.array_equal(W[np.isfinite(W)], np.round(W[np.isfinite(W)])):
+        np.testing.assert_array_equal(dist, ref)
+    assert (np.diagonal(dist) == 0).all()
+    assert nxt.dtype == np.int16
+    np.testing.assert_array_equal(nxt == -1, np.isinf(dist))
+    np.testing.assert_array_equal(np.diagonal(nxt), np.arange(W.shape[0]))
+
+
+@SETTINGS
+@given(W=graphs(), dtype=st.sampled_from([np.float32, np.float64]))
+def test_successor_paths_are_valid_and_shortest(W, dtype):
+    dist, nxt = floyd_warshall(W, dtype=dtype)
+    lengths = walk_lengths(W, nxt, dist)
+    assert_close(lengths, dist.astype(np.float64), dtype)
+
+
+@SETTINGS
+@given(W=graphs(max_n=40, zero_weights=True, integer=True))
+def test_zero_weight_edges_give_exact_paths(W):
+    dist, nxt = floyd_warshall(W, dtype=np.float64)
+    np.testing.assert_array_equal(dist, floyd_warshall_reference(W)[0])
+    np.testing.assert_array_equal(walk_lengths(W, nxt, dist), dist)
+
+
+@SETTINGS
+@given(W=graphs(max_n=60, symmetric=True), dtype=st.sampled_from([np.float32, np.float64]))
+def test_symmetric_input_gives_symmetric_output_and_triangle_inequality(W, dtype):
+    dist = floyd_warshall(W, successors=False, dtype=dtype).astype(np.float64)
+    assert_close(dist, dist.T, dtype)
+    assert (dist <= W * (1 + rtol_for(dtype))).all()
+    tol = rtol_for(dtype) * np.where(np.isfinite(dist), dist, 0).max()
+    for k in range(W.shape[0]):
+        assert (dist <= dist[:, k, None] + dist[None, k, :] + tol).all()
+
+
+@SETTINGS
+@given(W=graphs(max_n=40, integer=True))
+def test_paper_figure4_twin_matches(W):
+    D, P = floyd_warshall_python(W)
+    np.testing.assert_array_equal(np.array(D), floyd_warshall_reference(W)[0])
+    n = W.shape[0]
+    for i in range(n):
+        for j in range(n):
+            path = path_from_intermediates(P, D, i, j)
+            if path is None:
+                assert D[i][j] == np.inf
+                continue
+            assert path[0] == i and path[-1] == j
+            assert W[path[:-1], path[1:]].sum() == D[i][j]
+
+
+# --------------------------------------------------------------------------- kernel details
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("successors", [False, True])
+def test_parallel_kernel_equals_serial_exactly(seed, successors):
+    # A small tile and chunk give many blocks and chunk edges on a small matrix.
+    W = make_graph(seed, 83, density=0.2, isolated=0.1)
+    runs = []
+    for kernel in (_fw_blocked, SERIAL_KERNEL):
+        D = W.copy()
+        N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
+        kernel(D, N, 16, 40)
+        runs.append((D, N))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert_close(runs[0][0], floyd_warshall_reference(W)[0], np.float64)
+
+
+@pytest.mark.parametrize(("tile", "chunk"), [(1, 1), (5, 7), (16, 40), (200, 2048)])
+def test_kernel_tile_and_chunk_sizes_agree(tile, chunk):
+    W = make_graph(7, 61, density=0.15, integer=True)
+    D = W.copy()
+    N = initial_successors(D)
+    _fw_blocked(D, N, tile, chunk)
+    np.testing.assert_array_equal(D, floyd_warshall_reference(W)[0])
+    np.testing.assert_array_equal(walk_lengths(W, N, D), D)
+
+
+def test_inplace_entry_with_int32_successors_matches_public_api():
+    W = make_graph(3, TILE + 9, density=0.1)
+    D = W.astype(np.float32)
+    nxt = initial_successors(D).astype(np.int32)
+    floyd_warshall_inplace(D, nxt)
+    dist, nxt16 = floyd_warshall(W)
+    np.testing.assert_array_equal(D, dist)
+    np.testing.assert_array_equal(nxt, nxt16)
+    D2 = W.astype(np.float32)
+    floyd_warshall_inplace(D2)
+    np.testing.assert_array_equal(D2, dist)
+
+
+def test_isolated_vertices_are_dropped_and_restored():
+    W = make_graph(5, 50, density=0.3, isolated=0.5)
+    W[[0, 49], :] = W[:, [0, 49]] = np.inf  # the in-place scatter's first and last rows
+    np.fill_diagonal(W, 0.0)
+    isolated = ~(np.isfinite(W) & ~np.eye(50, dtype=bool)).any(0)
+    isolated &= ~(np.isfinite(W) & ~np.eye(50, dtype=bool)).any(1)
+    assert 5 < isolated.sum() < 45
+    dist, nxt = floyd_warshall(W, dtype=np.float64)
+    D = W.copy()
+    N = initial_successors(D)
+    floyd_warshall_inplace(D, N)  # the same problem without dropping anything
+    np.testing.assert_array_equal(dist, D)
+    np.testing.assert_array_equal(nxt, N)
+    off = ~np.eye(50, dtype=bool)
+    assert np.isinf(dist[isolated][off[isolated]]).all()
+    assert (nxt[:, isolated][off[:, isolated]] == -1).all()
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_graphs_without_edges(n):
+    W = np.full((n, n), np.inf)
+    np.fill_diagonal(W, 0.0)
+    dist, nxt = floyd_warshall(W)
+    np.testing.assert_array_equal(dist, W)
+    np.testing.assert_array_equal(nxt, np.where(np.eye(n, dtype=bool), np.arange(n), -1))
+
+
+def test_paper_example():
+    dist, nxt = floyd_warshall(PAPER_W, dtype=np.float64)
+    D, _ = floyd_warshall_python(PAPER_W)
+    np.testing.assert_array_equal(dist, np.array(D))
+    assert dist[0, 15] == 6.0  # grid 1 to grid 16 through grid 13 (two equal routes)
+    assert np.isinf(dist[0, 2]) and nxt[0, 2] == -1  # grids 3-4 are cut off
+    assert (nxt[1] == np.where(np.arange(16) == 1, 1, -1)).all()  # grid 2 is an obstacle
+    np.testing.assert_array_equal(walk_lengths(PAPER_W, nxt, dist), dist)
+
+
+def test_inputs_of_other_types_and_no_mutation():
+    W = make_graph(11, 20, integer=True)
+    before = W.copy()
+    expected = floyd_warshall(W)[0]
+    np.testing.assert_array_equal(W, before)
+    np.testing.assert_array_equal(floyd_warshall(W.tolist())[0], expected)
+    np.testing.assert_array_equal(floyd_warshall(W.astype(np.float32))[0], expected)
+    W_int = np.where(np.isfinite(W), W, 0).astype(np.int64)  # no inf in an int matrix
+    np.testing.assert_array_equal(floyd_warshall(W_int)[0], floyd_warshall_reference(W_int)[0])
+    np.testing.assert_array_equal(floyd_warshall(np.asfortranarray(W))[0], expected)
+
+
+def test_successor_dtype_is_as_narrow_as_n_allows():
+    assert successor_dtype(1) == np.int16
+    assert successor_dtype(32767) == np.int16
+    assert successor_dtype(32768) == np.int32
+
+
+# --------------------------------------------------------------------------- bad input
+def _w(**changes):
+    W = np.array([[0.0, 1.0, np.inf], [1.0, 0.0, 2.0], [np.inf, 2.0, 0.0]])
+    for (i, j), v in changes.get("set", {}).items():
+        W[i, j] = v
+    return W
+
+
+@pytest.mark.parametrize(
+    ("W", "kwargs", "error", "match"),
+    [
+        (np.zeros(3), {}, ValueError, r"2-D .*shape \(3,\)"),
+        (np.zeros((2, 2, 2)), {}, ValueError, r"2-D .*shape \(2, 2, 2\)"),
+        (np.zeros((2, 3)), {}, ValueError, r"square .*shape \(2, 3\)"),
+        (np.zeros((0, 0)), {}, ValueError, "empty"),
+        (_w(set={(0, 2): np.nan}), {}, ValueError, r"W\[0, 2\] is NaN"),
+        (_w(set={(2, 1): -1.5}), {}, ValueError, r"W\[2, 1\] is negative"),
+        (_w(set={(1, 0): -np.inf}), {}, ValueError, r"W\[1, 0\] is -inf"),
+        (_w(set={(1, 1): 3.0}), {}, ValueError, r"zero diagonal.*W\[1, 1\] = 3"),
+        (_w(set={(2, 2): np.inf}), {}, ValueError, r"zero diagonal.*W\[2, 2\] = inf"),
+        (np.array([["0", "1"], ["1", "0"]]), {}, TypeError, "numeric dtype.*<U1"),
+        (np.eye(2, dtype=bool), {}, TypeError, "numeric dtype.*bool"),
+        (np.zeros((2, 2), complex), {}, TypeError, "numeric dtype.*complex"),
+        (np.array([[0, None], [1, 0]], dtype=object), {}, TypeError, "numeric dtype.*object"),
+        ([[0, 1], [1]], {}, ValueError, "square 2-D"),
+        (_w(), {"dtype": np.int32}, ValueError, "dtype must be float32 or float64.*int32"),
+        (_w(), {"dtype": np.float16}, ValueError, "dtype must be float32 or float64.*float16"),
+        (_w(), {"dtype": "no-such-type"}, TypeError, "dtype must be float32 or float64"),
+        (_w(), {"successors": "yes"}, TypeError, "successors must be a bool"),
+    ],
+)
+def test_bad_input_is_rejected_before_the_kernel(W, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        floyd_warshall(W, **kwargs)
+
+
+def test_docstring_examples():
+    module = importlib.import_module("uav_dispatch.planner.floyd_warshall")
+    assert doctest.testmod(module, raise_on_error=True).attempted >= 1

@@ -1,0 +1,594 @@
+"""All-pairs shortest paths: the paper's Floyd-Warshall planner (Figure 4) as a numba kernel.
+
+The kernel is the blocked three-phase form of Venkataraman et al. For each block of
+``TILE`` consecutive pivot vertices ``k0 <= k < k1``:
+
+1. the diagonal tile ``D[k0:k1, k0:k1]`` runs the textbook algorithm on itself;
+2. the row panel ``D[k0:k1, :]`` is relaxed through the finished diagonal tile, in parallel over
+   column chunks;
+3. every other row ``i`` first finishes its own part of the column panel ``D[i, k0:k1]`` (the
+   textbook recurrence restricted to the block's columns) and then sweeps its whole row through
+   the ``TILE`` finished row-panel rows, two rows ``i`` at a time so that each loaded row-panel
+   value serves two relaxations, in column chunks that keep the row panel in L2.
+
+Each row is handled by one thread in a fixed order, so the parallel kernel gives bit-identical
+results to a serial run. The project's performance notes (PERF-NOTES.md) hold the measurements
+behind these choices: 1-D row views with loops from 0, private copies of the row panel, and no
+slice assignment in parallel code.
+
+``floyd_warshall`` validates its input, drops isolated vertices (no finite off-diagonal entry in
+row or column, e.g. obstacle cells), runs the kernel on the compact matrix in the front of the
+output buffer and scatters the result back in place, so the only n x n arrays are ``W`` and the
+outputs.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, overload
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, DTypeLike
+
+__all__ = [
+    "CHUNK",
+    "TILE",
+    "floyd_warshall",
+    "floyd_warshall_inplace",
+    "initial_successors",
+    "successor_dtype",
+]
+
+#: Pivot vertices per block. Measured on the 2-core machine (visibility graph, n = 3,600, both
+#: modes; random graph, n = 6,000): 64 was 10-20 % faster than 96 or 128 and much faster than
+#: 256. Bigger tiles mean fewer passes over D, but even at n = 10,000 a pass is far from memory
+#: bound (64 relaxations per value read), while a bigger row panel and the per-row column part
+#: (TILE^2 work per row and block) cost more.
+TILE = 64
+#: float32 columns per sweep in phase 3 (half as many for float64): the TILE x CHUNK slice of the
+#: row panel (512 KiB) stays in L2 while two rows of D stream through L1. 4096 was no better.
+CHUNK = 2048
+#: Columns per parallel work item in phase 2: small enough to balance two threads on any n.
+PANEL_CHUNK = 256
+
+_FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+_INT_DTYPES = (np.dtype(np.int16), np.dtype(np.int32))
+# Rows of W scanned at a time by the validator: bounds its temporaries to ~256 x n booleans.
+_SCAN_ROWS = 256
+
+
+def successor_dtype(n: int) -> np.dtype:
+    """Return the narrowest successor dtype for ``n`` vertices (int16 up to 32,767, else int32)."""
+    return np.dtype(np.int16) if n <= 32767 else np.dtype(np.int32)
+
+
+# --------------------------------------------------------------------------- kernel pieces
+@njit(cache=True)
+def _diag_tile(D, N, P, PN, k0, b):
+    """Phase 1: the textbook algorithm on the diagonal tile, through the scratch tile ``P``."""
+    inf = np.inf
+    succ = N.shape[0] > 0
+    for r in range(b):
+        Dr = D[k0 + r]
+        for c in range(b):
+            P[r, c] = Dr[k0 + c]
+            if succ:
+                PN[r, c] = N[k0 + r, k0 + c]
+    # Row kk is copied first so the compiler sees no aliasing between it and the row updated.
+    row = np.empty(b, D.dtype)
+    for kk in range(b):
+        Pk = P[kk]
+        for c in range(b):
+            row[c] = Pk[c]
+        for r in range(b):
+            Pr = P[r]
+            a = Pr[kk]
+            if r == kk or a == inf:
+                continue
+            PNr = PN[r]
+            s = PNr[kk]
+            for c in range(b):
+                t = a + row[c]
+                if t < Pr[c]:
+                    Pr[c] = t
+                    if succ:
+                        PNr[c] = s
+    for r in range(b):
+        Dr = D[k0 + r]
+        for c in range(b):
+            Dr[k0 + c] = P[r, c]
+            if succ:
+                N[k0 + r, k0 + c] = PN[r, c]
+
+
+@njit(cache=True)
+def _row_panel(D, N, P, PN, k0, b, lo, hi):
+    """Phase 2: relax columns ``lo:hi`` of the block's rows through the finished diagonal tile."""
+    inf = np.inf
+    if hi <= lo:
+        return
+    succ = N.shape[0] > 0
+    for kk in range(b):
+        Rk = D[k0 + kk][lo:hi]
+        for r in range(b):
+            a = P[r, kk]
+            if r == kk or a == inf:
+                continue
+            Rr = D[k0 + r][lo:hi]
+            if succ:
+                s = PN[r, kk]
+                Nr = N[k0 + r][lo:hi]
+                for j in range(hi - lo):
+                    t = a + Rk[j]
+                    if t < Rr[j]:
+                        Rr[j] = t
+                        Nr[j] = s
+            else:
+                for j in range(hi - lo):
+                    t = a + Rk[j]
+                    if t < Rr[j]:
+                        Rr[j] = t
+
+
+@njit(cache=True)
+def _column_part(Di, Ni, R, k0, b, av, sv):
+    """Phase 3, first part: finish ``D[i, k0:k0+b]`` and record ``D[i, k]`` (and ``nxt[i, k]``)
+    as step k of the textbook recurrence reads them, for the full-row sweep that follows."""
+    inf = np.inf
+    succ = Ni.shape[0] > 0
+    Dk = Di[k0 : k0 + b]
+    for kk in range(b):
+        a = Dk[kk]
+        av[kk] = a
+        if a == inf:
+            continue
+        Rk = R[kk][k0 : k0 + b]
+        if succ:
+            Nk = Ni[k0 : k0 + b]
+            s = Nk[kk]
+            sv[kk] = s
+            for j in range(b):
+                t = a + Rk[j]
+                if t < Dk[j]:
+                    Dk[j] = t
+                    Nk[j] = s
+        else:
+            for j in range(b):
+                t = a + Rk[j]
+                if t < Dk[j]:
+                    Dk[j] = t
+
+
+@njit(cache=True)
+def _sweep_distances(D0, D1, R, av0, av1, b, c0, c1):
+    """Phase 3, second part, distances only: relax columns ``c0:c1`` of rows D0 and D1.
+
+    The block's own columns are included: they are already closed, so the relaxation leaves
+    them unchanged and the loops can run from 0 over plain 1-D views.
+    """
+    inf = np.inf
+    X0 = D0[c0:c1]
+    X1 = D1[c0:c1]
+    m = c1 - c0
+    for kk in range(b):
+        a0 = av0[kk]
+        a1 = av1[kk]
+        Rk = R[kk][c0:c1]
+        if a1 == inf:
+            if a0 == inf:
+                continue
+            for j in range(m):
+                t = a0 + Rk[j]
+                if t < X0[j]:
+                    X0[j] = t
+        elif a0 == inf:
+            for j in range(m):
+                t = a1 + Rk[j]
+                if t < X1[j]:
+                    X1[j] = t
+        else:
+            for j in range(m):
+                r = Rk[j]
+                t = a0 + r
+                if t < X0[j]:
+                    X0[j] = t
+                t = a1 + r
+                if t < X1[j]:
+                    X1[j] = t
+
+
+@njit(cache=True)
+def _sweep_successors(D0, D1, N0, N1, R, av0, av1, sv0, sv1, b, c0, c1):
+    """Phase 3, second part, with successors: as ``_sweep_distances``, also setting
+    ``nxt[i, j] = nxt[i, k]`` on every strict improvement."""
+    inf = np.inf
+    X0 = D0[c0:c1]
+    X1 = D1[c0:c1]
+    M0 = N0[c0:c1]
+    M1 = N1[c0:c1]
+    m = c1 - c0
+    for kk in range(b):
+        a0 = av0[kk]
+        a1 = av1[kk]
+        Rk = R[kk][c0:c1]
+        if a1 == inf:
+            if a0 == inf:
+                continue
+            s0 = sv0[kk]
+            for j in range(m):
+                t = a0 + Rk[j]
+                if t < X0[j]:
+                    X0[j] = t
+                    M0[j] = s0
+        elif a0 == inf:
+            s1 = sv1[kk]
+            for j in range(m):
+                t = a1 + Rk[j]
+                if t < X1[j]:
+                    X1[j] = t
+                    M1[j] = s1
+        else:
+            s0 = sv0[kk]
+            s1 = sv1[kk]
+            for j in range(m):
+                r = Rk[j]
+                t = a0 + r
+                if t < X0[j]:
+                    X0[j] = t
+                    M0[j] = s0
+                t = a1 + r
+                if t < X1[j]:
+                    X1[j] = t
+                    M1[j] = s1
+
+
+@njit(cache=True)
+def _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk):
+    """Phase 3 for rows ``i0`` and ``i1`` of the block starting at ``k0`` (``i1 < 0``: i0 only)."""
+    n = D.shape[0]
+    succ = N.shape[0] > 0
+    no_row = N.reshape(-1)[:0]
+    N0 = N[i0] if succ else no_row
+    _column_part(D[i0], N0, R, k0, b, AV[i0], SV[i0])
+    if i1 >= 0:
+        D1 = D[i1]
+        N1 = N[i1] if succ else no_row
+        av1 = AV[i1]
+        sv1 = SV[i1]
+        _column_part(D1, N1, R, k0, b, av1, sv1)
+    else:
+        # A lone row: the partner's pivot values are all inf, so only row i0 is touched.
+        D1 = D[i0]
+        N1 = N0
+        av1 = INF
+        sv1 = SV[i0]
+    for c0 in range(0, n, chunk):
+        c1 = min(c0 + chunk, n)
+        if succ:
+            _sweep_successors(D[i0], D1, N0, N1, R, AV[i0], av1, SV[i0], sv1, b, c0, c1)
+        else:
+            _sweep_distances(D[i0], D1, R, AV[i0], av1, b, c0, c1)
+
+
+def _fw_blocked_impl(D, N, tile, chunk):
+    # Parallel code: explicit loops only. A slice assignment here was fused with the following
+    # prange loop by numba and gave wrong distances (PERF-NOTES).
+    n = D.shape[0]
+    B = min(tile, n)
+    P = np.empty((B, B), D.dtype)
+    PN = np.empty((B, B), N.dtype)
+    R = np.empty((B, n), D.dtype)
+    AV = np.empty((n, B), D.dtype)
+    SV = np.empty((n, B), N.dtype)
+    INF = np.empty(B, D.dtype)
+    for kk in range(B):
+        INF[kk] = np.inf
+    n_panel = (n + PANEL_CHUNK - 1) // PANEL_CHUNK
+    for k0 in range(0, n, B):
+        k1 = min(k0 + B, n)
+        b = k1 - k0
+        _diag_tile(D, N, P, PN, k0, b)
+        for c in prange(n_panel):
+            lo = c * PANEL_CHUNK
+            hi = min(lo + PANEL_CHUNK, n)
+            _row_panel(D, N, P, PN, k0, b, lo, min(hi, k0))
+            _row_panel(D, N, P, PN, k0, b, max(lo, k1), hi)
+        # The row panel does not change in phase 3; a private copy lets the sweeps vectorise.
+        for r in range(b):
+            Dr = D[k0 + r]
+            Rr = R[r]
+            for j in range(n):
+                Rr[j] = Dr[j]
+        m = n - b
+        for p in prange((m + 1) // 2):
+            t0 = 2 * p
+            i0 = t0 if t0 < k0 else t0 + b
+            i1 = -1
+            if t0 + 1 < m:
+                i1 = t0 + 1 if t0 + 1 < k0 else t0 + 1 + b
+            _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk)
+
+
+#: The parallel kernel. ``N`` of shape (0, 0) means distances only. Tests compile a serial twin
+#: from ``_fw_blocked_impl`` and require bit-identical results.
+_fw_blocked = njit(parallel=True, cache=True)(_fw_blocked_impl)
+
+
+@njit(parallel=True, cache=True)
+def _init_successors_kernel(D, N):
+    n = D.shape[0]
+    inf = np.inf
+    for i in prange(n):
+        Di = D[i]
+        Ni = N[i]
+        for j in range(n):
+            Ni[j] = j if Di[j] < inf else -1
+        Ni[i] = i
+
+
+@njit(cache=True)
+def _fill_row(flat, base, n, fill, r, diag):
+    for c in range(n):
+        flat[base + c] = fill
+    flat[base + r] = diag
+
+
+@njit(parallel=True, cache=True)
+def _remap_successors(N, idx):
+    """Turn compact vertex indices in ``N`` into full ones (``-1`` stays)."""
+    m = N.shape[0]
+    for a in prange(m):
+        Na = N[a]
+        for b in range(m):
+            v = Na[b]
+            if v >= 0:
+                Na[b] = idx[v]
+
+
+@njit(cache=True)
+def _expand_inplace(flat, n, idx, fill, diag_is_index):
+    """Scatter the compact m x m matrix at the front of ``flat`` to its n x n layout, in place.
+
+    Entry (a, b) moves from ``a * m + b`` to ``idx[a] * n + idx[b]``, never to a lower position,
+    so walking the compact matrix backwards never overwrites an entry not yet moved. Dropped
+    rows and columns get ``fill``; a dropped vertex's diagonal gets its own index when
+    ``diag_is_index`` (successors), else 0 (distances).
+    """
+    m = idx.size
+    filled_from = n
+    for a in range(m - 1, -1, -1):
+        ra = idx[a]
+        for r in range(ra + 1, filled_from):
+            _fill_row(flat, r * n, n, fill, r, r if diag_is_index else 0)
+        base = ra * n
+        src = a * m
+        c = n - 1
+        for b in range(m - 1, -1, -1):
+            cb = idx[b]
+            while c > cb:
+                flat[base + c] = fill
+                c -= 1
+            flat[base + cb] = flat[src + b]
+            c = cb - 1
+        while c >= 0:
+            flat[base + c] = fill
+            c -= 1
+        filled_from = ra
+    for r in range(filled_from):
+        _fill_row(flat, r * n, n, fill, r, r if diag_is_index else 0)
+
+
+# --------------------------------------------------------------------------- validation
+def _check_float_dtype(dtype: object) -> np.dtype:
+    try:
+        dt = np.dtype(dtype)  # type: ignore[call-overload]
+    except TypeError:
+        raise TypeError(f"dtype must be float32 or float64, got {dtype!r}") from None
+    if dt not in _FLOAT_DTYPES:
+        raise ValueError(f"dtype must be float32 or float64, got {dt}")
+    return dt
+
+
+def _as_weight_matrix(W: object, name: str = "W") -> np.ndarray:
+    """Return ``W`` as a square float array after checking its type and shape (not its values).
+
+    float32 and float64 arrays are returned as they are (no copy); other real dtypes are
+    converted to float64.
+
+    Raises:
+        TypeError: If ``W`` is not numeric (bool, complex, object, strings, ...).
+        ValueError: If ``W`` is not 2-D, not square, empty, or ragged.
+    """
+    try:
+        arr = np.asarray(W)
+    except ValueError as exc:  # ragged nested sequences
+        raise ValueError(f"{name} must be a square 2-D array of weights: {exc}") from None
+    kind = arr.dtype.kind
+    if kind not in "fiu":
+        raise TypeError(f"{name} must have a real numeric dtype, got {arr.dtype}")
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be 2-D (n, n), got shape {arr.shape}")
+    if arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name} must be square (n, n), got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is empty (shape {arr.shape}); it needs at least one vertex")
+    if arr.dtype not in _FLOAT_DTYPES:
+        arr = arr.astype(np.float64)
+    return arr
+
+
+def _first(mask: np.ndarray) -> tuple[int, int]:
+    r, c = np.unravel_index(int(np.argmax(mask)), mask.shape)
+    return int(r), int(c)
+
+
+def _check_weights(W: np.ndarray, name: str = "W") -> np.ndarray:
+    """Check the values of a square float weight matrix; return the vertices to keep.
+
+    A vertex is kept when its row or its column has a finite off-diagonal entry; the others
+    (isolated vertices such as obstacle cells) cannot be on any path between two other vertices.
+    The scan goes over ``_SCAN_ROWS`` rows at a time so its temporaries stay small.
+
+    Raises:
+        ValueError: On NaN, negative or -inf entries, or a non-zero diagonal, naming the entry.
+    """
+    n = W.shape[0]
+    diag = np.diagonal(W)
+    row_has = np.zeros(n, dtype=bool)
+    col_has = np.zeros(n, dtype=bool)
+    for r0 in range(0, n, _SCAN_ROWS):
+        block = W[r0 : r0 + _SCAN_ROWS]
+        bad = np.isnan(block)
+        if bad.any():
+            r, c = _first(bad)
+            raise ValueError(f"{name}[{r0 + r}, {c}] is NaN; weights must be >= 0 or inf")
+        bad = block < 0
+        if bad.any():
+            r, c = _first(bad)
+            value = float(block[r, c])
+            what = "-inf" if value == -np.inf else f"negative ({value})"
+            raise ValueError(f"{name}[{r0 + r}, {c}] is {what}; weights must be >= 0 or inf")
+        finite = np.isfinite(block)
+        rows = np.arange(block.shape[0])
+        finite[rows, r0 + rows] = False
+        row_has[r0 : r0 + block.shape[0]] = finite.any(axis=1)
+        col_has |= finite.any(axis=0)
+    nonzero = np.flatnonzero(diag != 0)
+    if nonzero.size:
+        i = int(nonzero[0])
+        raise ValueError(
+            f"{name} must have a zero diagonal, got {name}[{i}, {i}] = {float(diag[i])}"
+        )
+    return row_has | col_has
+
+
+# --------------------------------------------------------------------------- public API
+def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None:
+    """Run the blocked Floyd-Warshall kernel in place on a compact matrix (low-level entry).
+
+    This is the kernel behind :func:`floyd_warshall`, for callers such as the Oracle that
+    already hold a valid, compact matrix and want no copies. It does no validation beyond cheap
+    asserts: ``D`` must be a C-contiguous square float32 or float64 array of non-negative
+    weights with ``inf`` for no edge and a zero diagonal. Isolated vertices are not dropped
+    here (they cost little inside the kernel, but their rows and columns are still swept).
+
+    Args:
+        D: The weight matrix, overwritten with the shortest distances.
+        nxt: Optional C-contiguous int16 or int32 successor matrix of the same shape,
+            initialised as :func:`initial_successors` does; overwritten so that ``nxt[i, j]`` is
+            the vertex after ``i`` on a shortest ``i -> j`` path (``-1``: unreachable).
+            ``None`` computes distances only, which is about twice as fast.
+    """
+    assert D.ndim == 2 and D.shape[0] == D.shape[1], "D must be square"
+    assert D.dtype in _FLOAT_DTYPES and D.flags.c_contiguous, "D must be C-contiguous float"
+    if nxt is None:
+        N = np.empty((0, 0), np.int16)
+    else:
+        assert nxt.shape == D.shape, "nxt must have the shape of D"
+        assert nxt.dtype in _INT_DTYPES and nxt.flags.c_contiguous, "nxt: C-contiguous int16/32"
+        N = nxt
+    if D.shape[0] > 0:
+        _fw_blocked(D, N, TILE, CHUNK * 4 // D.itemsize)
+
+
+def initial_successors(D: np.ndarray) -> np.ndarray:
+    """Return the successor matrix before any relaxation: ``j`` where ``D[i, j]`` is finite.
+
+    Args:
+        D: Square float32 or float64 weight matrix (C-contiguous).
+
+    Returns:
+        An (n, n) array of dtype :func:`successor_dtype` with ``nxt[i, i] = i``, ``nxt[i, j] = j``
+        for an edge and ``-1`` otherwise, ready for :func:`floyd_warshall_inplace`.
+    """
+    assert D.ndim == 2 and D.shape[0] == D.shape[1] and D.dtype in _FLOAT_DTYPES
+    nxt = np.empty(D.shape, successor_dtype(D.shape[0]))
+    if D.shape[0] > 0:
+        _init_successors_kernel(np.ascontiguousarray(D), nxt)
+    return nxt
+
+
+@njit(parallel=True, cache=True)
+def _gather_kernel(W, idx, out):
+    m = idx.size
+    for a in prange(m):
+        Wa = W[idx[a]]
+        Oa = out[a]
+        for b in range(m):
+            Oa[b] = Wa[idx[b]]
+
+
+def _gather(W: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:
+    """Copy ``W[idx][:, idx]`` into ``out`` (casting to its dtype), with no n x n temporary."""
+    if idx.size == W.shape[0]:
+        np.copyto(out, W)
+    elif idx.size:
+        _gather_kernel(W, idx, out)
+
+
+@overload
+def floyd_warshall(
+    W: ArrayLike, *, successors: Literal[True] = ..., dtype: DTypeLike = ...
+) -> tuple[np.ndarray, np.ndarray]: ...
+@overload
+def floyd_warshall(
+    W: ArrayLike, *, successors: Literal[False], dtype: DTypeLike = ...
+) -> np.ndarray: ...
+def floyd_warshall(
+    W: ArrayLike, *, successors: bool = True, dtype: DTypeLike = np.float32
+) -> tuple[np.ndarray, np.ndarray] | np.ndarray:
+    """All-pairs shortest distances (and successors) of a weighted directed graph.
+
+    The paper's planner (Figure 4), exact up to the rounding of ``dtype``. Isolated vertices
+    are dropped before the kernel runs and put back afterwards, in place.
+
+    Args:
+        W: Square (n, n) array-like of non-negative weights, ``inf`` where there is no edge,
+            zero diagonal (as built by ``visibility_graph``). It is not modified.
+        successors: Also return the successor matrix.
+        dtype: ``float32`` (default; half the memory, about 1e-7 relative rounding) or
+            ``float64``.
+
+    Returns:
+        ``dist`` of shape (n, n) in ``dtype`` (``inf``: unreachable), and when ``successors``
+        also ``nxt`` of shape (n, n), int16 for n <= 32,767 else int32: ``nxt[i, j]`` is the
+        vertex after ``i`` on a shortest ``i -> j`` path, ``nxt[i, i] = i``, ``-1`` when ``j``
+        is unreachable from ``i``. See :func:`~uav_dispatch.planner.paths.reconstruct_path`.
+
+    Raises:
+        TypeError: If ``W`` is not numeric, ``dtype`` is not a dtype, or ``successors`` not a bool.
+        ValueError: If ``W`` is not square and 2-D, is empty, has NaN, negative or ``-inf``
+            entries or a non-zero diagonal, or ``dtype`` is not float32 or float64.
+
+    Example:
+        >>> import numpy as np
+        >>> W = np.array([[0, 1, np.inf], [np.inf, 0, 2], [np.inf, np.inf, 0]])
+        >>> dist, nxt = floyd_warshall(W)
+        >>> float(dist[0, 2]), nxt[0].tolist()
+        (3.0, [0, 1, 1])
+    """
+    if not isinstance(successors, (bool, np.bool_)):
+        raise TypeError(f"successors must be a bool, got {type(successors).__name__}")
+    dt = _check_float_dtype(dtype)
+    W = _as_weight_matrix(W)
+    idx = np.flatnonzero(_check_weights(W))
+    n, m = W.shape[0], idx.size
+    dist = np.empty((n, n), dt)
+    # The compact m x m problem lives in the front of the output buffer and is expanded in place.
+    Dc = dist.reshape(-1)[: m * m].reshape(m, m)
+    _gather(W, idx, Dc)
+    nxt = Nc = None
+    if successors:
+        nxt = np.empty((n, n), successor_dtype(n))
+        Nc = nxt.reshape(-1)[: m * m].reshape(m, m)
+        if m:
+            _init_successors_kernel(Dc, Nc)
+    if m:
+        floyd_warshall_inplace(Dc, Nc)
+    if m < n:
+        _expand_inplace(dist.reshape(-1), n, idx, np.inf, False)
+        if nxt is not None:
+            if m:
+                _remap_successors(Nc, idx)
+            _expand_inplace(nxt.reshape(-1), n, idx, -1, True)
+    return (dist, nxt) if successors else dist
