@@ -10,6 +10,7 @@ Usage::
 
     python -m baselines.bench_env                    # all three measurements
     python -m baselines.bench_env --duration 2 --config configs/paper_60x60.yaml
+    python -m baselines.bench_env --numba-threads 1   # serial planner kernels
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def hardware() -> dict[str, str]:
         "cores": str(os.cpu_count()),
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "numba": numba.__version__,
+        "numba": f"{numba.__version__} ({numba.get_num_threads()} threads)",
         "gymnasium": gym.__version__,
         "uav_dispatch": uav_dispatch.__version__,
     }
@@ -119,7 +120,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="configs/paper_60x60.yaml", help="scenario YAML")
     parser.add_argument("--duration", type=float, default=5.0, help="seconds per measurement")
+    parser.add_argument(
+        "--numba-threads",
+        type=int,
+        default=None,
+        help="threads for the planner's parallel kernels (default: numba's; 1 is faster for "
+        "small fields on a busy machine)",
+    )
     args = parser.parse_args(argv)
+    if args.numba_threads is not None:
+        import numba
+
+        numba.set_num_threads(args.numba_threads)
     for key, value in hardware().items():
         print(f"{key:>13}: {value}")
     print("note: timings on a shared machine vary; compare numbers from one run")
