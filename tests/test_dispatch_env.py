@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import pickle
 import warnings
@@ -111,9 +112,14 @@ def test_registry_table_matches_gymnasium_and_env_modules():
         assert gym.spec(env_id).max_episode_steps is not None
     env = gym.make("uav_dispatch:uav_dispatch/Dispatch-v0")
     assert isinstance(env.unwrapped, DispatchEnv)
-    env_modules = {p.stem for p in Path(uav_dispatch.envs.__file__).parent.glob("*_env.py")}
-    entry_modules = {spec["entry_point"].split(":")[0].rsplit(".", 1)[1] for spec in ENV_SPECS}
-    assert env_modules == entry_modules  # no env module without a registry row, no stale row
+    # Every gymnasium.Env class in envs/*_env.py has a row, and every row points at one.
+    gym_classes = set()
+    for path in Path(uav_dispatch.envs.__file__).parent.glob("*_env.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            bases = [ast.unparse(b) for b in getattr(node, "bases", [])]
+            if isinstance(node, ast.ClassDef) and {"gym.Env", "gymnasium.Env"} & set(bases):
+                gym_classes.add(f"uav_dispatch.envs.{path.stem}:{node.name}")
+    assert gym_classes == {spec["entry_point"] for spec in ENV_SPECS}
 
 
 # ---------------------------------------------------------------------- determinism
