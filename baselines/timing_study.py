@@ -1,0 +1,146 @@
+"""The timing study of issue 6: the paper's scenarios 2-4 (Figures 6-8) reproduced and fitted.
+
+For each scenario it writes into the output folder (atomically):
+
+- ``<scenario>.csv``: every run of every engine (``scenario, engine, x, repeat, seed,
+  seconds, n_free, extrapolated`` and the field, the dispatch answer and the memory of the run);
+- ``<scenario>_fits.json``: the fitted polynomials with R^2 (cubic in cells and in free cells
+  for scenario 2, a line for scenarios 3 and 4) beside the paper's;
+- ``<scenario>.png``: time against x for every engine in the style of Figures 6-8;
+
+and for the whole run ``summary.md`` (fits against the paper's, memory, the largest field per
+engine within 8 GB, the machine), ``machine.json`` and, when an engine needed a calibration,
+``calibration.csv``. See :mod:`baselines.study.engines` for what each engine's seconds include
+and :mod:`baselines.study.run` for the time budgets and the extrapolation beyond them.
+
+Usage::
+
+    uav-dispatch bench all --out results/            # ~13 minutes on an idle 2-core machine
+    uav-dispatch bench scenario3 --repeats 5 --out results/
+    uav-dispatch bench all --quick --out /tmp/quick   # < 1 minute (CI)
+    python -m baselines.timing_study all --out results/
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from baselines.io import write_csv, write_json, write_text
+from baselines.machine import PeakMemory, machine_info
+from baselines.study.engines import warm_up
+from baselines.study.report import write_scenario
+from baselines.study.run import CSV_COLUMNS, Study, budgets_for
+from baselines.study.scenarios import SCENARIOS, scenario
+from baselines.study.summary import summary_markdown
+
+__all__ = ["DEFAULT_REPEATS", "QUICK_REPEATS", "resolve_scenarios", "run_study"]
+
+DEFAULT_REPEATS = 3
+#: ``--quick`` runs each point once unless told otherwise.
+QUICK_REPEATS = 1
+
+
+def resolve_scenarios(what: str) -> tuple[str, ...]:
+    """``"all"`` or one scenario name -> the scenario names to run.
+
+    Raises:
+        ValueError: Unknown name.
+    """
+    if what == "all":
+        return SCENARIOS
+    if what not in SCENARIOS:
+        raise ValueError(f"unknown scenario {what!r}; choose one of {', '.join(SCENARIOS)}, all")
+    return (what,)
+
+
+def _check_out(out: str | Path) -> Path:
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"--out {str(path)!r} exists and is not a folder")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _config(names: Sequence[str], study: Study, elapsed: float) -> dict[str, str]:
+    budgets = budgets_for(names[0], study.quick, study.budget_scale)
+    budget_text = "; ".join(
+        f"{group} {b.per_run_s:g} s per run, {b.total_s:g} s in all"
+        + (f", at most {b.max_n} free cells" if b.max_n else "")
+        for group, b in budgets.items()
+    )
+    seeds = f"{study.seed}..{study.seed + study.repeats - 1}"
+    return {
+        "scenarios": ", ".join(names) + (" (--quick: smaller grids)" if study.quick else ""),
+        "repeats": f"{study.repeats} (field seed = {seeds}, one per repeat)",
+        f"time budgets per scenario ({names[0]}; scale {study.budget_scale:g})": budget_text,
+        "wall time of the study": f"{elapsed:.0f} s",
+    }
+
+
+def run_study(
+    names: Sequence[str],
+    out: str | Path,
+    repeats: int = DEFAULT_REPEATS,
+    seed: int = 0,
+    quick: bool = False,
+    budget_scale: float = 1.0,
+    progress: bool = True,
+) -> dict[str, Path]:
+    """Run the scenarios ``names`` and write their files into ``out``; returns the paths.
+
+    Args:
+        names: Scenario names (see :func:`resolve_scenarios`).
+        out: Output folder (created if missing).
+        repeats: Repeats per point, each on its own field seed.
+        seed: Field seed of repeat 0.
+        quick: The small CI variant (under a minute).
+        budget_scale: Multiplies every engine's time budget.
+        progress: Show a progress bar on stderr.
+
+    Raises:
+        ValueError: Bad arguments, before anything runs.
+    """
+    names = [n for what in names for n in resolve_scenarios(what)]
+    study = Study(repeats, seed, quick, budget_scale, progress)
+    folder = _check_out(out)
+    start = time.perf_counter()
+    warm_up()
+    machine = machine_info()
+    results = {}
+    paths: dict[str, Path] = {}
+    for name in names:
+        scn = scenario(name, quick=quick)
+        rows = study.run(name)
+        results[scn] = rows
+        for kind, path in write_scenario(folder, scn, rows).items():
+            paths[f"{name}.{kind}"] = path
+        print(f"{name}: {len(rows)} rows -> {folder / name}.csv/.png/_fits.json", flush=True)
+    calibration = [row for rows in study.calibration.values() for row in rows]
+    if calibration:
+        paths["calibration"] = write_csv(folder / "calibration.csv", calibration, CSV_COLUMNS)
+    with PeakMemory() as probe:
+        pass
+    config = _config(names, study, time.perf_counter() - start)
+    text = summary_markdown(results, machine, config, probe.method)
+    paths["summary"] = write_text(folder / "summary.md", text)
+    paths["machine"] = write_json(folder / "machine.json", machine)
+    print(f"summary -> {paths['summary']}")
+    return paths
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m baselines.timing_study [scenario] ...`` = ``uav-dispatch bench ...``;
+    the scenario defaults to ``all``."""
+    from baselines.cli import main as cli_main
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0].startswith("-"):
+        args.insert(0, "all")
+    return cli_main(["bench", *args])
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
