@@ -1,0 +1,99 @@
+"""``uav-dispatch bench``: the planner benchmark and the paper's timing scenarios 2-4.
+
+- ``uav-dispatch bench planner [--quick] [--repeats N] [--out table.md|table.json]`` prints
+  the planner table (this project's kernels against scipy and the paper's Python loop, the
+  targets with PASS/FAIL, the machine); see :mod:`baselines.bench_planner`.
+- ``uav-dispatch bench scenario2|scenario3|scenario4|all [--quick] [--repeats N] [--seed S]
+  [--budget-scale F] [--out results/]`` runs the timing study and writes CSV, fits, plots and
+  ``summary.md`` into the folder; see :mod:`baselines.timing_study`.
+
+Bad options are reported in one line before any work (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+DESCRIPTION = "time the planner (planner table, paper scenarios 2-4)"
+WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the bench options to its subcommand parser."""
+    parser.add_argument(
+        "what", choices=WHAT, help="planner: the kernel table; scenarioN / all: the paper's study"
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="small sizes only, for CI (planner < 30 s, study < 1 min)",
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        help="runs per work (default: planner 5; study 3, or 1 with --quick)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="field seed of repeat 0 (study)")
+    parser.add_argument(
+        "--budget-scale",
+        type=float,
+        default=1.0,
+        help="multiply every engine's time budget (study; default 1)",
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="planner: a .md or .json file (default: print only); study: a folder "
+        "(default results/)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar (study)")
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.repeats is not None and args.repeats < 1:
+        raise ValueError(f"--repeats must be a positive integer, got {args.repeats}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be non-negative, got {args.seed}")
+    if not (math.isfinite(args.budget_scale) and args.budget_scale > 0):
+        raise ValueError(f"--budget-scale must be positive and finite, got {args.budget_scale}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen benchmark; returns the exit code."""
+    _check(args)
+    if args.what == "planner":
+        from baselines.bench_planner import (
+            DEFAULT_REPEATS,
+            check_out,
+            planner_markdown,
+            run_planner_bench,
+            write_result,
+        )
+
+        out = check_out(args.out)
+        result = run_planner_bench(args.quick, args.repeats or DEFAULT_REPEATS)
+        print(planner_markdown(result))
+        if out is not None:
+            print(f"wrote {write_result(result, out)}")
+        return 0
+    from baselines.timing_study import DEFAULT_REPEATS, QUICK_REPEATS, run_study
+
+    run_study(
+        [args.what],
+        args.out or "results",
+        repeats=args.repeats or (QUICK_REPEATS if args.quick else DEFAULT_REPEATS),
+        seed=args.seed,
+        quick=args.quick,
+        budget_scale=args.budget_scale,
+        progress=not args.no_progress,
+    )
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from baselines.cli import main
+
+    sys.exit(main(["bench", *sys.argv[1:]]))

@@ -1,0 +1,482 @@
+"""Planner benchmark (issue 2, item 5): this project's kernels against scipy and the paper's loop.
+
+One run, on the paper's fields (``Field.random(s, s, 100, seed)``; 20 obstacles on 10x10),
+times:
+
+- Floyd-Warshall, distances only and with successors, against
+  ``scipy.sparse.csgraph.floyd_warshall`` (and with ``return_predecessors=True``) on the same
+  free-cell weight matrix (float32 for this project, float64 for scipy, which converts to
+  float64 anyway), and the paper's Figure 4 triple loop in plain Python at 10x10 and 20x20;
+- the visibility graph build (the planner's free-cell float32 matrix, and the all-cells
+  float64 ``visibility_graph``) on 60x60;
+- the single-target engine (``dense_dijkstra`` on the 60x60 free-cell matrix);
+- ``Oracle.dispatch`` with 1,000 UAVs once the distance table exists (median of 2,000 calls,
+  each with its validation, gather and path);
+- the 100x100 field through the Oracle (visibility + Floyd-Warshall with successors) in a
+  fresh subprocess, with the peak resident memory of that step.
+
+Seconds are medians over ``--repeats`` runs after a warm-up that compiles (or loads) every
+numba kernel; a work whose first run takes over :data:`SLOW_RUN_S` runs once (the "runs"
+column). Ratios against scipy come from the same run. Relaxations per second are n^3 / s for
+the all-pairs engines and n^2 / s for dense Dijkstra, n being the free cells.
+
+Usage::
+
+    uav-dispatch bench planner --out results/planner.md     # ~4 minutes on an idle 2-core box
+    uav-dispatch bench planner --quick                       # < 30 s, small sizes only
+    python -m baselines.bench_planner --out results/planner.json
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from baselines.io import write_json, write_text
+from baselines.machine import PeakMemory, machine_info, machine_markdown, run_isolated
+from baselines.study.scenarios import paper_obstacles
+
+__all__ = ["Row", "oracle_step", "planner_markdown", "run_planner_bench", "time_median"]
+
+#: A work whose first run takes longer than this is not repeated.
+SLOW_RUN_S = 5.0
+DEFAULT_REPEATS = 5
+DISPATCH_UAVS = 1000
+DISPATCH_CALLS = 2000
+SEED = 0
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the table.
+
+    Attributes:
+        key: Identifier for the targets (``"fw_dist/60"``).
+        work: What was timed.
+        engine: ``this project``, ``scipy`` or ``python``.
+        field: The field (``60x60, 100 obstacles``).
+        n: Vertices the kernel works on (free cells).
+        runs: Timed runs behind the median.
+        seconds: Median seconds.
+        relaxations_per_s: n^3 / s (all pairs) or n^2 / s (Dijkstra); ``None`` otherwise.
+        vs_scipy: scipy's seconds for the same output / these seconds (> 1: faster).
+    """
+
+    key: str
+    work: str
+    engine: str
+    field: str
+    n: int
+    runs: int
+    seconds: float
+    relaxations_per_s: float | None = None
+    vs_scipy: float | None = None
+
+
+def time_median(function: Callable[[], object], repeats: int) -> tuple[float, int]:
+    """Median seconds of up to ``repeats`` calls (one if the first takes > :data:`SLOW_RUN_S`)."""
+    times: list[float] = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+        if times[0] > SLOW_RUN_S:
+            break
+    return statistics.median(times), len(times)
+
+
+def _field(size: int):
+    from uav_dispatch import Field
+
+    return Field.random(size, size, paper_obstacles(size), seed=SEED)
+
+
+def _label(field) -> str:
+    return f"{field.height}x{field.width}, {field.n_obstacles} obstacles"
+
+
+def _log(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _warm_up() -> None:
+    from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
+
+    from uav_dispatch import Field, Oracle
+    from uav_dispatch.planner import dense_dijkstra, floyd_warshall, free_visibility_graph
+
+    field = Field.random(8, 8, 6, seed=SEED)
+    weights = free_visibility_graph(field)
+    floyd_warshall(weights, successors=False)
+    floyd_warshall(weights)
+    dense_dijkstra(weights, 0)
+    scipy_floyd_warshall(weights.astype(np.float64), return_predecessors=True)
+    Oracle(field, engine="floyd_warshall").dispatch(field.free_cells[:3], int(field.free_cells[4]))
+
+
+#: Row key -> the scipy row with the same output it is compared with.
+_SCIPY_TWIN = {
+    "fw_dist": "scipy_dist",
+    "fw_succ": "scipy_pred",
+    "scipy_dist": "scipy_dist",
+    "scipy_pred": "scipy_pred",
+    "python": "scipy_pred",
+}
+
+
+def _fw_works(w32: np.ndarray, w64: np.ndarray, scipy: bool, python: bool) -> dict:
+    """key -> (work, engine, call) of the all-pairs engines on one field."""
+    from scipy.sparse.csgraph import floyd_warshall as sfw
+
+    from uav_dispatch.planner import floyd_warshall
+    from uav_dispatch.planner.reference import floyd_warshall_python
+
+    ours, both = "this project", "Floyd-Warshall, distances + "
+    works = {
+        "fw_dist": (
+            "Floyd-Warshall, distances",
+            ours,
+            lambda: floyd_warshall(w32, successors=False),
+        ),
+        "fw_succ": (both + "successors", ours, lambda: floyd_warshall(w32)),
+    }
+    if scipy:
+        works["scipy_dist"] = ("Floyd-Warshall, distances", "scipy", lambda: sfw(w64))
+        works["scipy_pred"] = (
+            both + "predecessors",
+            "scipy",
+            lambda: sfw(w64, return_predecessors=True),
+        )
+    if python:
+        works["python"] = (
+            "paper's Figure 4 loop, distances + intermediates",
+            "python",
+            lambda: floyd_warshall_python(w64),
+        )
+    return works
+
+
+def _fw_size(size: int, repeats: int, with_scipy: bool, with_python: bool) -> list[Row]:
+    """The all-pairs rows of one field: this project, scipy, the Python loop, same matrix."""
+    from uav_dispatch.planner import free_visibility_graph
+
+    field = _field(size)
+    w32 = free_visibility_graph(field)
+    w64 = free_visibility_graph(field, dtype=np.float64)
+    n, label = w32.shape[0], _label(field)
+    timed = {}
+    for key, (work, engine, call) in _fw_works(w32, w64, with_scipy, with_python).items():
+        _log(f"  {key} {size}x{size} (n = {n}) ...")
+        timed[key] = (work, engine, *time_median(call, repeats))
+    rows = []
+    for key, (work, engine, seconds, runs) in timed.items():
+        twin = timed.get(_SCIPY_TWIN[key])
+        ratio = twin[2] / seconds if twin else None
+        rows.append(
+            Row(f"{key}/{size}", work, engine, label, n, runs, seconds, n**3 / seconds, ratio)
+        )
+    return rows
+
+
+def _visibility_rows(size: int, repeats: int) -> list[Row]:
+    from uav_dispatch.planner import free_visibility_graph, visibility_graph
+
+    field = _field(size)
+    label = _label(field)
+    free, runs = time_median(lambda: free_visibility_graph(field), repeats)
+    full, full_runs = time_median(lambda: visibility_graph(field), repeats)
+    return [
+        Row(
+            f"visibility_free/{size}",
+            "visibility graph, free cells, float32 (the planner's)",
+            "this project",
+            label,
+            field.n_free,
+            runs,
+            free,
+        ),
+        Row(
+            f"visibility_all/{size}",
+            "visibility graph, all cells, float64 (`visibility_graph`)",
+            "this project",
+            label,
+            field.n_cells,
+            full_runs,
+            full,
+        ),
+    ]
+
+
+def _dijkstra_row(size: int, repeats: int) -> Row:
+    from uav_dispatch.planner import dense_dijkstra, free_visibility_graph
+
+    field = _field(size)
+    weights = free_visibility_graph(field)
+    n = weights.shape[0]
+    targets = iter(np.random.default_rng(SEED).integers(0, n, size=10 * max(repeats, 21)))
+    seconds, runs = time_median(
+        lambda: dense_dijkstra(weights, int(next(targets))), max(repeats, 21)
+    )
+    return Row(
+        f"dijkstra/{size}",
+        "single-target dense Dijkstra (one target, all sources)",
+        "this project",
+        _label(field),
+        n,
+        runs,
+        seconds,
+        n**2 / seconds,
+    )
+
+
+def _dispatch_row(size: int) -> Row:
+    from uav_dispatch import Oracle
+
+    field = _field(size)
+    oracle = Oracle(field, engine="floyd_warshall").prepare()
+    rng = np.random.default_rng([SEED, 1])
+    uavs = rng.choice(field.free_cells, size=DISPATCH_UAVS, replace=False).astype(np.int64)
+    targets = rng.choice(field.free_cells, size=64).astype(np.int64).tolist()
+    times = []
+    for call in range(DISPATCH_CALLS):
+        start = time.perf_counter_ns()
+        oracle.dispatch(uavs, targets[call % len(targets)])
+        times.append(time.perf_counter_ns() - start)
+    return Row(
+        f"dispatch/{size}",
+        f"`Oracle.dispatch`, {DISPATCH_UAVS:,} UAVs (table ready)",
+        "this project",
+        _label(field),
+        field.n_free,
+        DISPATCH_CALLS,
+        statistics.median(times) / 1e9,
+    )
+
+
+def oracle_step(size: int, obstacles: int, seed: int) -> dict:
+    """Run in a fresh process: ``Oracle(field, engine="floyd_warshall").prepare()`` on one field.
+
+    Returns the visibility build, the Floyd-Warshall call inside ``prepare`` (timed where the
+    Oracle calls it) and the whole ``prepare`` in seconds, and the peak resident memory of
+    the ``prepare`` step (the whole process, and its increase over the resident set before).
+    """
+    import uav_dispatch.planner.oracle as oracle_module
+    from baselines.study.engines import time_calls
+    from uav_dispatch import Field, Oracle
+    from uav_dispatch.planner import free_visibility_graph
+
+    _warm_up()
+    field = Field.random(size, size, obstacles, seed=seed)
+    start = time.perf_counter()
+    weights = free_visibility_graph(field)
+    visibility = time.perf_counter() - start
+    del weights
+    with time_calls(oracle_module, "floyd_warshall") as fw_calls, PeakMemory() as memory:
+        start = time.perf_counter()
+        oracle = Oracle(field, engine="floyd_warshall").prepare()
+        prepare = time.perf_counter() - start
+    uavs = field.free_cells[:DISPATCH_UAVS].astype(np.int64)
+    decision = oracle.dispatch(uavs, int(field.free_cells[-1]))
+    return {
+        "field": _label(field),
+        "n_free": field.n_free,
+        "visibility_s": visibility,
+        "floyd_warshall_s": fw_calls[0],
+        "prepare_s": prepare,
+        "peak_rss_bytes": memory.peak,
+        "rss_before_bytes": memory.before,
+        "rss_increase_bytes": memory.increase,
+        "memory_method": memory.method,
+        "dispatch_ok": decision.uav is not None,
+    }
+
+
+def _big_row(result: dict) -> Row:
+    n = int(result["n_free"])
+    return Row(
+        "oracle/100",
+        "`Oracle.prepare()`: visibility + Floyd-Warshall with successors",
+        "this project",
+        result["field"],
+        n,
+        1,
+        float(result["prepare_s"]),
+        n**3 / float(result["floyd_warshall_s"]),
+    )
+
+
+# --------------------------------------------------------------------------- targets
+def _get(rows: Sequence[Row], key: str) -> Row | None:
+    return next((row for row in rows if row.key == key), None)
+
+
+def _status(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def _fw_target(row: Row | None, min_ratio: float, max_s: float | None) -> tuple | None:
+    if row is None or row.vs_scipy is None:
+        return None
+    ok = row.vs_scipy >= min_ratio and (max_s is None or row.seconds <= max_s)
+    return f"{row.vs_scipy:.1f}x scipy, {row.seconds:.2f} s", ok
+
+
+def _time_target(row: Row | None, limit: float, show_field: bool = False) -> tuple | None:
+    if row is None:
+        return None
+    return _seconds(row.seconds) + (f" ({row.field})" if show_field else ""), row.seconds < limit
+
+
+def evaluate_targets(rows: Sequence[Row], big: dict | None) -> list[tuple[str, str, str]]:
+    """``(target, measured, PASS/FAIL/not run)`` for each target of issue 2."""
+    # The dispatch query is a gather over the UAVs: any field measures it (--quick: 40x40).
+    dispatch = next((r for r in rows if r.key.startswith("dispatch/")), None)
+    big_result = None
+    if big:
+        seconds, peak = float(big["prepare_s"]), int(big["peak_rss_bytes"])
+        big_result = f"{seconds:.1f} s, peak {peak / 1e9:.2f} GB", seconds < 40 and peak < 1.5e9
+    checks = {
+        "FW 60x60 distances: >= 25x scipy and <= 2 s": _fw_target(_get(rows, "fw_dist/60"), 25, 2),
+        "FW 60x60 with successors: >= 10x scipy with predecessors": _fw_target(
+            _get(rows, "fw_succ/60"), 10, None
+        ),
+        "100x100 via the Oracle: < 40 s and peak memory < 1.5 GB": big_result,
+        "visibility 60x60 < 0.5 s": _time_target(_get(rows, "visibility_free/60"), 0.5),
+        f"dispatch {DISPATCH_UAVS:,} UAVs < 100 µs": _time_target(dispatch, 100e-6, True),
+        "single-target 60x60 < 20 ms": _time_target(_get(rows, "dijkstra/60"), 20e-3),
+    }
+    return [
+        (target, "", "not run") if result is None else (target, result[0], _status(result[1]))
+        for target, result in checks.items()
+    ]
+
+
+# --------------------------------------------------------------------------- output
+def _seconds(value: float) -> str:
+    if value < 1e-3:
+        return f"{value * 1e6:.1f} µs"
+    if value < 1:
+        return f"{value * 1e3:.1f} ms"
+    return f"{value:.2f} s"
+
+
+def planner_markdown(result: dict) -> str:
+    """The benchmark as Markdown: the table, the targets, the 100x100 step, the machine."""
+    lines = [
+        "## Planner benchmark" + (" (--quick)" if result["quick"] else ""),
+        "",
+        "| work | engine | field | n | runs | seconds | relaxations/s | vs scipy |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for row in (Row(**r) for r in result["rows"]):
+        rate = "" if row.relaxations_per_s is None else f"{row.relaxations_per_s:.3g}"
+        ratio = "" if row.vs_scipy is None else f"{row.vs_scipy:.3g}x"
+        lines.append(
+            f"| {row.work} | {row.engine} | {row.field} | {row.n:,} | {row.runs} "
+            f"| {_seconds(row.seconds)} | {rate} | {ratio} |"
+        )
+    lines += [
+        "",
+        "n: free cells (the vertices every engine works on). Relaxations/s: n³/s for "
+        "all-pairs (for the 100x100 row, n³ / the Floyd-Warshall call alone), n²/s for "
+        "Dijkstra. vs scipy: scipy's seconds for the same output (distances, or distances + "
+        "path information) divided by the row's, measured in this run.",
+        "",
+        "### Targets",
+        "",
+        "| target | measured | status |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {t} | {m} | {s} |" for t, m, s in result["targets"]]
+    big = result.get("oracle_100")
+    if big:
+        lines += [
+            "",
+            "### 100x100 through the Oracle (fresh subprocess)",
+            "",
+            f"- {big['field']}, {big['n_free']:,} free cells: visibility graph "
+            f"{big['visibility_s']:.2f} s, Floyd-Warshall (distances + successors) "
+            f"{big['floyd_warshall_s']:.2f} s, `Oracle.prepare()` in all "
+            f"{big['prepare_s']:.2f} s.",
+            f"- Peak resident memory of the step: {big['peak_rss_bytes'] / 1e6:,.0f} MB "
+            f"for the whole process ({big['rss_before_bytes'] / 1e6:,.0f} MB before it, "
+            f"+{big['rss_increase_bytes'] / 1e6:,.0f} MB); measured as "
+            f"{big['memory_method']}. The child's lifetime peak (`os.wait4` ru_maxrss) "
+            f"was {big['process_peak_rss_bytes'] / 1e6:,.0f} MB.",
+        ]
+    lines += ["", "### Machine", "", machine_markdown(result["machine"]), ""]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- the run
+def run_planner_bench(quick: bool = False, repeats: int = DEFAULT_REPEATS) -> dict:
+    """Run the benchmark; returns ``{"rows", "targets", "oracle_100", "machine", "quick"}``.
+
+    Args:
+        quick: Small sizes only (10x10 .. 30x30 all-pairs, dispatch on 40x40), no scipy at
+            60x60 and no 100x100 run: under 30 s, for CI.
+        repeats: Runs per work (the median is reported).
+    """
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"repeats must be a positive integer, got {repeats!r}")
+    _log("warming up (numba compiles or loads its kernels) ...")
+    _warm_up()
+    rows: list[Row] = []
+    for size in (10, 20, 30) if quick else (10, 20, 40, 60):
+        rows += _fw_size(size, repeats, with_scipy=True, with_python=size <= 20)
+    _log("visibility, single-target and dispatch ...")
+    rows += _visibility_rows(60, repeats)
+    rows.append(_dijkstra_row(60, repeats))
+    rows.append(_dispatch_row(40 if quick else 60))
+    big = None
+    if not quick:
+        _log("100x100 through the Oracle in a fresh subprocess ...")
+        big = run_isolated(
+            f"{__name__}:oracle_step", {"size": 100, "obstacles": 100, "seed": SEED}, timeout=1200
+        )
+        rows.append(_big_row(big))
+    return {
+        "quick": quick,
+        "repeats": repeats,
+        "rows": [asdict(row) for row in rows],
+        "targets": evaluate_targets(rows, big),
+        "oracle_100": big,
+        "machine": machine_info(),
+    }
+
+
+def write_result(result: dict, out: str | Path) -> Path:
+    """Write the result atomically as Markdown (``.md``) or JSON (``.json``)."""
+    path = Path(out)
+    if path.suffix == ".json":
+        return write_json(path, result)
+    return write_text(path, planner_markdown(result))
+
+
+def check_out(out: str | Path | None) -> Path | None:
+    """Validate ``--out`` before any work: a ``.md`` or ``.json`` file in an existing folder."""
+    if out is None:
+        return None
+    path = Path(out)
+    if path.suffix not in (".md", ".json"):
+        raise ValueError(f"--out must end in .md or .json for the planner bench, got {str(out)!r}")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"--out folder {str(path.parent)!r} does not exist")
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m baselines.bench_planner ...`` = ``uav-dispatch bench planner ...``."""
+    from baselines.cli import main as cli_main
+
+    return cli_main(["bench", "planner", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
