@@ -302,3 +302,35 @@ def test_oracle_bad_arguments(small) -> None:
         oracle.distance(2, 0)
     with pytest.raises(ValueError, match="obstacle"):
         oracle.path(0, 6)
+
+
+def test_table_is_exactly_symmetric_and_rows_serve_as_distances_to() -> None:
+    field = Field.random(30, 30, 80, seed=6)
+    oracle = Oracle(field).prepare()
+    free = field.free_cells
+    rng = np.random.default_rng(0)
+    for target in rng.choice(free, size=6, replace=False):
+        row = oracle.free_distances_to(target)
+        assert not row.flags.writeable
+        np.testing.assert_array_equal(
+            row[oracle.free_index[free]], oracle.distances_to(target)[free]
+        )
+        for source in rng.choice(free, size=6):
+            assert oracle.distance(source, target) == oracle.distance(target, source)
+    dj = Oracle(field, engine="dijkstra")
+    target = int(free[3])
+    np.testing.assert_allclose(
+        dj.free_distances_to(target), oracle.free_distances_to(target), rtol=1e-5
+    )
+
+
+def test_symmetrize_kernel_matches_twin() -> None:
+    from uav_dispatch.planner.symmetry import symmetrize_min, symmetrize_min_reference
+
+    rng = np.random.default_rng(2)
+    for n in (1, 2, 63, 64, 65, 200):
+        for dtype in (np.float32, np.float64):
+            D = rng.random((n, n)).astype(dtype)
+            D[rng.random((n, n)) < 0.2] = np.inf
+            expected = symmetrize_min_reference(D)
+            np.testing.assert_array_equal(symmetrize_min(D), expected)

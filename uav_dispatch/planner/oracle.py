@@ -25,6 +25,7 @@ import numpy as np
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
 from uav_dispatch.planner.floyd_warshall import floyd_warshall
+from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
 from uav_dispatch.world import Field
 
@@ -110,6 +111,7 @@ class Oracle:
         # Cell index -> row of the compact free-cell tables (-1 on obstacles).
         self._compact = np.full(field.n_cells, -1, dtype=np.int64)
         self._compact[field.free_cells] = np.arange(field.n_free)
+        self._compact.setflags(write=False)
         self._weights: np.ndarray | None = None
         self._dist: np.ndarray | None = None
         self._next: np.ndarray | None = None
@@ -142,7 +144,11 @@ class Oracle:
     def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
         if self._dist is None:
             weights = free_visibility_graph(self.field, dtype=self.dtype)
-            self._dist, self._next = floyd_warshall(weights, dtype=self.dtype)
+            dist, self._next = floyd_warshall(weights, dtype=self.dtype)
+            del weights
+            # Row t is then also "distances to t" (see planner/symmetry.py).
+            self._dist = symmetrize_min(dist)
+            self._dist.setflags(write=False)
         return self._dist, self._next  # type: ignore[return-value]
 
     def _to_target(self, target: int) -> tuple[np.ndarray, np.ndarray]:
@@ -152,6 +158,8 @@ class Oracle:
             self._by_target.move_to_end(target)
             return hit
         result = dense_dijkstra(self._weight_matrix(), int(self._compact[target]))
+        for array in result:
+            array.setflags(write=False)
         self._by_target[target] = result
         if len(self._by_target) > self.cache_size:
             self._by_target.popitem(last=False)
@@ -163,6 +171,27 @@ class Oracle:
         source = self.field.check_free(source, "source")
         target = self.field.check_free(target, "target")
         return float(self._compact_distances(np.array([source]), target)[0])
+
+    @property
+    def free_index(self) -> np.ndarray:
+        """Cell index -> position in ``field.free_cells`` (read-only int64, ``-1`` on obstacles).
+
+        With :meth:`free_distances_to`: ``row[oracle.free_index[cells]]``.
+        """
+        return self._compact
+
+    def free_distances_to(self, target: int) -> np.ndarray:
+        """Distance from every free cell (in ``field.free_cells`` order) to ``target``.
+
+        A read-only view of the engine's table, no copy (Floyd-Warshall: one row of the
+        symmetric all-pairs table; single-target engine: the cached result), so it is the
+        fastest way to many distances to one target. Values have the table's dtype.
+        """
+        target = self.field.check_free(target, "target")
+        if self.engine == "floyd_warshall":
+            dist, _ = self._all_pairs()
+            return dist[self._compact[target]]
+        return self._to_target(target)[0]
 
     def distances_to(self, target: int) -> np.ndarray:
         """Distance from every cell to ``target``: float64 ``(n_cells,)``, ``inf`` on obstacles
@@ -200,7 +229,8 @@ class Oracle:
         rows = self._compact[sources]
         if self.engine == "floyd_warshall":
             dist, _ = self._all_pairs()
-            return dist[rows, self._compact[target]].astype(np.float64)
+            # A row, not a column: contiguous, and equal by symmetry.
+            return dist[self._compact[target], rows].astype(np.float64)
         dist, _ = self._to_target(target)
         return dist[rows]
 

@@ -19,8 +19,6 @@ from uav_dispatch.world import Field
 
 #: How many fields keep their oracle alive (an all-pairs table at 60x60 is about 100 MB).
 ORACLE_CACHE_SIZE = 4
-#: Distance columns (one per target cell) kept per field.
-COLUMN_CACHE_SIZE = 256
 #: Paths (with their cumulative lengths) kept per field.
 PATH_CACHE_SIZE = 32768
 
@@ -28,14 +26,10 @@ PATH_CACHE_SIZE = 32768
 class Routes:
     """Distances to targets and shortest paths with cumulative lengths, cached.
 
-    The hot path needs K distances to one target per decision. :meth:`Oracle.distances_to`
-    gathers a whole column of the all-pairs table (about 100 us at 60x60, cache misses), so
-    with the Floyd-Warshall engine the distances are kept here once more, *by target*: row
-    ``t`` of :attr:`_by_target` holds the distances from every free cell to free cell ``t``
-    (the oracle's own values, same dtype, so ETAs equal ``oracle.distance`` exactly) and a
-    decision reads K entries of one row. Rows are filled on first use, or all at once by
-    :meth:`prepare` (a fixed map: part of the one-off distance computation). The single-target
-    engine keeps an LRU cache of columns instead.
+    The hot path needs K distances to one target per decision: one read-only row from
+    :meth:`Oracle.free_distances_to` (a view of the symmetric all-pairs table, or the
+    single-target engine's cached result) indexed by :attr:`Oracle.free_index`, so the ETAs
+    equal ``oracle.distance`` exactly and nothing is copied.
 
     Args:
         oracle: The field's oracle.
@@ -49,14 +43,6 @@ class Routes:
     def __init__(self, oracle: Oracle) -> None:
         self.oracle = oracle
         self.field = oracle.field
-        free = self.field.free_cells
-        self._compact = np.full(self.field.n_cells, -1, dtype=np.int64)
-        self._compact[free] = np.arange(free.size)
-        self._table = oracle.engine == "floyd_warshall"
-        self._by_target: np.ndarray | None = None
-        self._filled = np.zeros(free.size, dtype=np.bool_)
-        self._identity = np.arange(self.field.n_cells)
-        self._columns: OrderedDict[int, np.ndarray] = OrderedDict()
         self._paths: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray] | None] = (
             OrderedDict()
         )
@@ -66,46 +52,20 @@ class Routes:
         self.centers.setflags(write=False)
 
     def prepare(self) -> Routes:
-        """Fill every target row now (Floyd-Warshall engine; no-op otherwise); returns self."""
-        if self._table:
-            for target in self.field.free_cells[~self._filled].tolist():
-                self._fill(target)
+        """Compute the oracle's tables now (part of the one-off distance work); returns self."""
+        self.oracle.prepare()
         return self
-
-    def _fill(self, target: int) -> np.ndarray:
-        if self._by_target is None:
-            n = self.field.n_free
-            self._by_target = np.empty((n, n), dtype=self.oracle.dtype)
-        row = self._by_target[self._compact[target]]
-        row[:] = self.oracle.distances_to(target)[self.field.free_cells]
-        self._filled[self._compact[target]] = True
-        return row
 
     def target_row(self, target: int) -> tuple[np.ndarray, np.ndarray]:
         """``(row, index)`` such that ``row[index[cell]]`` is the distance from free cell
-        ``cell`` to free cell ``target`` (``inf``: unreachable). No validation (hot path)."""
-        if self._table:
-            t = self._compact[target]
-            row = self._by_target[t] if self._filled[t] else self._fill(target)
-            return row, self._compact
-        return self.column(target), self._identity
+        ``cell`` to free cell ``target`` (``inf``: unreachable)."""
+        return self.oracle.free_distances_to(target), self.oracle.free_index
 
     def distances(self, sources: np.ndarray, target: int) -> np.ndarray:
         """Float64 distances from free cells ``sources`` to free cell ``target`` (``inf``:
         unreachable): the values of :meth:`Oracle.distance`. No validation (hot path)."""
         row, index = self.target_row(target)
         return row[index[sources]].astype(np.float64)
-
-    def column(self, target: int) -> np.ndarray:
-        """Distance from every cell to ``target`` (float64 ``(n_cells,)``, read-only)."""
-        column = self._columns.get(target)
-        if column is None:
-            column = self.oracle.distances_to(target)
-            column.setflags(write=False)
-            self._columns[target] = column
-            if len(self._columns) > COLUMN_CACHE_SIZE:
-                self._columns.popitem(last=False)
-        return column
 
     def route(self, source: int, target: int) -> tuple[np.ndarray, np.ndarray] | None:
         """A shortest path and its cumulative lengths, or ``None`` when unreachable.

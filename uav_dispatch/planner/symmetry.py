@@ -1,0 +1,49 @@
+"""Make an all-pairs table of an undirected graph exactly symmetric.
+
+The visibility graph is symmetric, but a blocked Floyd-Warshall run sums the hops of ``i -> j``
+and ``j -> i`` in different orders, so float32 entries can differ in the last bit. The oracle
+keeps the smaller of the two, so that ``distance(a, b) == distance(b, a)`` exactly and a row
+of the table serves as the distances *to* a target.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+#: Rows per parallel task: the transposed reads then stay within a band of columns.
+_BAND = 64
+
+
+@nb.njit(cache=True, parallel=True)
+def _symmetrize_min(D: np.ndarray) -> None:  # pragma: no cover - compiled
+    n = D.shape[0]
+    bands = (n + _BAND - 1) // _BAND
+    for band in nb.prange(bands):
+        for i in range(band * _BAND, min(n, (band + 1) * _BAND)):
+            # Each unordered pair {i, j} with i > j is owned by the band of row i only.
+            for j in range(i):
+                a = D[i, j]
+                b = D[j, i]
+                v = a if a < b else b
+                D[i, j] = v
+                D[j, i] = v
+
+
+def symmetrize_min(D: np.ndarray) -> np.ndarray:
+    """Replace ``D[i, j]`` and ``D[j, i]`` by their minimum, in place; returns ``D``.
+
+    Args:
+        D: Square C-contiguous float32 or float64 matrix.
+    """
+    if D.ndim != 2 or D.shape[0] != D.shape[1]:
+        raise ValueError(f"D must be a square matrix, got shape {D.shape}")
+    if not D.flags.c_contiguous or not D.flags.writeable:
+        raise ValueError("D must be a writeable C-contiguous array")
+    _symmetrize_min(D)
+    return D
+
+
+def symmetrize_min_reference(D: np.ndarray) -> np.ndarray:
+    """The slow twin: a new array ``minimum(D, D.T)``."""
+    return np.minimum(D, D.T)
