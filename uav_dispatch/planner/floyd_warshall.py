@@ -477,7 +477,7 @@ def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None
         nxt: Optional C-contiguous int16 or int32 successor matrix of the same shape,
             initialised as :func:`initial_successors` does; overwritten so that ``nxt[i, j]`` is
             the vertex after ``i`` on a shortest ``i -> j`` path (``-1``: unreachable).
-            ``None`` computes distances only, which is about twice as fast.
+            ``None`` computes distances only (about 1.5x faster at n = 3,600).
     """
     assert D.ndim == 2 and D.shape[0] == D.shape[1], "D must be square"
     assert D.dtype in _FLOAT_DTYPES and D.flags.c_contiguous, "D must be C-contiguous float"

@@ -5,7 +5,7 @@ Two ways to turn all-pairs results into a path of vertex (cell) indices:
 - :func:`reconstruct_path` walks the successor matrix returned by
   :func:`~uav_dispatch.planner.floyd_warshall.floyd_warshall`;
 - :func:`path_from_distances` needs only the weight matrix and the final distances, so callers
-  can skip the successor matrix (the kernel runs about twice as fast without it, and at
+  can skip the successor matrix (the kernel runs about 1.5x faster without it, and at
   n = 10,000 it saves 200 MB). Each step is one pass over a row of ``W``: well under a
   millisecond per path at n = 10,000.
 """
