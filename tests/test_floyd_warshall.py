@@ -17,6 +17,7 @@ from uav_dispatch.planner.floyd_warshall import (
     TILE,
     _fw_blocked,
     _fw_blocked_impl,
+    _fw_blocked_serial,
     floyd_warshall,
     floyd_warshall_inplace,
     initial_successors,
@@ -209,13 +210,15 @@ def test_parallel_kernel_equals_serial_exactly(seed, successors):
     # A small tile and chunk give many blocks and chunk edges on a small matrix.
     W = make_graph(seed, 83, density=0.2, isolated=0.1)
     runs = []
-    for kernel in (_fw_blocked, SERIAL_KERNEL):
+    # The module's own serial compile (used below SERIAL_BELOW vertices) must agree too.
+    for kernel in (_fw_blocked, SERIAL_KERNEL, _fw_blocked_serial):
         D = W.copy()
         N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
         kernel(D, N, 16, 40)
         runs.append((D, N))
-    np.testing.assert_array_equal(runs[0][0], runs[1][0])
-    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    for other in runs[1:]:
+        np.testing.assert_array_equal(runs[0][0], other[0])
+        np.testing.assert_array_equal(runs[0][1], other[1])
     assert_close(runs[0][0], floyd_warshall_reference(W)[0], np.float64)
 
 

@@ -312,6 +312,12 @@ def _fw_blocked_impl(D, N, tile, chunk):
 #: The parallel kernel. ``N`` of shape (0, 0) means distances only. Tests compile a serial twin
 #: from ``_fw_blocked_impl`` and require bit-identical results.
 _fw_blocked = njit(parallel=True, cache=True)(_fw_blocked_impl)
+#: The same source compiled serially, for small matrices: a parallel region costs a thread
+#: wake-up, and on a busy machine a sleeping worker made a 340-vertex run (a 20x20 field reset)
+#: take 60-190 ms instead of 8 ms. Results are bit-identical to the parallel kernel.
+_fw_blocked_serial = njit(parallel=False, cache=True)(_fw_blocked_impl)
+#: Below this many vertices the serial kernel runs.
+SERIAL_BELOW = 1024
 
 
 @njit(parallel=True, cache=True)
@@ -488,7 +494,8 @@ def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None
         assert nxt.dtype in _INT_DTYPES and nxt.flags.c_contiguous, "nxt: C-contiguous int16/32"
         N = nxt
     if D.shape[0] > 0:
-        _fw_blocked(D, N, TILE, CHUNK * 4 // D.itemsize)
+        kernel = _fw_blocked_serial if D.shape[0] < SERIAL_BELOW else _fw_blocked
+        kernel(D, N, TILE, CHUNK * 4 // D.itemsize)
 
 
 def initial_successors(D: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from typing import Literal
 import numpy as np
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
-from uav_dispatch.planner.floyd_warshall import floyd_warshall
+from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
 from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
 from uav_dispatch.world import Field
@@ -143,9 +143,11 @@ class Oracle:
 
     def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
         if self._dist is None:
-            weights = free_visibility_graph(self.field, dtype=self.dtype)
-            dist, self._next = floyd_warshall(weights, dtype=self.dtype)
-            del weights
+            # The compact free-cell matrix is valid by construction: run the kernel in place
+            # on it (no second m x m copy; at 100x100 that is 400 MB saved).
+            dist = free_visibility_graph(self.field, dtype=self.dtype)
+            self._next = initial_successors(dist)
+            floyd_warshall_inplace(dist, self._next)
             # Row t is then also "distances to t" (see planner/symmetry.py).
             self._dist = symmetrize_min(dist)
             self._dist.setflags(write=False)
