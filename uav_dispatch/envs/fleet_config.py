@@ -1,0 +1,215 @@
+"""The fleet environment's frozen configuration and its YAML scenario files.
+
+:class:`FleetEnvConfig` follows :class:`~uav_dispatch.envs.config.DispatchConfig`: every key is
+also a keyword of ``fleet_v0.parallel_env``, the sub-configs ``field`` and ``incidents`` are
+nested dicts (a nested dict *replaces* the default sub-config), unknown keys are an error::
+
+    fleet_v0.parallel_env(
+        n_uavs=4,
+        field={"kind": "city", "params": {"height": 24, "width": 24}, "seed": 1},
+        incidents={"rate": 0.3, "n_incidents": 30},
+        action_type="discrete",
+        min_separation=0.5,
+    )
+
+A scenario file (``configs/fleet/*.yaml``, apart from the dispatch scenarios of ``configs/``)
+is read by :func:`load_fleet_scenario`::
+
+    env_id: uav_dispatch/Fleet-v0      # optional, this is the default
+    description: one line              # optional
+    kwargs:                            # FleetEnvConfig keys
+      n_uavs: 10
+      field: {kind: uniform, params: {height: 60, width: 60, n_obstacles: 100}, seed: 0}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from uav_dispatch.sim import checks
+from uav_dispatch.sim.config import AfterService, CellSpec, FieldConfig, FleetConfig, IncidentConfig
+from uav_dispatch.sim.flight import MAX_SIDE
+
+ActionType = Literal["continuous", "discrete"]
+#: The env id of the fleet environment (a PettingZoo env: not registered with Gymnasium).
+FLEET_ENV_ID = "uav_dispatch/Fleet-v0"
+#: Top-level keys of a scenario file.
+SCENARIO_KEYS = ("env_id", "description", "kwargs")
+
+
+def _default_incidents() -> IncidentConfig:
+    return IncidentConfig(rate=0.2, n_incidents=20, service_time=1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class FleetEnvConfig:
+    """Everything that defines a ``Fleet`` environment (see :class:`FleetEnv`).
+
+    Args:
+        field: The field (:class:`~uav_dispatch.sim.config.FieldConfig` or its dict).
+        incidents: The incident stream (:class:`~uav_dispatch.sim.config.IncidentConfig` or
+            its dict); default 20 incidents at rate 0.2, service time 1.
+        n_uavs: Number of UAVs (agents) K.
+        speeds: Maximum speed, one for all or one per UAV (cells per unit time).
+        bases: ``"random"`` or one cell (index or ``[row, col]``) per UAV.
+        after_service: ``"return"`` to base or ``"stay"`` where the last service was.
+        dt: Time step (time units); a UAV moves at most ``speed * dt`` cells per step.
+        max_cycles: Steps after which the episode is truncated.
+        action_type: ``"continuous"`` (``Box(-1, 1, (2,))`` velocity) or ``"discrete"``
+            (``Discrete(17)``: 16 headings at full speed, then hover).
+        arrival_radius: A UAV has reached its incident within this distance of its centre
+            (cells). With discrete headings keep it at least about half a step.
+        min_separation: Two UAVs closer than this are in conflict (0: not checked).
+        patch_size: Side of the egocentric obstacle patch (odd, cells).
+        n_neighbors: Number of nearest other UAVs observed (zero-padded beyond K - 1).
+        waypoint_obs: Observe the oracle's next waypoint.
+        gamma: Discount of the potential-based shaping (use the learner's discount).
+        progress_scale: Scale of the potential (reward per cell of planner distance).
+        arrival_bonus: Reward for reaching an assigned incident.
+        blocked_penalty: Penalty for a blocked move (obstacle or border).
+        conflict_penalty: Penalty per step for being closer than ``min_separation`` to another
+            UAV.
+    """
+
+    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
+    incidents: IncidentConfig = dataclasses.field(default_factory=_default_incidents)
+    n_uavs: int = 3
+    speeds: float | tuple[float, ...] = 1.0
+    bases: str | tuple[CellSpec, ...] = "random"
+    after_service: AfterService = "return"
+    dt: float = 0.5
+    max_cycles: int = 500
+    action_type: ActionType = "continuous"
+    arrival_radius: float = 0.3
+    min_separation: float = 0.0
+    patch_size: int = 5
+    n_neighbors: int = 2
+    waypoint_obs: bool = True
+    gamma: float = 0.99
+    progress_scale: float = 1.0
+    arrival_bonus: float = 10.0
+    blocked_penalty: float = 1.0
+    conflict_penalty: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "field", _sub_config(self.field, FieldConfig, "field"))
+        incidents = _sub_config(self.incidents, IncidentConfig, "incidents")
+        object.__setattr__(self, "incidents", incidents)
+        fleet = FleetConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
+        object.__setattr__(self, "speeds", fleet.speeds)
+        object.__setattr__(self, "bases", fleet.bases)
+        checks.check_real(self.dt, "dt", 0.0, strict=True)
+        checks.check_int(self.max_cycles, "max_cycles", minimum=1)
+        checks.check_literal(self.action_type, ActionType, "action_type")
+        checks.check_real(self.arrival_radius, "arrival_radius", 0.0, strict=True)
+        checks.check_real(self.min_separation, "min_separation", 0.0)
+        size = checks.check_int(self.patch_size, "patch_size", minimum=1)
+        if size % 2 == 0:
+            raise ValueError(f"patch_size must be odd (the UAV's cell in the middle), got {size}")
+        checks.check_int(self.n_neighbors, "n_neighbors", minimum=0)
+        checks.check_bool(self.waypoint_obs, "waypoint_obs")
+        gamma = checks.check_real(self.gamma, "gamma", 0.0, strict=True)
+        if gamma > 1:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        for name in ("progress_scale", "arrival_bonus", "blocked_penalty", "conflict_penalty"):
+            checks.check_real(getattr(self, name), name, 0.0)
+        self._check_field(fleet, incidents)
+
+    def _check_field(self, fleet: FleetConfig, incidents: IncidentConfig) -> None:
+        sample = self.field.sample()
+        if max(sample.shape) > MAX_SIDE:
+            raise ValueError(
+                f"field: the fleet env supports sides up to {MAX_SIDE} cells, got {sample.shape}"
+            )
+        if self.field.regenerate and isinstance(fleet.bases, tuple):
+            raise ValueError(
+                "bases: fixed bases need a fixed field (field.regenerate is true); "
+                "use bases: random"
+            )
+        fleet.check_field(sample)
+        incidents.check_field(sample.shape)
+
+    @property
+    def fleet(self) -> FleetConfig:
+        """The fleet options as a :class:`~uav_dispatch.sim.config.FleetConfig`."""
+        return FleetConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any] | None = None, **overrides: Any) -> FleetEnvConfig:
+        """Build from plain data (a YAML ``kwargs`` block); unknown keys raise ``ValueError``."""
+        merged = {**(values or {}), **overrides}
+        checks.check_keys(merged, [f.name for f in dataclasses.fields(cls)], "FleetEnvConfig")
+        return cls(**merged)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data; ``from_dict(to_dict())`` gives an equal config."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.to_dict() if hasattr(value, "to_dict") else checks.thaw(value)
+        return out
+
+
+def make_fleet_config(
+    config: FleetEnvConfig | Mapping[str, Any] | None, kwargs: Mapping[str, Any]
+) -> FleetEnvConfig:
+    """A config from a config object or dict, with keyword overrides."""
+    if config is None:
+        return FleetEnvConfig.from_dict(kwargs)
+    if isinstance(config, FleetEnvConfig):
+        return FleetEnvConfig.from_dict(config.to_dict(), **kwargs) if kwargs else config
+    if isinstance(config, Mapping):
+        return FleetEnvConfig.from_dict(config, **kwargs)
+    raise TypeError(f"config must be a FleetEnvConfig or a dict, got {type(config).__name__}")
+
+
+def _sub_config(value: object, kind: type, name: str) -> Any:
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, Mapping):
+        return kind.from_dict(value)
+    raise TypeError(f"{name} must be a dict or a {kind.__name__}, got {type(value).__name__}")
+
+
+def load_fleet_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
+    """Read a fleet scenario YAML file: ``(env_id, kwargs)`` for ``fleet_v0.parallel_env``.
+
+    The kwargs are checked by building a :class:`FleetEnvConfig`, so a bad file fails here
+    with the key named. A relative ``field.path`` is resolved against the file's folder.
+
+    Raises:
+        FileNotFoundError: No such file.
+        ValueError: Not a mapping, unknown keys, bad values, another env id.
+    """
+    path = Path(path)
+    with path.open(encoding="utf-8") as stream:
+        data = yaml.safe_load(stream)
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path}: a scenario file must be a mapping with a 'kwargs' block")
+    try:
+        checks.check_keys(data, SCENARIO_KEYS, "scenario")
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+    env_id = data.get("env_id", FLEET_ENV_ID)
+    if env_id != FLEET_ENV_ID:
+        raise ValueError(f"{path}: env_id {env_id!r} is not {FLEET_ENV_ID!r}")
+    kwargs = data.get("kwargs") or {}
+    if not isinstance(kwargs, Mapping):
+        raise ValueError(f"{path}: 'kwargs' must be a mapping of FleetEnvConfig keys")
+    kwargs = dict(kwargs)
+    field = kwargs.get("field")
+    if isinstance(field, Mapping) and isinstance(field.get("path"), str):
+        map_path = Path(field["path"])
+        if not map_path.is_absolute():
+            kwargs["field"] = {**field, "path": str(path.parent / map_path)}
+    try:
+        FleetEnvConfig.from_dict(kwargs)
+    except (TypeError, ValueError) as error:
+        raise type(error)(f"{path}: {error}") from None
+    return env_id, kwargs

@@ -1,0 +1,348 @@
+"""Gym-free state of one fleet episode: lattice positions, targets, queues and incidents."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from uav_dispatch.envs.fleet_config import FleetEnvConfig
+from uav_dispatch.sim import flight
+from uav_dispatch.sim.incidents import IncidentSampler
+from uav_dispatch.sim.routes import routes_for
+from uav_dispatch.sim.simulator import spawn_episode_generators
+from uav_dispatch.world import Field
+
+#: Distance columns (and next-hop columns) kept per field, by target cell.
+COLUMN_CACHE_SIZE = 256
+#: Incident states.
+WAITING, QUEUED, REACHED, DONE, DROPPED = 0, 1, 2, 3, -1
+_EPS = 1e-9
+
+
+class FleetState:
+    """The UAVs, their targets and queues, and the incidents of one episode (no PettingZoo).
+
+    Args:
+        config: The environment's configuration.
+
+    Attributes:
+        pos: Lattice positions ``(K, 2)`` int64 (:data:`~uav_dispatch.sim.flight.LATTICE`
+            per cell).
+        targets: Each UAV's target cell: its current incident, else its home.
+        seeking, serving: Flying to an incident; serving one.
+        phi: Potential distance to the target at the latest :meth:`observe`.
+        motion: The latest step, per UAV: length moved, blocked, arrived, conflict, move x, y.
+        request: The lattice point each UAV asked to move to in the latest step.
+        totals: Running sums per UAV: flown, flown on the leg, blocked moves, conflict steps.
+    """
+
+    def __init__(self, config: FleetEnvConfig) -> None:
+        self.config = config
+        self.fleet = config.fleet
+        self.speeds = self.fleet.speed_array()
+        self.step_len = self.speeds * config.dt
+        self.speed_feature = self.speeds / self.speeds.max()
+        self.field: Field | None = None
+        self.oracle = None
+        k = self.fleet.n_uavs
+        self.pos = np.zeros((k, 2), dtype=np.int64)
+        self.goal = np.zeros((k, 2), dtype=np.int64)
+        self.targets = np.zeros(k, dtype=np.int64)
+        self.home = np.zeros(k, dtype=np.int64)
+        self.seeking = np.zeros(k, dtype=np.bool_)
+        self.serving = np.zeros(k, dtype=np.bool_)
+        self.serve_until = np.zeros(k)
+        self.waypoint = np.full(k, -1, dtype=np.int64)
+        self.replan = np.ones(k, dtype=np.bool_)
+        self.motion = np.zeros((k, 6))
+        self.request = np.zeros((k, 2), dtype=np.int64)
+        self.totals = np.zeros((k, 4))
+        self.phi = np.zeros(k)
+        self.leg_plan = np.zeros(k)
+        self._leg_new = np.zeros(k, dtype=np.bool_)
+        self.steps = 0
+        if not config.field.regenerate:
+            self._use_field(config.field.build())
+
+    def _use_field(self, field: Field) -> None:
+        if field is self.field:
+            return
+        self.fleet.check_field(field)
+        self.field = field
+        self.oracle = routes_for(field, self.config.field.engine).oracle
+        self.grid = field.obstacles.astype(np.uint8)
+        k, n = self.fleet.n_uavs, field.n_cells
+        self.dist = np.full((k, n), np.inf)
+        self.hops = np.full((k, n if self.config.waypoint_obs else 0), -1, dtype=np.int64)
+        self._columns: dict[int, np.ndarray] = {}
+        self._hop_columns: dict[int, np.ndarray] = {}
+        self._sampler = IncidentSampler(field, self.config.incidents)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, rng: np.random.Generator) -> int:
+        """Draw the field (if regenerated), bases and incidents; returns a dispatcher seed."""
+        field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
+        dispatcher_seed = int(rng.integers(0, 2**63 - 1))
+        if self.config.field.regenerate:
+            self._use_field(self.config.field.build(field_rng))
+        self.bases = self.fleet.draw_bases(self.field, base_rng)
+        self.stream = self._sampler.draw(incident_rng)
+        n = len(self.stream)
+        self.inc_uav = np.full(n, -1, dtype=np.int64)
+        self.inc_state = np.full(n, WAITING, dtype=np.int64)
+        self.inc_reached = np.full(n, np.nan)
+        self.inc_legs = np.full((n, 3), np.nan)  # flown, planner distance, residual
+        self.next_incident = 0
+        self.n_finished = 0
+        k = self.fleet.n_uavs
+        self.queues: list[list[int]] = [[] for _ in range(k)]
+        self.costs: list[list[float]] = [[] for _ in range(k)]
+        self.pos[:] = flight.cell_centers_lattice(self.bases, self.field.width)
+        self.home[:] = self.bases
+        for array in (self.seeking, self.serving, self.motion, self.totals, self.leg_plan):
+            array[...] = 0
+        self.conflict_pairs = 0
+        self.steps = 0
+        for i in range(k):
+            self._set_target(i, int(self.bases[i]))
+        return dispatcher_seed
+
+    @property
+    def time(self) -> float:
+        """Simulation time (``steps * dt``)."""
+        return self.steps * self.config.dt
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``(K, 2)`` float64 positions ``(x, y)`` in cell units."""
+        return self.pos / flight.LATTICE
+
+    @property
+    def n_incidents(self) -> int:
+        """Incidents in the episode."""
+        return len(self.stream)
+
+    @property
+    def n_served(self) -> int:
+        """Incidents reached so far."""
+        return int(np.count_nonzero(self.inc_state >= REACHED))
+
+    @property
+    def finished(self) -> bool:
+        """Whether every incident is served (service over) or dropped."""
+        return self.n_finished == len(self.stream)
+
+    # ------------------------------------------------------------------ dynamics
+    def move(self, actions: np.ndarray) -> np.ndarray:
+        """One step of flight for velocity commands ``(K, 2)``; returns :attr:`motion`."""
+        cfg = self.config
+        self.conflict_pairs += flight.advance(
+            self.grid, self.pos, actions, self.step_len, ~self.serving, self.goal,
+            self.seeking, cfg.arrival_radius, cfg.min_separation, self.motion, self.request,
+            self.totals,
+        )  # fmt: skip
+        self.steps += 1
+        return self.motion
+
+    def handle_events(self, dispatch: Callable[[dict[str, Any]], int]) -> None:
+        """Arrivals, ends of service, then the incidents that arrived by now, in that order."""
+        t = self.time
+        if self.motion[:, 2].any():
+            for k in np.flatnonzero(self.motion[:, 2]).tolist():
+                self._arrive(k, t)
+        if self.serving.any():
+            for k in np.flatnonzero(self.serving & (self.serve_until <= t + _EPS)).tolist():
+                self._end_service(k)
+        times = self.stream.times
+        while self.next_incident < len(times) and times[self.next_incident] <= t + _EPS:
+            self._dispatch(self.next_incident, dispatch)
+            self.next_incident += 1
+
+    def observe(self, n_features: int) -> np.ndarray:
+        """A new ``(K, n_features)`` float32 observation array; updates :attr:`phi`."""
+        cfg = self.config
+        obs = np.empty((self.fleet.n_uavs, n_features), dtype=np.float32)
+        flight.observe(
+            self.grid, self.pos, self.motion, self.speed_feature, self.targets, self.seeking,
+            self.serving, self.dist, self.hops, self.waypoint, self.replan, cfg.patch_size,
+            cfg.n_neighbors, cfg.arrival_radius, obs, self.phi,
+        )  # fmt: skip
+        if self._leg_new.any():
+            self.leg_plan[self._leg_new] = self.phi[self._leg_new]
+            self._leg_new[:] = False
+        return obs
+
+    # ------------------------------------------------------------------ targets
+    def _set_target(self, k: int, cell: int) -> None:
+        self.targets[k] = cell
+        self.goal[k] = flight.cell_centers_lattice(np.array([cell]), self.field.width)[0]
+        self.dist[k] = self._column(cell)
+        if self.config.waypoint_obs:
+            hops = self._hop_columns.get(cell)
+            if hops is None:
+                hops = _remember(self._hop_columns, cell, flight.next_hops(self.oracle, cell))
+            self.hops[k] = hops
+        self.replan[k] = True
+
+    def _column(self, cell: int) -> np.ndarray:
+        column = self._columns.get(cell)
+        if column is None:
+            column = _remember(self._columns, cell, self.oracle.distances_to(cell))
+        return column
+
+    def _start_leg(self, k: int, cell: int) -> None:
+        self._set_target(k, cell)
+        self.seeking[k] = True
+        self.totals[k, 1] = 0.0
+        self._leg_new[k] = True
+
+    def _arrive(self, k: int, t: float) -> None:
+        i = self.queues[k][0]
+        self.inc_state[i] = REACHED
+        self.inc_reached[i] = t
+        residual = math.hypot(*(self.pos[k] - self.goal[k])) / flight.LATTICE
+        self.inc_legs[i] = (self.totals[k, 1], self.leg_plan[k], residual)
+        self.seeking[k] = False
+        self.serving[k] = True
+        self.serve_until[k] = t + self.stream.service[i]
+
+    def _end_service(self, k: int) -> None:
+        i = self.queues[k].pop(0)
+        self.costs[k].pop(0)
+        self.inc_state[i] = DONE
+        self.n_finished += 1
+        self.serving[k] = False
+        if self.queues[k]:
+            self._start_leg(k, int(self.stream.cells[self.queues[k][0]]))
+            return
+        if self.config.after_service == "stay":
+            self.home[k] = self.stream.cells[i]
+        self._set_target(k, int(self.home[k]))
+
+    # ------------------------------------------------------------------ dispatch
+    def dispatch_info(self, cell: int) -> dict[str, Any]:
+        """What a dispatcher sees for an incident at ``cell`` now (the dispatch env's keys).
+
+        An idle UAV (no incident queued, also on its way home) is ready now where it is and
+        ``uav_cells`` is its entry cell towards the incident; a busy one is ready when its
+        queue is done (estimated at full speed), at its last queued incident.
+        """
+        t, speeds = self.time, self.speeds
+        column = self._column(cell)
+        dist, cells = flight.entries(self.grid, self.pos, column)
+        ready = np.full(self.fleet.n_uavs, t)
+        etas = t + dist / speeds
+        idle = np.ones(self.fleet.n_uavs, dtype=np.bool_)
+        for k, queue in enumerate(self.queues):
+            if not queue:
+                continue
+            idle[k] = False
+            if self.serving[k]:
+                r = float(self.serve_until[k])
+            else:
+                head, _ = flight.entry(self.grid, self.pos[k, 0], self.pos[k, 1], self.dist[k])
+                r = t + head / speeds[k] + float(self.stream.service[queue[0]])
+            ready[k] = r + sum(self.costs[k][1:])
+            cells[k] = self.stream.cells[queue[-1]]
+            etas[k] = ready[k] + column[cells[k]] / speeds[k]
+        mask = np.isfinite(etas)
+        if not mask.any():
+            mask[:] = True
+        return {
+            "etas": etas, "action_mask": mask, "incident": cell, "uav_cells": cells,
+            "ready_times": ready, "speeds": speeds.copy(), "time": t, "idle": idle,
+        }  # fmt: skip
+
+    def _dispatch(self, i: int, dispatch: Callable[[dict[str, Any]], int]) -> None:
+        cell = int(self.stream.cells[i])
+        info = self.dispatch_info(cell)
+        k = dispatch(info)
+        if not math.isfinite(info["etas"][k]):
+            self.inc_state[i] = DROPPED
+            self.n_finished += 1
+            return
+        self.inc_uav[i] = k
+        self.inc_state[i] = QUEUED
+        queue = self.queues[k]
+        if queue:
+            leg = self._column(cell)[info["uav_cells"][k]] / self.speeds[k]
+            self.costs[k].append(float(leg + self.stream.service[i]))
+        else:
+            self.costs[k].append(0.0)
+        queue.append(i)
+        if len(queue) == 1:
+            self._start_leg(k, cell)
+
+    # ------------------------------------------------------------------ read-outs
+    def metrics(self) -> dict[str, Any]:
+        """Episode metrics so far (see the env's docstring)."""
+        reached = self.inc_state >= REACHED
+        response = self.inc_reached[reached] - self.stream.times[reached]
+        legs = self.inc_legs[reached]
+
+        def stat(fn: Callable[[np.ndarray], Any], values: np.ndarray) -> float:
+            return float(fn(values)) if values.size else float("nan")
+
+        dropped = int(np.count_nonzero(self.inc_state == DROPPED))
+        return {
+            "response_times": response.tolist(),
+            "mean_response_time": stat(np.mean, response),
+            "p50_response_time": stat(np.median, response),
+            "p90_response_time": stat(lambda v: np.percentile(v, 90), response),
+            "max_response_time": stat(np.max, response),
+            "served": int(reached.sum()),
+            "dropped": dropped,
+            "unfinished": int(len(self.stream) - reached.sum() - dropped),
+            "n_incidents": len(self.stream),
+            "leg_flown": legs[:, 0].tolist(),
+            "leg_planner": legs[:, 1].tolist(),
+            "leg_residual": legs[:, 2].tolist(),
+            "path_ratio": stat(lambda v: v[:, 0].sum() / v[:, 1].sum(), legs),
+            "flown_length": float(self.totals[:, 0].sum()),
+            "blocked_moves": int(self.totals[:, 2].sum()),
+            "blocked_per_uav": self.totals[:, 2].astype(int).tolist(),
+            "conflicts": int(self.conflict_pairs),
+            "conflict_steps_per_uav": self.totals[:, 3].astype(int).tolist(),
+            "steps": self.steps,
+            "time": self.time,
+        }
+
+    def open_incidents(self) -> list[int]:
+        """Cells of the incidents assigned and not yet served."""
+        return self.stream.cells[(self.inc_state == QUEUED) | (self.inc_state == REACHED)].tolist()
+
+    def planned_paths(self) -> list[np.ndarray]:
+        """Each UAV's remaining oracle route as ``(N, 2)`` points: its position, then the
+        planner's path from its entry cell to its target (for rendering)."""
+        centers = flight.cell_centers_lattice(np.arange(self.field.n_cells), self.field.width)
+        paths = []
+        for k in range(self.fleet.n_uavs):
+            _, start = flight.entry(self.grid, self.pos[k, 0], self.pos[k, 1], self.dist[k])
+            cells = self.oracle.path(int(start), int(self.targets[k])) if start >= 0 else None
+            points = [self.pos[k]] + ([] if cells is None else [centers[c] for c in cells])
+            paths.append(np.array(points) / flight.LATTICE)
+        return paths
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        # The oracle's tables are found again in the per-field cache (or rebuilt) on unpickling.
+        state = self.__dict__.copy()
+        state.update(oracle=None, _columns={}, _hop_columns={})
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if self.field is not None:
+            self.oracle = routes_for(self.field, self.config.field.engine).oracle
+
+
+def _remember(cache: dict[int, np.ndarray], key: int, value: np.ndarray) -> np.ndarray:
+    """Store ``value`` read-only under ``key``, dropping the oldest entry past the cache size."""
+    value.setflags(write=False)
+    cache[key] = value
+    if len(cache) > COLUMN_CACHE_SIZE:
+        del cache[next(iter(cache))]
+    return value
