@@ -1,0 +1,192 @@
+"""Flight policies for ``uav_dispatch.fleet_v0``: the oracle, naive baselines, and their interface.
+
+A flight policy drives every agent of a fleet env at once: ``act(observations, infos)``
+returns the actions dict after ``reset(env, seed)``. The oracle reads the env's state (its
+UAVs' positions and targets) and the planner, as Minigrid's BabyAI bot reads its env.
+
+Example:
+    >>> from uav_dispatch import fleet_v0
+    >>> env = fleet_v0.parallel_env(n_uavs=2, incidents={"rate": 0.5, "n_incidents": 3})
+    >>> metrics = run_episode(env, OracleFlightPolicy(), seed=0)
+    >>> metrics["served"], metrics["blocked_moves"]
+    (3, 0)
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from uav_dispatch.sim import flight
+
+
+class FlightPolicy(abc.ABC):
+    """The interface of every flight policy.
+
+    Attributes:
+        name: Short name used in tables and result files.
+    """
+
+    name: str = "flight_policy"
+
+    def reset(self, env: Any, seed: int | None = None) -> None:  # noqa: B027 (optional hook)
+        """Start an episode; ``env`` is the (possibly wrapped) env just reset with ``seed``."""
+
+    @abc.abstractmethod
+    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
+        """One action per live agent."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def _heading(dx: float, dy: float) -> int:
+    """The discrete heading nearest to the direction ``(dx, dy)`` (16: hover when zero)."""
+    if dx == 0 and dy == 0:
+        return 16
+    return round(math.atan2(dy, dx) / (math.pi / 8)) % 16
+
+
+class _StateReader(FlightPolicy):
+    """Shared plumbing: the env's state and its action type."""
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        self.env = env.unwrapped
+        self.sim = self.env.sim
+        self.discrete = self.env.config.action_type == "discrete"
+
+    def _command(self, k: int, dx: int, dy: int) -> Any:
+        """The action that moves UAV ``k`` by lattice ``(dx, dy)``, or at full speed that way."""
+        if self.discrete:
+            return _heading(float(dx), float(dy))
+        step = self.sim.step_len[k] * flight.LATTICE
+        length = math.hypot(dx, dy)
+        scale = 1.0 / max(length, step) if length else 0.0
+        return np.clip(np.array([dx * scale, dy * scale], dtype=np.float32), -1.0, 1.0)
+
+    def _hover(self) -> Any:
+        return 16 if self.discrete else np.zeros(2, dtype=np.float32)
+
+
+class OracleFlightPolicy(_StateReader):
+    """Follows the planner's waypoints (cell centres of ``oracle.path``) at full speed.
+
+    On a new target a UAV first flies to its entry cell, the centre in its 3 x 3 block that
+    it sees and that minimises ``|pos - centre| + distance(centre, target)`` (a UAV can start
+    off a centre: after arriving within the arrival radius, or when reassigned on its way
+    home), then along ``oracle.path(entry, target)``. It stops on every waypoint (a step
+    never cuts a corner), so with continuous actions it flies exactly the planner's distance
+    from there and is never blocked: a segment between centres that see each other meets no
+    obstacle, and the env's lattice lands it on each centre exactly. With discrete headings
+    it steers to the nearest heading (approximate, may be blocked).
+    """
+
+    name = "oracle_flight"
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        super().reset(env, seed)
+        k = self.env.config.n_uavs
+        self._plans: list[np.ndarray | None] = [None] * k
+        self._targets = [-1] * k
+        self._next = [0] * k
+
+    def plan(self, k: int) -> np.ndarray:
+        """Lattice waypoints ``(N, 2)`` of UAV ``k`` from where it is to its target."""
+        sim, oracle = self.sim, self.env.oracle
+        target = int(sim.targets[k])
+        column = oracle.distances_to(target)
+        _, start = flight.entry(sim.grid, sim.pos[k, 0], sim.pos[k, 1], column)
+        if start < 0:
+            return np.empty((0, 2), dtype=np.int64)
+        cells = oracle.path(int(start), target)
+        return flight.cell_centers_lattice(np.array(cells), self.env.field.width)
+
+    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
+        sim = self.sim
+        actions = {}
+        for agent in self.env.agents:
+            k = self.env.agent_index(agent)
+            if sim.serving[k]:
+                actions[agent] = self._hover()
+                continue
+            if self._plans[k] is None or self._targets[k] != sim.targets[k]:
+                self._plans[k] = self.plan(k)
+                self._targets[k] = int(sim.targets[k])
+                self._next[k] = 0
+            waypoints, pos = self._plans[k], sim.pos[k]
+            i = self._next[k]
+            while i < len(waypoints) and (waypoints[i] == pos).all():
+                i += 1
+            self._next[k] = i
+            if i == len(waypoints):
+                actions[agent] = self._hover()
+            else:
+                dx, dy = (waypoints[i] - pos).tolist()
+                actions[agent] = self._command(k, dx, dy)
+        return actions
+
+
+class StraightLineFlightPolicy(_StateReader):
+    """Flies straight at its target at full speed, ignoring obstacles (and gets blocked)."""
+
+    name = "straight_line"
+
+    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
+        sim = self.sim
+        actions = {}
+        for agent in self.env.agents:
+            k = self.env.agent_index(agent)
+            dx, dy = (sim.goal[k] - sim.pos[k]).tolist()
+            actions[agent] = self._hover() if sim.serving[k] else self._command(k, dx, dy)
+        return actions
+
+
+class RandomFlightPolicy(FlightPolicy):
+    """Uniform random actions from its own generator (seeded by ``reset``)."""
+
+    name = "random"
+
+    def __init__(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        self.env = env
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
+        agents = self.env.agents
+        space = self.env.action_space(agents[0]) if agents else None
+        if space is not None and space.shape == (2,):
+            values = self.rng.uniform(-1.0, 1.0, (len(agents), 2)).astype(np.float32)
+            return dict(zip(agents, values, strict=True))
+        return {agent: int(self.rng.integers(17)) for agent in agents}
+
+
+#: Policy name -> factory taking no argument.
+FLIGHT_POLICIES: dict[str, Callable[[], FlightPolicy]] = {
+    "oracle_flight": OracleFlightPolicy,
+    "straight_line": StraightLineFlightPolicy,
+    "random": RandomFlightPolicy,
+}
+
+
+def make_flight_policy(name: str) -> FlightPolicy:
+    """A new flight policy by name (:data:`FLIGHT_POLICIES`)."""
+    if name not in FLIGHT_POLICIES:
+        raise ValueError(f"unknown flight policy {name!r}; known: {', '.join(FLIGHT_POLICIES)}")
+    return FLIGHT_POLICIES[name]()
+
+
+def run_episode(env: Any, policy: FlightPolicy, seed: int | None = None) -> dict[str, Any]:
+    """Play one episode of a parallel fleet env with ``policy``; returns its metrics."""
+    observations, infos = env.reset(seed=seed)
+    policy.reset(env, seed)
+    while env.agents:
+        actions = policy.act(observations, infos)
+        observations, _, _, _, infos = env.step(actions)
+    return next(iter(infos.values()))["metrics"]
