@@ -1,0 +1,172 @@
+"""Benchmark of the fleet env: parallel steps per second (a script, not a test).
+
+Measured as Gymnasium's ``benchmark_step`` does (a timed loop of ``step`` calls for a target
+duration, resetting at episode end) on the issue's scenario: 10 UAVs on the seed paper's 60x60
+field (``configs/fleet/paper_60x60.yaml``). One warm-up runs first, so numba compilation and
+the one-off Floyd-Warshall table are excluded (its time is printed apart). Rows:
+
+- ``random (pre-drawn)``: random continuous actions drawn in one array beforehand, the
+  action dict built per step (the target: >= 5,000 steps/s, 50,000 agent-steps/s);
+- ``random (space.sample)``: each agent's action from ``action_space(agent).sample()``;
+- ``random discrete``: the same scenario with ``Discrete(17)`` headings;
+- ``oracle flight``: ``OracleFlightPolicy`` (planner waypoints at full speed);
+- ``AEC form``: ``fleet_v0.env()``, one ``step`` per agent (reported per parallel step).
+
+Prints the machine record and library versions with the numbers (shared machines: the load
+average says how busy it was).
+
+Usage::
+
+    python -m baselines.bench_fleet                  # all rows, 3 s each
+    python -m baselines.bench_fleet --duration 1 --config configs/fleet/tiny.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.flight_policies import OracleFlightPolicy
+from baselines.machine import machine_info, machine_markdown
+from uav_dispatch import fleet_v0
+from uav_dispatch.envs.fleet_config import load_fleet_scenario
+
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "fleet" / "paper_60x60.yaml"
+#: Issue 4's target: parallel-env steps per second with random actions, 10 UAVs on 60x60.
+STEP_TARGET = 5_000
+
+
+def timed(step: Callable[[], None], duration: float) -> tuple[int, float]:
+    """Call ``step`` until ``duration`` seconds have passed; ``(calls, seconds)``."""
+    calls, start = 0, time.perf_counter()
+    while True:
+        for _ in range(100):
+            step()
+        calls += 100
+        elapsed = time.perf_counter() - start
+        if elapsed >= duration:
+            return calls, elapsed
+
+
+def parallel_loop(env: Any, make_actions: Callable[[], dict], seed: int) -> Callable[[], None]:
+    """One parallel step per call, resetting at episode end."""
+    env.reset(seed=seed)
+
+    def step() -> None:
+        if not env.agents:
+            env.reset()
+        env.step(make_actions())
+
+    return step
+
+
+def random_rows(kwargs: dict[str, Any], seed: int) -> dict[str, tuple[Any, Callable]]:
+    """The env and action makers of the random-action rows."""
+    env = fleet_v0.parallel_env(**kwargs)
+    agents = env.possible_agents
+    rng = np.random.default_rng(seed)
+    pool = rng.uniform(-1, 1, (4096, len(agents), 2)).astype(np.float32)
+    counter = iter(range(2**62))
+
+    def predrawn() -> dict:
+        return dict(zip(agents, pool[next(counter) % len(pool)], strict=True))
+
+    sampled_env = fleet_v0.parallel_env(**kwargs)
+    for i, agent in enumerate(agents):
+        sampled_env.action_space(agent).seed(seed + i)
+
+    def sampled() -> dict:
+        return {agent: sampled_env.action_space(agent).sample() for agent in sampled_env.agents}
+
+    discrete_env = fleet_v0.parallel_env(**{**kwargs, "action_type": "discrete"})
+    headings = rng.integers(0, 17, (4096, len(agents)))
+
+    def discrete() -> dict:
+        return dict(zip(agents, headings[next(counter) % len(headings)].tolist(), strict=True))
+
+    return {
+        "random (pre-drawn)": (env, predrawn),
+        "random (space.sample)": (sampled_env, sampled),
+        "random discrete": (discrete_env, discrete),
+    }
+
+
+def bench(kwargs: dict[str, Any], duration: float, seed: int) -> list[tuple[str, int, float]]:
+    """``(row, steps, seconds)`` for every row (see the module docstring)."""
+    results = []
+    for name, (env, actions) in random_rows(kwargs, seed).items():
+        step = parallel_loop(env, actions, seed)
+        timed(step, min(0.5, duration))  # warm-up: compile, first columns
+        results.append((name, *timed(step, duration)))
+    env = fleet_v0.parallel_env(**kwargs)
+    policy = OracleFlightPolicy()
+    state = {"obs": None, "infos": None}
+
+    def oracle_step() -> None:
+        if not env.agents:
+            state["obs"], state["infos"] = env.reset()
+            policy.reset(env)
+        state["obs"], _, _, _, state["infos"] = env.step(policy.act(state["obs"], state["infos"]))
+
+    state["obs"], state["infos"] = env.reset(seed=seed)
+    policy.reset(env)
+    timed(oracle_step, min(0.5, duration))
+    results.append(("oracle flight", *timed(oracle_step, duration)))
+    results.append(("AEC form", *_bench_aec(kwargs, duration, seed)))
+    return results
+
+
+def _bench_aec(kwargs: dict[str, Any], duration: float, seed: int) -> tuple[int, float]:
+    aec = fleet_v0.env(**kwargs)
+    aec.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    k = len(aec.possible_agents)
+
+    def cycle() -> None:  # one parallel step: every agent acts once
+        if not aec.agents:
+            aec.reset()
+        for _ in range(k):
+            done = aec.terminations[aec.agent_selection] or aec.truncations[aec.agent_selection]
+            aec.step(None if done else rng.uniform(-1, 1, 2).astype(np.float32))
+
+    timed(cycle, min(0.5, duration))
+    return timed(cycle, duration)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="fleet YAML file")
+    parser.add_argument("--duration", type=float, default=3.0, help="seconds per row")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    _, kwargs = load_fleet_scenario(args.config)
+    info = machine_info()
+    for module in ("gymnasium", "pettingzoo", "supersuit"):
+        info[module] = importlib.metadata.version(module)
+    print("## Machine\n" + machine_markdown(info) + "\n")
+    start = time.perf_counter()
+    env = fleet_v0.parallel_env(**kwargs)
+    env.reset(seed=args.seed)
+    env.oracle.distance(int(env.field.free_cells[0]), int(env.field.free_cells[-1]))
+    setup = time.perf_counter() - start
+    k = env.config.n_uavs
+    print(f"## Fleet env: {args.config.name}, {k} UAVs on {env.field!r}")
+    print(f"first construction + reset + planner table: {setup:.2f} s (once per process)\n")
+    print("| row | steps/s | agent-steps/s |\n|---|---:|---:|")
+    rows = bench(kwargs, args.duration, args.seed)
+    for name, steps, seconds in rows:
+        print(f"| {name} | {steps / seconds:,.0f} | {k * steps / seconds:,.0f} |")
+    rate = rows[0][1] / rows[0][2]
+    verdict = "met" if rate >= STEP_TARGET else "NOT met"
+    print(f"\ntarget >= {STEP_TARGET:,} steps/s with random actions: {verdict} ({rate:,.0f})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
