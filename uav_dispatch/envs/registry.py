@@ -41,6 +41,9 @@ ENV_SPECS: tuple[dict[str, Any], ...] = (
 #: Every registered id, in table order.
 ENV_IDS: tuple[str, ...] = tuple(spec["id"] for spec in ENV_SPECS)
 
+#: PettingZoo environments (not Gymnasium ids): id -> module with ``parallel_env`` and ``env``.
+PARALLEL_ENVS: dict[str, str] = {"uav_dispatch/Fleet-v0": "uav_dispatch.fleet_v0"}
+
 
 def registered_kwargs(env_id: str) -> dict[str, Any]:
     """A copy of the keyword arguments an id is registered with."""
