@@ -6,6 +6,8 @@
 - ``uav-dispatch bench scenario2|scenario3|scenario4|all [--quick] [--repeats N] [--seed S]
   [--budget-scale F] [--out results/]`` runs the timing study and writes CSV, fits, plots and
   ``summary.md`` into the folder; see :mod:`baselines.timing_study`.
+- ``uav-dispatch bench full --out results/`` is the README measurement in one command: the
+  planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
 
 Bad options are reported in one line before any work (exit code 2).
 """
@@ -17,13 +19,15 @@ import math
 import sys
 
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4)"
-WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all")
+WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the bench options to its subcommand parser."""
     parser.add_argument(
-        "what", choices=WHAT, help="planner: the kernel table; scenarioN / all: the paper's study"
+        "what",
+        choices=WHAT,
+        help="planner: the kernel table; scenarioN / all: the paper's study; full: both",
     )
     parser.add_argument(
         "--quick",
@@ -61,28 +65,25 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--budget-scale must be positive and finite, got {args.budget_scale}")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the chosen benchmark; returns the exit code."""
-    _check(args)
-    if args.what == "planner":
-        from baselines.bench_planner import (
-            DEFAULT_REPEATS,
-            check_out,
-            planner_markdown,
-            run_planner_bench,
-            write_result,
-        )
+def _planner(args: argparse.Namespace, outs: list) -> None:
+    from baselines.bench_planner import (
+        DEFAULT_REPEATS,
+        planner_markdown,
+        run_planner_bench,
+        write_result,
+    )
 
-        out = check_out(args.out)
-        result = run_planner_bench(args.quick, args.repeats or DEFAULT_REPEATS)
-        print(planner_markdown(result))
-        if out is not None:
-            print(f"wrote {write_result(result, out)}")
-        return 0
+    result = run_planner_bench(args.quick, args.repeats or DEFAULT_REPEATS)
+    print(planner_markdown(result))
+    for out in outs:
+        print(f"wrote {write_result(result, out)}")
+
+
+def _study(args: argparse.Namespace, what: str) -> None:
     from baselines.timing_study import DEFAULT_REPEATS, QUICK_REPEATS, run_study
 
     run_study(
-        [args.what],
+        [what],
         args.out or "results",
         repeats=args.repeats or (QUICK_REPEATS if args.quick else DEFAULT_REPEATS),
         seed=args.seed,
@@ -90,6 +91,24 @@ def run(args: argparse.Namespace) -> int:
         budget_scale=args.budget_scale,
         progress=not args.no_progress,
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen benchmark; returns the exit code."""
+    _check(args)
+    if args.what == "planner":
+        from baselines.bench_planner import check_out
+
+        out = check_out(args.out)
+        _planner(args, [out] if out is not None else [])
+    elif args.what == "full":
+        from baselines.timing_study import check_folder
+
+        folder = check_folder(args.out or "results")
+        _planner(args, [folder / "planner.md", folder / "planner.json"])
+        _study(args, "all")
+    else:
+        _study(args, args.what)
     return 0
 
 

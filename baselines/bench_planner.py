@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines.io import write_json, write_text
-from baselines.machine import PeakMemory, machine_info, machine_markdown, run_isolated
+from baselines.machine import machine_info, machine_markdown, run_isolated
 from baselines.study.scenarios import paper_obstacles
 
 __all__ = ["Row", "oracle_step", "planner_markdown", "run_planner_bench", "time_median"]
@@ -262,32 +262,24 @@ def _dispatch_row(size: int) -> Row:
 def oracle_step(size: int, obstacles: int, seed: int) -> dict:
     """Run in a fresh process: ``Oracle(field, engine="floyd_warshall").prepare()`` on one field.
 
-    Returns the visibility build, the Floyd-Warshall call inside ``prepare`` (timed where the
-    Oracle calls it) and the whole ``prepare`` in seconds, and the peak resident memory of
-    the ``prepare`` step (the whole process, and its increase over the resident set before).
+    Returns the seconds of the whole ``prepare``, of the visibility build inside it and of the
+    rest (the Oracle's Floyd-Warshall stage: distances + successors), and the peak resident
+    memory of the ``prepare`` step (the whole process, and its increase over the resident set
+    before it).
     """
-    import uav_dispatch.planner.oracle as oracle_module
-    from baselines.study.engines import time_calls
-    from uav_dispatch import Field, Oracle
-    from uav_dispatch.planner import free_visibility_graph
+    from baselines.study.engines import prepare_stages
+    from uav_dispatch import Field
 
     _warm_up()
     field = Field.random(size, size, obstacles, seed=seed)
-    start = time.perf_counter()
-    weights = free_visibility_graph(field)
-    visibility = time.perf_counter() - start
-    del weights
-    with time_calls(oracle_module, "floyd_warshall") as fw_calls, PeakMemory() as memory:
-        start = time.perf_counter()
-        oracle = Oracle(field, engine="floyd_warshall").prepare()
-        prepare = time.perf_counter() - start
+    oracle, prepare, visibility, memory = prepare_stages(field)
     uavs = field.free_cells[:DISPATCH_UAVS].astype(np.int64)
     decision = oracle.dispatch(uavs, int(field.free_cells[-1]))
     return {
         "field": _label(field),
         "n_free": field.n_free,
         "visibility_s": visibility,
-        "floyd_warshall_s": fw_calls[0],
+        "floyd_warshall_s": prepare - visibility,
         "prepare_s": prepare,
         "peak_rss_bytes": memory.peak,
         "rss_before_bytes": memory.before,
@@ -384,7 +376,8 @@ def planner_markdown(result: dict) -> str:
     lines += [
         "",
         "n: free cells (the vertices every engine works on). Relaxations/s: n³/s for "
-        "all-pairs (for the 100x100 row, n³ / the Floyd-Warshall call alone), n²/s for "
+        "all-pairs (for the 100x100 row, n³ / the Floyd-Warshall stage: `prepare` minus "
+        "the visibility build), n²/s for "
         "Dijkstra. vs scipy: scipy's seconds for the same output (distances, or distances + "
         "path information) divided by the row's, measured in this run.",
         "",
@@ -401,7 +394,7 @@ def planner_markdown(result: dict) -> str:
             "### 100x100 through the Oracle (fresh subprocess)",
             "",
             f"- {big['field']}, {big['n_free']:,} free cells: visibility graph "
-            f"{big['visibility_s']:.2f} s, Floyd-Warshall (distances + successors) "
+            f"{big['visibility_s']:.2f} s, the rest (Floyd-Warshall: distances + successors) "
             f"{big['floyd_warshall_s']:.2f} s, `Oracle.prepare()` in all "
             f"{big['prepare_s']:.2f} s.",
             f"- Peak resident memory of the step: {big['peak_rss_bytes'] / 1e6:,.0f} MB "

@@ -15,6 +15,7 @@ and :mod:`baselines.study.run` for the time budgets and the extrapolation beyond
 
 Usage::
 
+    uav-dispatch bench full --out results/           # planner table + all scenarios (README)
     uav-dispatch bench all --out results/            # ~13 minutes on an idle 2-core machine
     uav-dispatch bench scenario3 --repeats 5 --out results/
     uav-dispatch bench all --quick --out /tmp/quick   # < 1 minute (CI)
@@ -36,7 +37,13 @@ from baselines.study.run import CSV_COLUMNS, Study, budgets_for
 from baselines.study.scenarios import SCENARIOS, scenario
 from baselines.study.summary import summary_markdown
 
-__all__ = ["DEFAULT_REPEATS", "QUICK_REPEATS", "resolve_scenarios", "run_study"]
+__all__ = [
+    "DEFAULT_REPEATS",
+    "QUICK_REPEATS",
+    "check_folder",
+    "resolve_scenarios",
+    "run_study",
+]
 
 DEFAULT_REPEATS = 3
 #: ``--quick`` runs each point once unless told otherwise.
@@ -56,7 +63,12 @@ def resolve_scenarios(what: str) -> tuple[str, ...]:
     return (what,)
 
 
-def _check_out(out: str | Path) -> Path:
+def check_folder(out: str | Path) -> Path:
+    """The output folder, created if missing.
+
+    Raises:
+        ValueError: ``out`` exists and is not a folder.
+    """
     path = Path(out)
     if path.exists() and not path.is_dir():
         raise ValueError(f"--out {str(path)!r} exists and is not a folder")
@@ -105,7 +117,7 @@ def run_study(
     """
     names = [n for what in names for n in resolve_scenarios(what)]
     study = Study(repeats, seed, quick, budget_scale, progress)
-    folder = _check_out(out)
+    folder = check_folder(out)
     start = time.perf_counter()
     warm_up()
     machine = machine_info()

@@ -215,11 +215,13 @@ def test_bad_arguments_exit_non_zero_with_one_line(argv, capsys):
     assert len(captured.err.strip().splitlines()) == 1, captured.err
 
 
-def test_out_that_is_a_file_is_refused(tmp_path, capsys):
+@pytest.mark.parametrize("what", ["scenario2", "full"])
+def test_out_that_is_a_file_is_refused_before_any_work(what, tmp_path, capsys):
     target = tmp_path / "results"
     target.write_text("not a folder")
-    assert main(["bench", "scenario2", "--quick", "--out", str(target)]) == 2
-    assert "not a folder" in capsys.readouterr().err
+    assert main(["bench", what, "--quick", "--out", str(target)]) == 2
+    captured = capsys.readouterr()
+    assert "not a folder" in captured.err and captured.out == ""
     assert target.read_text() == "not a folder"
 
 

@@ -24,7 +24,16 @@ import numpy as np
 from baselines.machine import PeakMemory
 from baselines.study.scenarios import Case
 
-__all__ = ["ENGINES", "GROUPS", "Engine", "Measurement", "run_group", "time_calls", "warm_up"]
+__all__ = [
+    "ENGINES",
+    "GROUPS",
+    "Engine",
+    "Measurement",
+    "prepare_stages",
+    "run_group",
+    "time_calls",
+    "warm_up",
+]
 
 
 @dataclass(frozen=True)
@@ -57,7 +66,7 @@ ENGINES: dict[str, Engine] = {
             "fw",
             3,
             "Floyd-Warshall (this project)",
-            "the `floyd_warshall` call inside `Oracle.prepare()` (float32 distances and "
+            "the `floyd_warshall_inplace` call inside `Oracle.prepare()` (float32 distances and "
             "successors over the free cells) plus the first `Oracle.dispatch` call",
         ),
         Engine(
@@ -145,9 +154,15 @@ class Measurement:
 
 @contextmanager
 def time_calls(module: object, name: str) -> Iterator[list[float]]:
-    """Time every call of ``module.name`` inside the block (the list fills as calls end)."""
-    original: Callable = getattr(module, name)
+    """Time every call of ``module.name`` inside the block (the list fills as calls end).
+
+    If ``module`` has no attribute ``name`` nothing is patched and the list stays empty.
+    """
+    original: Callable | None = getattr(module, name, None)
     spent: list[float] = []
+    if original is None:
+        yield spent
+        return
 
     def timed(*args: object, **kwargs: object) -> object:
         start = time.perf_counter()
@@ -163,6 +178,32 @@ def time_calls(module: object, name: str) -> Iterator[list[float]]:
         setattr(module, name, original)
 
 
+def prepare_stages(field: object) -> tuple[object, float, float, PeakMemory]:
+    """``Oracle(field, engine="floyd_warshall").prepare()``, timed by stage.
+
+    Returns ``(oracle, prepare_s, visibility_s, memory)``: the whole ``prepare`` call, the
+    visibility build inside it (the ``free_visibility_graph`` call the Oracle makes, timed
+    where it makes it) and the peak memory of the step. Everything in ``prepare`` beyond the
+    visibility build (successor set-up, the kernel, any post-processing) is the Oracle's
+    Floyd-Warshall stage. Should the Oracle stop calling ``free_visibility_graph`` by that
+    name, the build is timed separately on the same field instead.
+    """
+    import uav_dispatch.planner.oracle as oracle_module
+    from uav_dispatch import Oracle
+
+    with time_calls(oracle_module, "free_visibility_graph") as builds, PeakMemory() as memory:
+        start = time.perf_counter()
+        oracle = Oracle(field, engine="floyd_warshall").prepare()  # type: ignore[arg-type]
+        prepare = time.perf_counter() - start
+    if len(builds) == 1:
+        return oracle, prepare, builds[0], memory
+    from uav_dispatch.planner import free_visibility_graph
+
+    start = time.perf_counter()
+    free_visibility_graph(field)  # type: ignore[arg-type]
+    return oracle, prepare, min(time.perf_counter() - start, prepare), memory
+
+
 def _choose(etas: np.ndarray) -> tuple[int | None, float]:
     best = int(np.argmin(etas))
     eta = float(etas[best])
@@ -170,30 +211,20 @@ def _choose(etas: np.ndarray) -> tuple[int | None, float]:
 
 
 def _fw_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
-    import uav_dispatch.planner.oracle as oracle_module
-    from uav_dispatch import Oracle
-
-    with time_calls(oracle_module, "floyd_warshall") as fw_calls, PeakMemory() as memory:
-        start = time.perf_counter()
-        oracle = Oracle(case.field, engine="floyd_warshall")
-        oracle.prepare()
-        prepared = time.perf_counter()
-        decision = oracle.dispatch(case.sources, case.target)
-        done = time.perf_counter()
-    if len(fw_calls) != 1:
-        raise RuntimeError(
-            f"Oracle.prepare() called floyd_warshall {len(fw_calls)} times (expected once): "
-            "the study's stage timing no longer matches the Oracle; update study/engines.py"
-        )
+    start = time.perf_counter()
+    oracle, prepare, visibility, memory = prepare_stages(case.field)
+    prepared = time.perf_counter()
+    decision = oracle.dispatch(case.sources, case.target)  # type: ignore[attr-defined]
+    done = time.perf_counter()
     queries = [done - prepared]
     for _ in range(DISPATCH_CALLS - 1):
         begin = time.perf_counter()
-        oracle.dispatch(case.sources, case.target)
+        oracle.dispatch(case.sources, case.target)  # type: ignore[attr-defined]
         queries.append(time.perf_counter() - begin)
     mem = (memory.peak, memory.increase)
     answer = (decision.eta, decision.uav)
     return [
-        Measurement("fw", fw_calls[0] + queries[0], *answer, *mem),
+        Measurement("fw", prepare - visibility + queries[0], *answer, *mem),
         Measurement("fw_pipeline", done - start, *answer, *mem),
         Measurement("dispatch", float(np.median(queries)), *answer, *mem),
     ]

@@ -17,7 +17,15 @@ from baselines.study.fit import PolyFit, fit_polynomial, format_polynomial
 from baselines.study.run import CSV_COLUMNS
 from baselines.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
 
-__all__ = ["fits_for", "measured", "medians", "plot_scenario", "write_scenario"]
+__all__ = [
+    "engines_in",
+    "fits_for",
+    "measured",
+    "medians",
+    "model_name",
+    "plot_scenario",
+    "write_scenario",
+]
 
 #: Colour and marker of each engine in the plots.
 STYLE = {
@@ -64,7 +72,7 @@ def fits_for(scn: Scenario, rows: list[dict]) -> dict[str, dict[str, PolyFit | N
         mine = measured(rows, engine)
         x = [r["x"] for r in mine]
         t = [r["seconds"] for r in mine]
-        models = {_model_name(scn): fit_polynomial(x, t, scn.degree) if mine else None}
+        models = {model_name(scn): fit_polynomial(x, t, scn.degree) if mine else None}
         if scn.name == "scenario2":
             n_free = [r["n_free"] for r in mine]
             models["cubic in free cells"] = fit_polynomial(n_free, t, 3) if mine else None
@@ -72,7 +80,8 @@ def fits_for(scn: Scenario, rows: list[dict]) -> dict[str, dict[str, PolyFit | N
     return out
 
 
-def _model_name(scn: Scenario) -> str:
+def model_name(scn: Scenario) -> str:
+    """The name of the scenario's fitted model: ``cubic in cells`` or ``linear in <x>``."""
     return "cubic in cells" if scn.degree == 3 else f"linear in {scn.x_label.split(' ')[0]}"
 
 
@@ -120,7 +129,7 @@ def plot_scenario(scn: Scenario, rows: list[dict], fits: dict) -> object:
                     edgecolors=colour,
                     label=ENGINES[engine].label + (" (extrapolated)" if extrapolated else ""),
                 )
-        fit = fits.get(engine, {}).get(_model_name(scn))
+        fit = fits.get(engine, {}).get(model_name(scn))
         if fit is not None:
             _draw_curve(ax, xs, fit(xs), colour, "-")
     if scn.name == "scenario2":

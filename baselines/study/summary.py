@@ -9,7 +9,7 @@ import numpy as np
 from baselines.machine import machine_markdown
 from baselines.study.engines import ENGINES
 from baselines.study.fit import PolyFit, format_polynomial
-from baselines.study.report import engines_in, fits_for, measured, medians
+from baselines.study.report import engines_in, fits_for, measured, medians, model_name
 from baselines.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
 
 __all__ = ["summary_markdown"]
@@ -142,21 +142,35 @@ def _trend_notes(scn: Scenario, rows: list[dict]) -> list[str]:
     return notes
 
 
+def _obstacle_effect(scn: Scenario, rows: list[dict]) -> list[str]:
+    """Scenario 3: what the data say about obstacles, and why it differs from the paper."""
+    free = sorted({r["n_free"] for r in rows})
+    ratio = (free[0] / free[-1]) ** 3
+    text = (
+        f"Every engine here works over the free cells only ({free[-1]:,} down to "
+        f"{free[0]:,}), so more obstacles means less work: an O(n^3) engine should take "
+        f"{ratio:.2f}x as long on the densest field as on the emptiest. "
+    )
+    fit = fits_for(scn, rows).get("fw", {}).get(model_name(scn))
+    if fit is not None and fit.coefficients[0] < 0 and fit.r2 > 0.5:
+        text += (
+            f"The data show it: the time of this project's Floyd-Warshall (`fw`) falls by "
+            f"{-fit.coefficients[0] * 1000:.3g} s per 1,000 obstacles (R² = {fit.r2:.3g}). "
+        )
+    else:
+        text += "At this noise level the `fw` data show no clear trend (see its R²). "
+    text += (
+        "The paper's flat line (R² = 0.0532) comes from a planner that runs Floyd-Warshall "
+        "over all cells, obstacle cells included: its n does not change with the obstacle "
+        "count, so neither does its time. The disagreement is about what n is, not about "
+        "Floyd-Warshall."
+    )
+    return [text]
+
+
 def _interpretation(scn: Scenario, rows: list[dict]) -> list[str]:
     if scn.name == "scenario3":
-        free = sorted({r["n_free"] for r in rows})
-        ratio = (free[0] / free[-1]) ** 3 if free else float("nan")
-        return [
-            f"Every engine here works over the free cells only ({free[-1]:,} down to "
-            f"{free[0]:,}), so more obstacles means less work: an O(n^3) engine should "
-            f"take {ratio:.2f}x as long at the densest field as at the emptiest. If the "
-            "measured times fall with the obstacle count (a negative slope and a large R²), "
-            "that disagrees with the paper's flat line (R² = 0.0532) because the paper's "
-            "planner runs Floyd-Warshall over all cells, obstacles included, whose count "
-            "does not change with the obstacles; its time is flat for that reason, not "
-            "because obstacles cost nothing.",
-            *_trend_notes(scn, rows),
-        ]
+        return [*_obstacle_effect(scn, rows), *_trend_notes(scn, rows)]
     if scn.name == "scenario4":
         return [
             "Floyd-Warshall computes all pairs whatever the number of UAVs; the dispatch "
