@@ -132,7 +132,7 @@ def test_next_hops_follow_the_oracles_paths(engine: str) -> None:
     )
     oracle = Oracle(field, engine=engine)
     for target in (0, 7, 14, field.n_cells - 1):
-        hops = flight.next_hops(oracle, target)
+        hops = oracle.next_hops(target)
         assert hops[target] == target
         for cell in field.free_cells.tolist():
             path = oracle.path(cell, target)

@@ -183,7 +183,7 @@ class FleetState:
         if self.config.waypoint_obs:
             hops = self._hop_columns.get(cell)
             if hops is None:
-                hops = _remember(self._hop_columns, cell, flight.next_hops(self.oracle, cell))
+                hops = _remember(self._hop_columns, cell, self.oracle.next_hops(cell))
             self.hops[k] = hops
         self.replan[k] = True
 

@@ -195,6 +195,29 @@ class Oracle:
             return dist[self._compact[target]]
         return self._to_target(target)[0]
 
+    def next_hops(self, target: int) -> np.ndarray:
+        """The next cell on a shortest path from every cell to ``target``.
+
+        Following it from ``c`` reproduces :meth:`path` ``(c, target)``; a flight controller
+        needs only this one array per target.
+
+        Returns:
+            int64 ``(n_cells,)``: the next cell, ``target`` at the target itself, ``-1`` on
+            obstacles and on cells that cannot reach the target.
+        """
+        target = self.field.check_free(target, "target")
+        row = int(self._compact[target])
+        if self.engine == "floyd_warshall":
+            _, nxt = self._all_pairs()
+            hop = np.asarray(nxt[:, row], dtype=np.int64)
+        else:
+            hop = np.asarray(self._to_target(target)[1], dtype=np.int64)
+        out = np.full(self.field.n_cells, -1, dtype=np.int64)
+        free = self.field.free_cells
+        reachable = hop >= 0
+        out[free[reachable]] = free[hop[reachable]]
+        return out
+
     def distances_to(self, target: int) -> np.ndarray:
         """Distance from every cell to ``target``: float64 ``(n_cells,)``, ``inf`` on obstacles
         and on cells that cannot reach it."""

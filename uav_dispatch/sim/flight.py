@@ -23,7 +23,6 @@ from fractions import Fraction
 import numba as nb
 import numpy as np
 
-from uav_dispatch.planner import Oracle
 from uav_dispatch.planner.reference_visibility import segment_meets_square
 
 #: Lattice points per cell side (positions are ``int64`` multiples of ``1 / LATTICE`` cells).
@@ -195,29 +194,6 @@ def gather_column(row: np.ndarray, index: np.ndarray, out: np.ndarray) -> None: 
     for c in range(out.shape[0]):
         i = index[c]
         out[c] = row[i] if i >= 0 else np.inf
-
-
-def next_hops(oracle: Oracle, target: int) -> np.ndarray:
-    """Next cell on the oracle's shortest path from every cell to ``target`` (int64
-    ``(n_cells,)``; ``target`` at the target, ``-1`` on obstacles and unreachable cells).
-
-    Following it from ``c`` gives ``oracle.path(c, target)``. It reads the oracle's successor
-    tables directly: :class:`~uav_dispatch.planner.Oracle` has no public per-target query yet.
-    """
-    field = oracle.field
-    target = field.check_free(target, "target")
-    compact = oracle._compact[target]
-    if oracle.engine == "floyd_warshall":
-        _, successors = oracle._all_pairs()
-        column = np.asarray(successors[:, compact], dtype=np.int64)
-    else:
-        _, parent = oracle._to_target(target)
-        column = np.asarray(parent, dtype=np.int64)
-    out = np.full(field.n_cells, -1, dtype=np.int64)
-    free = field.free_cells
-    reachable = column >= 0
-    out[free[reachable]] = free[column[reachable]]
-    return out
 
 
 # ---------------------------------------------------------------------- one step
