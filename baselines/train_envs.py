@@ -1,0 +1,203 @@
+"""Vectorised training and evaluation envs for a :class:`~baselines.train_config.TrainSpec`.
+
+Dispatch envs (Gymnasium ids) go through SB3's ``make_vec_env`` (``Monitor`` per env,
+``DummyVecEnv`` or ``SubprocVecEnv``). The fleet env (PettingZoo Parallel) is trained with
+parameter sharing: SuperSuit's ``pettingzoo_env_to_vec_env_v1`` makes every agent a slot of a
+vector env and ``concat_vec_envs_v1(..., base_class="stable_baselines3")`` stacks copies of the
+fleet; one policy acts for every agent. ``VecMonitor`` records its episodes (one per agent).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from baselines.train_config import TrainSpec
+
+#: Offset of the evaluation envs' seeds from the training seed (disjoint episodes).
+EVAL_SEED_OFFSET = 10_000
+
+
+@contextlib.contextmanager
+def limit_threads(threads: int) -> Iterator[None]:
+    """Inside the block, this process uses ``threads`` torch and numba threads (restored after).
+
+    numba's OpenMP workers spin after each parallel kernel and starve torch's: on 2 cores a
+    PPO update next to the fleet env ran 6x slower with numba's default thread count.
+    """
+    import numba
+    import torch
+
+    saved = torch.get_num_threads(), numba.get_num_threads()
+    torch.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(saved[0])
+        numba.set_num_threads(saved[1])
+
+
+@contextlib.contextmanager
+def worker_threads(threads: int) -> Iterator[None]:
+    """Env worker processes started inside the block use ``threads`` numba threads."""
+    saved = os.environ.get("NUMBA_NUM_THREADS")
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("NUMBA_NUM_THREADS", None)
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = saved
+
+
+def make_dispatch_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
+    """One Gymnasium env (module level, so subprocess workers can unpickle it by name)."""
+    import gymnasium as gym
+
+    import uav_dispatch  # noqa: F401 (registers the ids in a fresh worker process)
+
+    return gym.make(env_id, **env_kwargs)
+
+
+def make_fleet_env(env_kwargs: dict[str, Any]) -> Any:
+    """One fleet ``ParallelEnv``."""
+    from uav_dispatch import fleet_v0
+
+    return fleet_v0.parallel_env(**env_kwargs)
+
+
+def single_env(spec: TrainSpec) -> Any:
+    """A plain env (no monitor, no vectorisation): for checking spaces before a run starts."""
+    if spec.is_fleet:
+        return make_fleet_env(spec.env_kwargs)
+    return make_dispatch_env(spec.env_id, spec.env_kwargs)
+
+
+def env_spaces(spec: TrainSpec) -> tuple[Any, Any]:
+    """``(observation_space, action_space)`` a model for this spec sees (per agent: fleet)."""
+    env = single_env(spec)
+    try:
+        if spec.is_fleet:
+            agent = env.possible_agents[0]
+            return env.observation_space(agent), env.action_space(agent)
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+def make_train_env(
+    spec: TrainSpec,
+    *,
+    n_envs: int | None = None,
+    seed: int | None = None,
+    monitor_dir: str | os.PathLike[str] | None = None,
+    vec_env: str | None = None,
+    threads: int = 1,
+) -> Any:
+    """The SB3 ``VecEnv`` of a spec: ``n_envs`` copies, env ``i`` seeded ``seed + i``.
+
+    Args:
+        spec: The resolved training spec.
+        n_envs: Copies (default ``spec.n_envs``).
+        seed: Seed of the first copy (default ``spec.seed``).
+        monitor_dir: Folder for the monitor CSV files (``None``: no file, still monitored).
+        vec_env: ``"dummy"`` or ``"subproc"`` (default ``spec.vec_env``).
+        threads: numba threads of subprocess workers (see :func:`limit_threads`).
+    """
+    n_envs = spec.n_envs if n_envs is None else n_envs
+    seed = spec.seed if seed is None else seed
+    vec_env = spec.vec_env if vec_env is None else vec_env
+    if monitor_dir is not None:
+        Path(monitor_dir).mkdir(parents=True, exist_ok=True)
+    with worker_threads(threads):
+        if spec.is_fleet:
+            return _fleet_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
+        return _dispatch_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
+
+
+def _dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str) -> Any:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    factory = functools.partial(make_dispatch_env, spec.env_id, spec.env_kwargs)
+    use_subproc = vec_env == "subproc" and n_envs > 1
+    return make_vec_env(
+        factory,
+        n_envs=n_envs,
+        seed=seed,
+        monitor_dir=None if monitor_dir is None else str(monitor_dir),
+        vec_env_cls=SubprocVecEnv if use_subproc else DummyVecEnv,
+    )
+
+
+def _fleet_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str) -> Any:
+    import supersuit
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    parallel = make_fleet_env(spec.env_kwargs)
+    markov = supersuit.pettingzoo_env_to_vec_env_v1(parallel)
+    cpus = min(n_envs, os.cpu_count() or 1) if vec_env == "subproc" and n_envs > 1 else 0
+    stacked = supersuit.concat_vec_envs_v1(
+        markov, n_envs, num_cpus=cpus, base_class="stable_baselines3"
+    )
+    seeded = SeededVecEnv(stacked, seed, per_env=len(parallel.possible_agents))
+    filename = None if monitor_dir is None else str(Path(monitor_dir) / "fleet")
+    return VecMonitor(seeded, filename=filename)
+
+
+class SeededVecEnv(VecEnvWrapper):
+    """SuperSuit's SB3 vector env with the ``seed()`` SB3 calls (SuperSuit's lacks it).
+
+    Every copy of the fleet is deep-copied from one env, so unseeded copies would replay the
+    same episodes: the first reset is always seeded (copy ``i`` with ``seed + i``, SuperSuit's
+    rule), later resets continue each copy's generator.
+
+    Args:
+        venv: ``concat_vec_envs_v1(..., base_class="stable_baselines3")``.
+        seed: Seed of the first reset.
+        per_env: Agents per fleet (vector slots per copy).
+    """
+
+    def __init__(self, venv: Any, seed: int, per_env: int) -> None:
+        super().__init__(venv)
+        self._next_seed: int | None = seed
+        self.per_env = per_env
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Seed the next reset."""
+        self._next_seed = seed
+        return [seed] * self.num_envs
+
+    def reset(self) -> np.ndarray:
+        """Reset every copy (seeded when a seed is pending)."""
+        if self._next_seed is None:
+            return self.venv.reset()
+        seed, self._next_seed = self._next_seed, None
+        observations, self.venv.reset_infos = self.venv.venv.reset(seed=seed)
+        return observations
+
+    def step_wait(self) -> Any:
+        """SuperSuit's step."""
+        return self.venv.step_wait()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """SuperSuit's attributes; ``render_mode`` from its wrapper (its envs lack it)."""
+        if attr_name == "render_mode":
+            return [getattr(self.venv, "render_mode", None)] * self.num_envs
+        return self.venv.get_attr(attr_name, indices)
+
+
+def make_eval_env(spec: TrainSpec, monitor_dir: str | os.PathLike[str] | None = None) -> Any:
+    """One monitored env for ``EvalCallback``, seeded apart from the training envs."""
+    return make_train_env(
+        spec, n_envs=1, seed=spec.seed + EVAL_SEED_OFFSET, monitor_dir=monitor_dir, vec_env="dummy"
+    )
