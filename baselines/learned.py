@@ -1,0 +1,188 @@
+"""Trained stable-baselines3 models as policies: ``make_policy("sb3:runs/<run>/model.zip")``.
+
+Importing this module registers the ``"sb3"`` scheme of :func:`baselines.policies.make_policy`
+(:class:`SB3Policy`, for ``uav_dispatch/Dispatch-v0``); the fleet env's counterpart is
+:class:`baselines.fleet_compare.SB3FlightPolicy`.
+
+The algorithm is read from the model file (its policy class), so one scheme loads PPO, DQN
+and MaskablePPO models. A policy checks at ``reset(env)`` that the model's observation and
+action spaces are the env's, and raises a ``ValueError`` naming both otherwise (a model
+trained on another scenario). Actions are the model's deterministic ones, masked with
+``info["action_mask"]`` for MaskablePPO.
+
+Usage::
+
+    python -m baselines.learned --config configs/tiny.yaml \\
+        --policies oracle,nearest_straight_line,sb3:runs/ppo-tiny-s0/model.zip --out results/
+
+runs ``uav-dispatch evaluate`` with the scheme registered (the same options).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import zipfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.policies import DispatchPolicy, register_policy
+
+#: ``(policy class module, a key only that algorithm saves) -> algorithm`` (train_config.ALGOS).
+_POLICY_MODULES: tuple[tuple[str, str | None, str], ...] = (
+    ("sb3_contrib.common.maskable.policies", None, "maskable_ppo"),
+    ("stable_baselines3.dqn.policies", None, "dqn"),
+    ("stable_baselines3.common.policies", "clip_range", "ppo"),
+)
+
+
+def _model_data(path: Path) -> dict[str, Any]:
+    """The JSON ``data`` entry of an SB3 zip (no unpickling)."""
+    if not path.is_file():
+        raise FileNotFoundError(f"model file {str(path)!r} not found")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return json.loads(archive.read("data"))
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError):
+        raise ValueError(f"{path} is not a stable-baselines3 model file (.zip)") from None
+
+
+def detect_algorithm(path: str | Path) -> str:
+    """The algorithm (``ppo``, ``dqn``, ``maskable_ppo``) that saved a model file.
+
+    Raises:
+        FileNotFoundError: No such file.
+        ValueError: Not an SB3 model, or one of an algorithm not supported here.
+    """
+    path = Path(path)
+    data = _model_data(path)
+    module = (data.get("policy_class") or {}).get("__module__")
+    for name, key, algo in _POLICY_MODULES:
+        if module == name and (key is None or key in data):
+            return algo
+    raise ValueError(f"{path}: model of an unsupported algorithm (policy module {module!r})")
+
+
+def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> Any:
+    """Load a model file with its algorithm's class (on the CPU).
+
+    Args:
+        path: The ``.zip``.
+        algo: Expected algorithm (``ValueError`` if the file is another's); ``None``: any.
+        env: Env to attach (resume); SB3 then checks the spaces.
+    """
+    from baselines.train_config import algo_class
+
+    path = Path(path)
+    found = detect_algorithm(path)
+    if algo is not None and found != algo:
+        raise ValueError(f"{path} is a {found} model, not {algo}")
+    try:
+        return algo_class(found).load(path, env=env, device="cpu")
+    except (ValueError, KeyError) as error:
+        raise ValueError(f"{path}: cannot load ({error})".replace("\n", " ")) from None
+
+
+def space_text(space: Any) -> str:
+    """A short description of a space: ``Box(float32, (15,))``, ``Discrete(3)``."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Box):
+        return f"Box({space.dtype}, {space.shape})"
+    if isinstance(space, spaces.Discrete):
+        return f"Discrete({int(space.n)})"
+    if isinstance(space, spaces.Dict):
+        return "Dict(" + ", ".join(f"{k}: {space_text(v)}" for k, v in space.items()) + ")"
+    return repr(space)
+
+
+def check_spaces(model: Any, observation_space: Any, action_space: Any, what: str, where: str):
+    """``ValueError`` unless the model's spaces equal the env's.
+
+    Args:
+        model: The SB3 model.
+        observation_space: The env's (per agent for the fleet env).
+        action_space: Likewise.
+        what: The model, for the message (its path).
+        where: The env, for the message (its id or scenario).
+    """
+    for kind, mine, theirs in (
+        ("observation", model.observation_space, observation_space),
+        ("action", model.action_space, action_space),
+    ):
+        if mine != theirs:
+            raise ValueError(
+                f"model {what} does not fit {where}: it was trained on {kind} space "
+                f"{space_text(mine)}, the env has {space_text(theirs)} (another scenario?)"
+            )
+
+
+def default_name(path: Path) -> str:
+    """``<run>`` for ``runs/<run>/model.zip``, else ``<run>/<stem>`` (a checkpoint)."""
+    path = Path(path)
+    run = next((p for p in path.parents if (p / "config.yaml").is_file()), path.parent)
+    if path.stem == "model" and path.parent == run:
+        return run.name
+    return f"{run.name}/{path.stem}"
+
+
+def _env_label(env: Any) -> str:
+    spec = getattr(env, "spec", None)
+    return spec.id if spec is not None else type(env.unwrapped).__name__
+
+
+class SB3Policy(DispatchPolicy):
+    """A trained SB3 model (PPO, DQN, MaskablePPO) dispatching on ``Dispatch-v0``.
+
+    Args:
+        path: The model ``.zip``.
+        name: Table name (default: the run folder's name, see :func:`default_name`).
+        deterministic: Greedy actions (the default, as ``evaluate`` wants).
+
+    Raises:
+        FileNotFoundError: No such file.
+        ValueError: Not a model file this module can load.
+    """
+
+    def __init__(self, path: str | Path, name: str | None = None, deterministic: bool = True):
+        self.path = Path(path)
+        self.algo = detect_algorithm(self.path)
+        self.model = load_model(self.path, self.algo)
+        self.name = name or default_name(self.path)
+        self.deterministic = bool(deterministic)
+        self.masked = self.algo == "maskable_ppo"
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Check that the model fits the env (``ValueError`` otherwise)."""
+        check_spaces(
+            self.model, env.observation_space, env.action_space, str(self.path), _env_label(env)
+        )
+
+    def act(self, obs: Any, info: Mapping[str, Any]) -> int:
+        """The model's action for ``obs`` (masked by ``info["action_mask"]`` if it learned so)."""
+        if self.masked:
+            mask = np.asarray(info["action_mask"], dtype=bool)
+            action, _ = self.model.predict(obs, deterministic=self.deterministic, action_masks=mask)
+        else:
+            action, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return int(np.asarray(action).reshape(()))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({str(self.path)!r})"
+
+
+register_policy("sb3", SB3Policy, scheme=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``uav-dispatch evaluate`` with the ``sb3`` scheme registered (same options)."""
+    from baselines import cli
+
+    return cli.main(["evaluate", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
