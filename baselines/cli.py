@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("baselines.demo", "plan on a field, print the dispatch decision, save a PNG"),
     "bench": ("baselines.bench", "time the planner (planner table, paper scenarios 2-4)"),
     "evaluate": ("baselines.evaluate", "run policies on the same seeded episodes and compare"),
+    "train": ("baselines.train", "train a stable-baselines3 policy from a YAML config"),
 }
 
 #: Exceptions that mean "bad input": reported in one line, exit code 2.

@@ -1,0 +1,250 @@
+"""``uav-dispatch train``: train a stable-baselines3 policy from a YAML hyperparameter file.
+
+PPO, DQN and MaskablePPO (sb3-contrib, with the env's ``action_masks()``) on the dispatch
+env; PPO with parameter sharing on the fleet env through SuperSuit. The hyperparameter files
+(``configs/train/*.yml``) follow rl-baselines3-zoo: see :mod:`baselines.train_config`.
+
+Each run writes into one new folder ``<out>/<algo>-<scenario>-s<seed>`` (``-2``, ``-3``, ...
+when taken; an explicit ``--name`` that exists is an error), never into an existing one::
+
+    model.zip            the final model (written atomically)
+    config.yaml          the resolved spec (algorithm, env kwargs, hyperparameters, run keys)
+    run.json             command, steps, wall time, status, machine and library versions
+    monitor/             SB3 Monitor CSVs of the training envs
+    eval/                EvalCallback's evaluations.npz, best_model.zip, its monitor CSV
+    checkpoints/         CheckpointCallback's <algo>_<steps>_steps.zip (+ DQN replay buffers)
+    tb/                  TensorBoard logs
+    learning_curve.png   training and evaluation return per incident against the oracle
+    evaluation/          with --eval-episodes: the comparison with the baselines
+
+``--resume runs/<run>/checkpoints/<algo>_<steps>_steps.zip`` continues a checkpoint into a new
+run folder until the step count reaches ``n_timesteps`` (``reset_num_timesteps=False``).
+Every input is checked before a folder is created.
+
+Usage::
+
+    uav-dispatch train --config configs/train/ppo.yml --scenario configs/tiny.yaml \\
+        --timesteps 50000 --seed 0 --n-envs 4 --vec subproc --out runs/
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from baselines.train_config import ALGOS, VEC_ENVS, TrainSpec, load_train_config
+
+DESCRIPTION = "train a stable-baselines3 policy from a YAML config"
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainResult:
+    """What a finished run produced.
+
+    Attributes:
+        run_dir: The run folder.
+        model_path: ``run_dir / "model.zip"``.
+        num_timesteps: The model's step count (including a resumed checkpoint's).
+        wall_seconds: Time spent in ``learn``.
+        table: The comparison with the baselines as text (``None``: not asked for).
+    """
+
+    run_dir: Path
+    model_path: Path
+    num_timesteps: int
+    wall_seconds: float
+    table: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Resume:
+    """A checked checkpoint to continue: its path, step count and replay buffer (DQN)."""
+
+    path: Path
+    steps: int
+    replay_buffer: Path | None
+
+
+def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
+    """Check a checkpoint before anything is written: exists, same algorithm, same spaces,
+    fewer steps than ``spec.n_timesteps``.
+
+    Raises:
+        FileNotFoundError: No such file.
+        ValueError: Another algorithm, another env's spaces, or nothing left to train.
+    """
+    if path is None:
+        return None
+    from baselines.learned import check_spaces, detect_algorithm, load_model
+    from baselines.train_envs import env_spaces
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} not found")
+    algo = detect_algorithm(path)
+    if algo != spec.algo:
+        raise ValueError(f"checkpoint {path} is a {algo} model; the config trains {spec.algo}")
+    model = load_model(path, algo)
+    check_spaces(model, *env_spaces(spec), str(path), spec.scenario or spec.env_id)
+    steps = int(model.num_timesteps)
+    if steps >= spec.n_timesteps:
+        raise ValueError(
+            f"checkpoint {path} has {steps} steps, n_timesteps is {spec.n_timesteps}: "
+            "nothing to resume (raise --timesteps)"
+        )
+    # CheckpointCallback's name for the replay buffer saved with this checkpoint.
+    buffer = path.with_name(f"{algo}_replay_buffer_{steps}_steps.pkl")
+    return Resume(path, steps, buffer if buffer.is_file() else None)
+
+
+def dry_build(spec: TrainSpec) -> None:
+    """Build the model on one plain env, so a bad hyperparameter fails before any file."""
+    from baselines.train_config import algo_class, build_hyperparams
+    from baselines.train_envs import make_train_env
+
+    env = make_train_env(spec, n_envs=1, vec_env="dummy")
+    try:
+        algo_class(spec.algo)(
+            spec.policy, env, device="cpu", verbose=0, **build_hyperparams(spec.hyperparams)
+        )
+    except (TypeError, ValueError, AssertionError, KeyError) as error:
+        raise ValueError(f"{spec.config_path}: {spec.algo} rejects the config: {error}") from None
+    finally:
+        env.close()
+
+
+def new_run_dir(out: str | Path, base: str, explicit: bool = False) -> Path:
+    """Create and return a new run folder ``out/base`` (``-2``, ``-3`` ... when taken).
+
+    Raises:
+        ValueError: ``explicit`` and ``out/base`` exists, or ``out`` is a file.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    for index in range(1, 10_000):
+        candidate = out / (base if index == 1 else f"{base}-{index}")
+        try:
+            candidate.mkdir()
+        except FileExistsError:
+            if explicit:
+                raise ValueError(
+                    f"run folder {str(candidate)!r} exists; choose another --name"
+                ) from None
+            continue
+        return candidate
+    raise ValueError(f"too many runs named {base!r} in {out}")
+
+
+def train(
+    spec: TrainSpec,
+    out: str | Path = "runs",
+    *,
+    name: str | None = None,
+    resume: str | Path | None = None,
+    progress: bool = False,
+    threads: int = 1,
+    eval_episodes: int = 0,
+) -> TrainResult:
+    """Train one run (see the module docstring for the folder it writes).
+
+    Args:
+        spec: The resolved spec (:func:`~baselines.train_config.load_train_config`).
+        out: Parent folder of the run folder.
+        name: Run folder name (default ``<algo>-<scenario>-s<seed>``; must not exist).
+        resume: A checkpoint to continue until ``spec.n_timesteps``.
+        progress: Show SB3's progress bar.
+        threads: torch and numba threads here and numba threads in env workers (see
+            :func:`~baselines.train_envs.limit_threads`).
+        eval_episodes: After training, compare with the baselines on this many episodes.
+
+    Raises:
+        FileNotFoundError, ValueError: Bad input, before anything is written.
+    """
+    from baselines.train_envs import limit_threads
+    from baselines.train_run import run_training
+
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
+    if eval_episodes < 0:
+        raise ValueError(f"--eval-episodes must be >= 0, got {eval_episodes}")
+    checked = check_resume(spec, resume)
+    if checked is None:
+        dry_build(spec)
+    fleet = "fleet-" if spec.is_fleet else ""
+    base = name or f"{spec.algo}-{fleet}{spec.scenario_name}-s{spec.seed}"
+    if checked is not None and name is None:
+        base = f"{checked.path.parent.parent.name}-resume"
+    run_dir = new_run_dir(out, base, explicit=name is not None)
+    with limit_threads(threads):
+        return run_training(
+            spec, run_dir, checked, progress=progress, eval_episodes=eval_episodes, threads=threads
+        )
+
+
+# ---------------------------------------------------------------------------- command line
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the train options to its subcommand parser."""
+    parser.add_argument("--config", required=True, help="hyperparameters (configs/train/*.yml)")
+    parser.add_argument("--scenario", help="scenario YAML, replaces the config's scenario")
+    parser.add_argument("--algo", choices=list(ALGOS), help="override the config's algorithm")
+    parser.add_argument("--timesteps", type=int, help="total environment steps (n_timesteps)")
+    parser.add_argument("--seed", type=int, help="seed (default: the config's, else 0)")
+    parser.add_argument("--n-envs", type=int, help="parallel envs (n_envs)")
+    parser.add_argument("--vec", choices=VEC_ENVS, help="vector env: dummy or subproc")
+    parser.add_argument("--out", default="runs", help="parent folder of the run (./runs)")
+    parser.add_argument("--name", help="run folder name (default <algo>-<scenario>-s<seed>)")
+    parser.add_argument("--resume", help="checkpoint .zip to continue (same config)")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch and numba threads (default 1)"
+    )
+    parser.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=20,
+        help="compare with the baselines on this many episodes after training "
+        "(default 20; 0: skip)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Resolve the config, train, print where everything went."""
+    spec = load_train_config(
+        args.config,
+        scenario=args.scenario,
+        algo=args.algo,
+        n_timesteps=args.timesteps,
+        seed=args.seed,
+        n_envs=args.n_envs,
+        vec_env=args.vec,
+    )
+    progress = not args.no_progress and sys.stderr.isatty()
+    result = train(
+        spec,
+        args.out,
+        name=args.name,
+        resume=args.resume,
+        progress=progress,
+        threads=args.threads,
+        eval_episodes=args.eval_episodes,
+    )
+    if result.table:
+        print(result.table)
+    print(f"run folder: {result.run_dir}")
+    print(f"model: {result.model_path} ({result.num_timesteps} steps, {result.wall_seconds:.1f} s)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m baselines.train``: the ``uav-dispatch train`` command."""
+    from baselines import cli
+
+    return cli.main(["train", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

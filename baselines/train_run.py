@@ -1,0 +1,214 @@
+"""One training run inside its (new, empty) run folder: envs, callbacks, ``learn``, outputs.
+
+Called by :func:`baselines.train.train` once every input is checked; see
+:mod:`baselines.train` for the folder layout.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from baselines.io import atomic_open, write_json, write_text
+from baselines.train import Resume, TrainResult
+from baselines.train_config import TrainSpec, algo_class, build_hyperparams
+
+#: Libraries whose versions every run records (beside :func:`baselines.machine.machine_info`).
+LIBRARIES = (
+    "stable_baselines3",
+    "sb3_contrib",
+    "torch",
+    "gymnasium",
+    "pettingzoo",
+    "supersuit",
+    "numpy",
+    "uav_dispatch",
+)
+
+
+def library_versions() -> dict[str, str]:
+    """``{library: version}`` of the training stack."""
+    import importlib
+
+    out = {}
+    for name in LIBRARIES:
+        try:
+            out[name] = str(importlib.import_module(name).__version__)
+        except (ImportError, AttributeError):
+            out[name] = "not installed"
+    out["python"] = sys.version.split()[0]
+    return out
+
+
+def save_model(model: Any, path: Path) -> Path:
+    """``model.save`` atomically (into memory, then one atomic file write)."""
+    buffer = io.BytesIO()
+    model.save(buffer)
+    with atomic_open(path, "wb") as handle:
+        handle.write(buffer.getvalue())
+    return path
+
+
+def write_yaml(path: Path, data: Any) -> Path:
+    """Plain data as YAML, atomically."""
+    return write_text(path, yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+
+
+def _record(spec: TrainSpec, resume: Resume | None, threads: int, env_seed: int) -> dict:
+    from baselines.machine import machine_info
+
+    return {
+        "status": "running",
+        "command": list(sys.argv),
+        "algo": spec.algo,
+        "env_id": spec.env_id,
+        "scenario": spec.scenario,
+        "n_timesteps": spec.n_timesteps,
+        "seed": spec.seed,
+        "env_seed": env_seed,
+        "resumed_from": None if resume is None else str(resume.path),
+        "resumed_at_steps": None if resume is None else resume.steps,
+        "threads": threads,
+        "started_at": time.strftime("%Y-%m-%d %H:%M:%S %z"),
+        "versions": library_versions(),
+        "machine": machine_info(),
+    }
+
+
+def _model(spec: TrainSpec, env: Any, run_dir: Path, resume: Resume | None) -> Any:
+    cls = algo_class(spec.algo)
+    tb = str(run_dir / "tb")
+    if resume is None:
+        return cls(
+            spec.policy,
+            env,
+            seed=spec.seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=tb,
+            **build_hyperparams(spec.hyperparams),
+        )
+    model = cls.load(resume.path, env=env, device="cpu", tensorboard_log=tb)
+    if resume.replay_buffer is not None:
+        model.load_replay_buffer(resume.replay_buffer)
+    return model
+
+
+def _callbacks(spec: TrainSpec, run_dir: Path, eval_env: Any, n_slots: int) -> list:
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+
+    callbacks = []
+    if spec.save_freq:
+        callbacks.append(
+            CheckpointCallback(
+                save_freq=max(spec.save_freq // n_slots, 1),
+                save_path=str(run_dir / "checkpoints"),
+                name_prefix=spec.algo,
+                save_replay_buffer=spec.algo == "dqn",
+            )
+        )
+    if eval_env is not None:
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback
+
+        cls = MaskableEvalCallback if spec.algo == "maskable_ppo" else EvalCallback
+        callbacks.append(
+            cls(
+                eval_env,
+                n_eval_episodes=spec.n_eval_episodes,
+                eval_freq=max(spec.eval_freq // n_slots, 1),
+                log_path=str(run_dir / "eval"),
+                best_model_save_path=str(run_dir / "eval"),
+                deterministic=True,
+                verbose=0,
+            )
+        )
+    return callbacks
+
+
+def _learn(model: Any, spec: TrainSpec, resume: Resume | None, callbacks: list, progress: bool):
+    remaining = spec.n_timesteps - (0 if resume is None else resume.steps)
+    model.learn(
+        total_timesteps=remaining,
+        callback=callbacks,
+        progress_bar=progress,
+        reset_num_timesteps=resume is None,
+        tb_log_name=spec.algo,
+    )
+
+
+def run_training(
+    spec: TrainSpec,
+    run_dir: Path,
+    resume: Resume | None,
+    *,
+    progress: bool,
+    eval_episodes: int,
+    threads: int,
+) -> TrainResult:
+    """Train into ``run_dir`` (new and empty); see :func:`baselines.train.train`."""
+    from baselines.train_envs import make_eval_env, make_train_env
+
+    env_seed = spec.seed + (0 if resume is None else resume.steps)
+    record = _record(spec, resume, threads, env_seed)
+    write_yaml(run_dir / "config.yaml", spec.to_dict())
+    write_json(run_dir / "run.json", record)
+    env = make_train_env(spec, seed=env_seed, monitor_dir=run_dir / "monitor", threads=threads)
+    eval_env = make_eval_env(spec, run_dir / "eval") if spec.eval_freq else None
+    start = time.perf_counter()
+    try:
+        model = _model(spec, env, run_dir, resume)
+        _learn(model, spec, resume, _callbacks(spec, run_dir, eval_env, env.num_envs), progress)
+        wall = time.perf_counter() - start
+        save_model(model, run_dir / "model.zip")
+    except BaseException as error:
+        _fail(run_dir, record, error, locals().get("model"), time.perf_counter() - start)
+        raise
+    finally:
+        env.close()
+        if eval_env is not None:
+            eval_env.close()
+    record.update(
+        status="finished",
+        num_timesteps=int(model.num_timesteps),
+        wall_seconds=round(wall, 2),
+        steps_per_second=round((model.num_timesteps - (resume.steps if resume else 0)) / wall, 1),
+        finished_at=time.strftime("%Y-%m-%d %H:%M:%S %z"),
+    )
+    table = _finish(spec, run_dir, record, eval_episodes)
+    return TrainResult(run_dir, run_dir / "model.zip", int(model.num_timesteps), wall, table)
+
+
+def _fail(run_dir: Path, record: dict, error: BaseException, model: Any, wall: float) -> None:
+    """Record why the run stopped; an interrupted run leaves a checkpoint to resume."""
+    interrupted = isinstance(error, KeyboardInterrupt)
+    record.update(
+        status="interrupted" if interrupted else "failed",
+        error=repr(error)[:500],
+        wall_seconds=round(wall, 2),
+    )
+    if interrupted and model is not None:
+        folder = run_dir / "checkpoints"
+        folder.mkdir(exist_ok=True)
+        path = folder / f"{record['algo']}_{model.num_timesteps}_steps.zip"
+        record["checkpoint"] = str(save_model(model, path))
+    write_json(run_dir / "run.json", record)
+
+
+def _finish(spec: TrainSpec, run_dir: Path, record: dict, eval_episodes: int) -> str | None:
+    """Oracle reference, learning curve, optional comparison (its table is returned); then
+    the final ``run.json``."""
+    from baselines.train_report import compare_run, oracle_reference, write_learning_curve
+
+    record["oracle_reference"] = oracle_reference(spec, episodes=max(spec.n_eval_episodes, 5))
+    write_json(run_dir / "run.json", record)
+    write_learning_curve(run_dir, record["oracle_reference"])
+    if not eval_episodes:
+        return None
+    record["evaluation"], table = compare_run(run_dir, spec, eval_episodes)
+    write_json(run_dir / "run.json", record)
+    return table
