@@ -1,0 +1,300 @@
+"""Compare flight policies on the fleet env, trained models included (paired, seeded episodes).
+
+``uav-dispatch evaluate`` covers the dispatch env; this is its fleet counterpart. Episode
+``i`` is reset with seed ``seed + i`` for every policy, so the policies fly the same incident
+streams. Per policy it reports the mean response time (95 % t interval over episodes), p90,
+served / dropped / unfinished incidents, the flown length (all UAVs, whole episode) and its
+paired excess over the oracle flight policy's, the path ratio (flown / planner length over
+the legs of served incidents: 1.0 is the oracle's optimum), blocked moves and conflicts.
+
+Usage::
+
+    python -m baselines.fleet_compare --config configs/fleet_tiny.yaml \\
+        --policies oracle_flight,straight_line,sb3:runs/ppo-fleet_tiny-s0/model.zip \\
+        --episodes 20 --seed 20000 --out results/fleet
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.evaluate import mean_interval
+from baselines.flight_policies import FlightPolicy, make_flight_policy
+
+REFERENCE = "oracle_flight"
+EPISODE_FIELDS = (
+    "policy",
+    "episode",
+    "seed",
+    "n_incidents",
+    "served",
+    "dropped",
+    "unfinished",
+    "mean_response_time",
+    "p90_response_time",
+    "flown_length",
+    "leg_flown",
+    "leg_planner",
+    "path_ratio",
+    "blocked_moves",
+    "conflicts",
+    "steps",
+    "agent_return",
+)
+SUMMARY_FIELDS = (
+    "policy",
+    "episodes",
+    "mean_response_time",
+    "ci95_low",
+    "ci95_high",
+    "p90_response_time",
+    "served",
+    "dropped",
+    "unfinished",
+    "n_incidents",
+    "flown_length",
+    "flown_ci95_low",
+    "flown_ci95_high",
+    "flown_excess",
+    "flown_excess_ci95_low",
+    "flown_excess_ci95_high",
+    "path_ratio",
+    "blocked_moves",
+    "conflicts",
+    "agent_return",
+)
+
+
+class SB3FlightPolicy(FlightPolicy):
+    """A model trained with parameter sharing on the fleet env, acting for every agent.
+
+    Observations are stacked in agent order (SuperSuit's slot order) and predicted in one
+    deterministic batch.
+
+    Args:
+        path: The model ``.zip``.
+        name: Table name (default: the run folder's name).
+    """
+
+    def __init__(self, path: str | Path, name: str | None = None) -> None:
+        from baselines.learned import default_name, detect_algorithm, load_model
+
+        self.path = Path(path)
+        self.model = load_model(self.path, detect_algorithm(self.path))
+        self.name = name or default_name(self.path)
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Check the spaces against the env's agents' (``ValueError`` otherwise)."""
+        from baselines.learned import check_spaces
+
+        self.env = env
+        agent = env.possible_agents[0]
+        check_spaces(
+            self.model,
+            env.observation_space(agent),
+            env.action_space(agent),
+            str(self.path),
+            "uav_dispatch/Fleet-v0",
+        )
+
+    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
+        """Every live agent's deterministic action."""
+        agents = list(self.env.agents)
+        batch = np.stack([np.asarray(observations[a]) for a in agents])
+        actions, _ = self.model.predict(batch, deterministic=True)
+        return {agent: actions[i] for i, agent in enumerate(agents)}
+
+
+def make_fleet_policy(spec: str | FlightPolicy) -> FlightPolicy:
+    """A flight policy by name, ``sb3:<model.zip>``, or the object itself."""
+    if isinstance(spec, FlightPolicy):
+        return spec
+    scheme, sep, argument = spec.strip().partition(":")
+    if sep and scheme == "sb3" and argument:
+        return SB3FlightPolicy(argument)
+    return make_flight_policy(spec.strip())
+
+
+def fleet_episode(env: Any, policy: FlightPolicy, index: int, seed: int) -> dict[str, Any]:
+    """Play one seeded episode; its :data:`EPISODE_FIELDS` row (and ``response_times``)."""
+    observations, infos = env.reset(seed=seed)
+    policy.reset(env, seed)
+    total = 0.0
+    while env.agents:
+        observations, rewards, _, _, infos = env.step(policy.act(observations, infos))
+        total += float(sum(rewards.values()))
+    m = next(iter(infos.values()))["metrics"]
+    row = {key: m[key] for key in EPISODE_FIELDS if key in m and not isinstance(m[key], list)}
+    row.update(
+        policy=policy.name,
+        episode=index,
+        seed=seed,
+        leg_flown=float(sum(m["leg_flown"])),
+        leg_planner=float(sum(m["leg_planner"])),
+        agent_return=total / len(env.possible_agents),
+        response_times=list(m["response_times"]),
+    )
+    return row
+
+
+def evaluate_fleet(
+    env_kwargs: Mapping[str, Any],
+    policies: Sequence[str | FlightPolicy],
+    episodes: int,
+    seed: int = 0,
+) -> list[dict[str, Any]]:
+    """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major."""
+    from uav_dispatch import fleet_v0
+
+    made = [make_fleet_policy(p) for p in policies]
+    names = [p.name for p in made]
+    if not made or len(set(names)) != len(names):
+        raise ValueError(f"policy names must be given and unique, got {names}")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    env = fleet_v0.parallel_env(**dict(env_kwargs))
+    try:
+        return [fleet_episode(env, p, i, seed + i) for i in range(episodes) for p in made]
+    finally:
+        env.close()
+
+
+def summarize_fleet(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One :data:`SUMMARY_FIELDS` row per policy (excess: paired, vs the oracle flight policy)."""
+    names = list(dict.fromkeys(r["policy"] for r in rows))
+    reference = [r for r in rows if r["policy"] == REFERENCE]
+    out = []
+    for name in names:
+        runs = [r for r in rows if r["policy"] == name]
+        mean, low, high = mean_interval([r["mean_response_time"] for r in runs])
+        times = np.concatenate([np.asarray(r["response_times"], float) for r in runs])
+        flown = mean_interval([r["flown_length"] for r in runs])
+        excess = (math.nan,) * 3
+        if reference:
+            excess = mean_interval(
+                [
+                    a["flown_length"] - b["flown_length"]
+                    for a, b in zip(runs, reference, strict=True)
+                ]
+            )
+        planner = sum(r["leg_planner"] for r in runs)
+        out.append(
+            dict(
+                zip(
+                    SUMMARY_FIELDS,
+                    (
+                        name,
+                        len(runs),
+                        mean,
+                        low,
+                        high,
+                        float(np.percentile(times, 90)) if times.size else math.nan,
+                        *(
+                            sum(r[k] for r in runs)
+                            for k in ("served", "dropped", "unfinished", "n_incidents")
+                        ),
+                        *flown,
+                        *excess,
+                        sum(r["leg_flown"] for r in runs) / planner if planner else math.nan,
+                        sum(r["blocked_moves"] for r in runs),
+                        sum(r["conflicts"] for r in runs),
+                        float(np.mean([r["agent_return"] for r in runs])),
+                    ),
+                    strict=True,
+                )
+            )
+        )
+    return out
+
+
+def format_fleet_table(summary: Sequence[Mapping[str, Any]]) -> str:
+    """The summary as an aligned text table."""
+
+    def num(x: float) -> str:
+        return f"{x:9.2f}" if isinstance(x, float) and math.isfinite(x) else f"{'-':>9}"
+
+    header = (
+        f"{'policy':<28}{'mean RT':>9}{'p90':>9}{'served':>7}{'drop':>6}{'unfin':>6}"
+        f"{'flown':>9}{'excess':>9}{'ratio':>9}{'blocked':>8}"
+    )
+    lines = [header, "-" * len(header)]
+    for r in summary:
+        lines.append(
+            f"{r['policy']:<28}{num(r['mean_response_time'])}{num(r['p90_response_time'])}"
+            f"{r['served']:>7}{r['dropped']:>6}{r['unfinished']:>6}"
+            f"{num(r['flown_length'])}{num(r['flown_excess'])}{num(r['path_ratio'])}"
+            f"{r['blocked_moves']:>8}"
+        )
+    lines.append(
+        f"excess: paired flown length minus {REFERENCE}'s; ratio: flown / planner length "
+        "over served legs"
+    )
+    return "\n".join(lines)
+
+
+def compare_fleet(
+    env_kwargs: Mapping[str, Any],
+    policies: Sequence[str | FlightPolicy],
+    episodes: int,
+    seed: int,
+    out: str | Path,
+) -> list[dict[str, Any]]:
+    """Evaluate, write ``fleet_results.csv``, ``fleet_summary.csv`` / ``.json`` and
+    ``fleet_response_times.png`` into ``out`` (atomically); returns the summary rows."""
+    from baselines.io import save_figure, write_csv, write_json
+    from uav_dispatch.render.charts import plot_response_times
+
+    rows = evaluate_fleet(env_kwargs, policies, episodes, seed)
+    summary = summarize_fleet(rows)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_csv(folder / "fleet_results.csv", rows, EPISODE_FIELDS)
+    write_csv(folder / "fleet_summary.csv", summary, SUMMARY_FIELDS)
+    write_json(
+        folder / "fleet_summary.json",
+        {
+            "env_kwargs": env_kwargs,
+            "episodes": episodes,
+            "seeds": [seed + i for i in range(episodes)],
+            "summary": summary,
+        },
+    )
+    names = [r["policy"] for r in summary]
+    samples = [[t for r in rows if r["policy"] == n for t in r["response_times"]] for n in names]
+    means = [(r["mean_response_time"], r["ci95_low"], r["ci95_high"]) for r in summary]
+    figure = plot_response_times(names, samples, means, title=f"fleet env, {episodes} episodes")
+    save_figure(figure, folder / "fleet_response_times.png", dpi=110)
+    return summary
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line (one-line errors, exit 2)."""
+    from baselines.train_config import load_any_scenario
+
+    parser = argparse.ArgumentParser(prog="python -m baselines.fleet_compare")
+    parser.add_argument("--config", required=True, help="fleet scenario YAML")
+    parser.add_argument("--policies", default="oracle_flight,straight_line,random")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="results/fleet")
+    args = parser.parse_args(argv)
+    try:
+        _, kwargs = load_any_scenario(args.config)
+        policies = [p for p in args.policies.split(",") if p.strip()]
+        summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
+    except (ValueError, TypeError, FileNotFoundError) as error:
+        print(f"fleet_compare: error: {error}", file=sys.stderr)
+        return 2
+    print(format_fleet_table(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
