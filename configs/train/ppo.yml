@@ -1,0 +1,39 @@
+# PPO (stable-baselines3) on uav_dispatch/Dispatch-v0, rl-baselines3-zoo style: blocks keyed
+# by env id or scenario name (the scenario file's stem) merge over `default:` in that order.
+# Run keys (algo, scenario, env_id, env_kwargs, n_timesteps, policy, n_envs, vec_env, seed,
+# eval_freq, n_eval_episodes, save_freq) configure the run; every other key is a PPO
+# constructor argument. See baselines/train_config.py.
+#
+#   uav-dispatch train --config configs/train/ppo.yml --scenario configs/hotspots.yaml
+default:
+  algo: ppo
+  scenario: ../tiny.yaml            # relative to this file; --scenario replaces it
+  # Rewards scaled by 0.1 (drop penalty 100 -> 10) so the value targets stay O(10); the
+  # observation and action spaces are unchanged, so models evaluate on the plain scenario.
+  env_kwargs: {reward_scale: 0.1, drop_penalty: 10.0}
+  n_timesteps: 100000
+  policy: MlpPolicy
+  n_envs: 4
+  vec_env: dummy
+  eval_freq: 10000
+  n_eval_episodes: 20
+  save_freq: 50000
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: lin_3.0e-4
+  gamma: 0.95
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.01
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
+paper_10x10:
+  n_timesteps: 300000
+  eval_freq: 25000
+  save_freq: 100000
+hotspots:
+  n_timesteps: 600000
+  n_steps: 512
+  eval_freq: 50000
+  save_freq: 200000
+  gamma: 0.98
