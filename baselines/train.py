@@ -109,7 +109,7 @@ def dry_build(spec: TrainSpec) -> None:
         algo_class(spec.algo)(
             spec.policy, env, device="cpu", verbose=0, **build_hyperparams(spec.hyperparams)
         )
-    except (TypeError, ValueError, AssertionError, KeyError) as error:
+    except (TypeError, ValueError, AssertionError, KeyError, RuntimeError) as error:
         raise ValueError(f"{spec.config_path}: {spec.algo} rejects the config: {error}") from None
     finally:
         env.close()

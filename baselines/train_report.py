@@ -121,11 +121,24 @@ def plot_learning_curve(run_dir: Path, reference: dict[str, Any] | None, title: 
         level = reference["return_per_step"] if per_step else reference["episode_return"]
         ax.axhline(level, color="black", ls="--", lw=1, label=f"{reference['policy']} (reference)")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("return per decision" if per_step else "return per agent and episode")
+    ax.set_ylabel(_reward_label(run_dir) if per_step else "return per agent and episode")
     ax.set_title(title or run_dir.name, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     return figure
+
+
+def _reward_label(run_dir: Path) -> str:
+    """The y label of a dispatch curve, with the reward scale the run trained with."""
+    import yaml
+
+    try:
+        config = yaml.safe_load((run_dir / "config.yaml").read_text(encoding="utf-8"))
+        kwargs = config.get("env_kwargs") or {}
+    except (OSError, yaml.YAMLError, AttributeError):
+        return "return per decision"
+    scale, drop = kwargs.get("reward_scale", 1.0), kwargs.get("drop_penalty", 100.0)
+    return f"return per decision\n(-{scale:g} x response time, -{drop:g} per drop)"
 
 
 def write_learning_curve(run_dir: Path, reference: dict[str, Any] | None) -> Path:

@@ -289,3 +289,37 @@ def test_shipped_training_configs_resolve() -> None:
         assert spec.env_kwargs["reward_scale"] == 0.1
     fleet = load_train_config(ROOT / "configs" / "train" / "ppo_fleet.yml")
     assert fleet.is_fleet and fleet.env_id == "uav_dispatch/Fleet-v0"
+
+
+# ---------------------------------------------------------------------------- results
+def test_results_collect_tables_and_plots(ppo_run, tmp_path: Path) -> None:
+    from baselines.train_results import collect
+
+    path = collect([ppo_run.run_dir], episodes=2, out=tmp_path / "results")
+    text = path.read_text()
+    assert "### tiny (2 episodes, seeds 20000..20001)" in text and "| ppo-tiny-s0 | ppo |" in text
+    folder = tmp_path / "results" / "tiny"
+    for name in ("summary.csv", "summary.json", "response_times.png", "learning_curves.png"):
+        assert (folder / name).is_file(), name
+    assert (tmp_path / "results" / "training_runs.csv").is_file()
+
+
+def test_unfinished_run_and_bad_fleet_input_are_rejected(tmp_path: Path, capsys) -> None:
+    from baselines import fleet_compare, train_results
+
+    assert train_results.main(["--runs", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    assert "not a run folder" in capsys.readouterr().err
+    code = fleet_compare.main(
+        [
+            "--config",
+            str(FLEET_TINY),
+            "--policies",
+            "oracle_flight,nope",
+            "--episodes",
+            "1",
+            "--out",
+            str(tmp_path / "f"),
+        ]
+    )
+    assert code == 2 and "unknown flight policy 'nope'" in capsys.readouterr().err
+    assert not (tmp_path / "f").exists()

@@ -1,0 +1,227 @@
+"""Collect finished training runs into a results folder: tables and plots for the docs.
+
+Runs are grouped by scenario. For each dispatch scenario every run's model is evaluated next
+to the baselines on the same seeded episodes of the *plain* scenario (``configs/<name>.yaml``,
+without the training config's reward scaling: response times do not depend on it), with
+:func:`baselines.evaluate.evaluate`; for each fleet scenario with
+:func:`baselines.fleet_compare.compare_fleet`. It writes, into ``--out``::
+
+    results.md                       Markdown tables (evaluation, then the training runs)
+    training_runs.csv                one row per run: steps, wall time, steps/s, machine load
+    <scenario>/summary.csv, .json    the evaluation (evaluate's files, fleet_* for the fleet)
+    <scenario>/response_times.png    response-time distributions
+    <scenario>/learning_curves.png   evaluation return per decision of every run, and the oracle
+
+Usage::
+
+    python -m baselines.train_results --runs runs/ppo-tiny-s0 runs/dqn-tiny-s0 \\
+        --episodes 100 --out docs/results
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from baselines.train_config import TrainSpec, load_any_scenario, spec_from_dict
+from baselines.train_report import COMPARE_SEED, DISPATCH_BASELINES, fmt, read_evaluations
+
+RUN_FIELDS = (
+    "run",
+    "algo",
+    "scenario",
+    "num_timesteps",
+    "wall_seconds",
+    "steps_per_second",
+    "n_envs",
+    "load_average_1m",
+    "cpu",
+    "usable_cores",
+)
+
+
+def load_run(run_dir: Path) -> tuple[TrainSpec, dict[str, Any]]:
+    """A finished run's spec and ``run.json`` (``ValueError`` if it did not finish)."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "config.yaml").is_file():
+        raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
+    spec = spec_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text(encoding="utf-8")))
+    record = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+    if record.get("status") != "finished":
+        raise ValueError(f"{run_dir}: run status is {record.get('status')!r}, not finished")
+    return spec, record
+
+
+def run_row(run_dir: Path, spec: TrainSpec, record: dict[str, Any]) -> dict[str, Any]:
+    """The ``training_runs.csv`` row of a run."""
+    machine = record.get("machine", {})
+    return {
+        "run": run_dir.name,
+        "algo": spec.algo,
+        "scenario": spec.scenario_name,
+        "num_timesteps": record["num_timesteps"],
+        "wall_seconds": record["wall_seconds"],
+        "steps_per_second": record["steps_per_second"],
+        "n_envs": spec.n_envs,
+        "load_average_1m": machine.get("load_average_1m"),
+        "cpu": machine.get("cpu"),
+        "usable_cores": machine.get("usable_cores"),
+    }
+
+
+def plot_curves(runs: Sequence[tuple[Path, dict[str, Any]]], title: str):
+    """Evaluation return per decision (fleet: per agent and episode) of several runs."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(6.4, 3.8), layout="constrained")
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot()
+    per_step = runs[0][1]["oracle_reference"]["per"] == "episode"
+    for run_dir, _ in runs:
+        evals = read_evaluations(run_dir / "eval" / "evaluations.npz")
+        if evals is None:
+            continue
+        value = evals["results"] / evals["ep_lengths"] if per_step else evals["results"]
+        ax.plot(evals["timesteps"], value.mean(axis=1), "o-", ms=3, lw=1, label=run_dir.name)
+    reference = runs[0][1]["oracle_reference"]
+    level = reference["return_per_step"] if per_step else reference["episode_return"]
+    ax.axhline(level, color="black", ls="--", lw=1, label=reference["policy"])
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return per decision" if per_step else "return per agent")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    return figure
+
+
+def evaluate_group(scenario: str, runs, episodes: int, seed: int, out: Path) -> list[dict]:
+    """Evaluate one scenario's models with the baselines; write its files; summary rows."""
+    from baselines.io import save_figure
+
+    spec = runs[0][1]
+    env_id, kwargs = load_any_scenario(spec.scenario)
+    folder = out / scenario
+    folder.mkdir(parents=True, exist_ok=True)
+    models = [str(run_dir / "model.zip") for run_dir, _, _ in runs]
+    if spec.is_fleet:
+        from baselines.fleet_compare import compare_fleet
+
+        policies = ["oracle_flight", "straight_line", *(f"sb3:{m}" for m in models)]
+        summary = compare_fleet(kwargs, policies, episodes, seed, folder)
+    else:
+        from baselines.evaluate import evaluate, write_outputs
+        from baselines.learned import SB3Policy
+
+        policies = [*DISPATCH_BASELINES, *(SB3Policy(m) for m in models)]
+        result = evaluate(env_id, kwargs, policies, episodes, seed)
+        write_outputs(result, folder, {"scenario": spec.scenario, "models": models})
+        summary = result.summary()
+    curves = plot_curves(
+        [(r, rec) for r, _, rec in runs], f"{scenario}: evaluation during training"
+    )
+    save_figure(curves, folder / "learning_curves.png", dpi=110)
+    return summary
+
+
+def dispatch_table(
+    scenario: str, summary: Sequence[dict[str, Any]], episodes: int, seed: int
+) -> str:
+    """A Markdown table of one dispatch scenario's evaluation."""
+    lines = [
+        f"### {scenario} ({episodes} episodes, seeds {seed}..{seed + episodes - 1})",
+        "",
+        "| policy | mean RT | 95% CI | p90 | served | dropped | regret vs oracle | 95% CI |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in summary:
+        lines.append(
+            f"| {r['policy']} | {fmt(r['mean_response_time'], 3)} | "
+            f"[{fmt(r['ci95_low'], 3)}, {fmt(r['ci95_high'], 3)}] | "
+            f"{fmt(r['p90_response_time'], 3)} | {r['served']} | {r['dropped']} | "
+            f"{fmt(r['regret'], 3)} | [{fmt(r['regret_ci95_low'], 3)}, "
+            f"{fmt(r['regret_ci95_high'], 3)}] |"
+        )
+    return "\n".join(lines)
+
+
+def fleet_table(scenario: str, summary: Sequence[dict[str, Any]], episodes: int, seed: int) -> str:
+    """A Markdown table of one fleet scenario's evaluation."""
+    lines = [
+        f"### fleet {scenario} ({episodes} episodes, seeds {seed}..{seed + episodes - 1})",
+        "",
+        "| policy | mean RT | 95% CI | served | dropped | unfinished | flown length | "
+        "excess vs oracle | 95% CI | path ratio | blocked moves |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in summary:
+        lines.append(
+            f"| {r['policy']} | {fmt(r['mean_response_time'])} | [{fmt(r['ci95_low'])}, "
+            f"{fmt(r['ci95_high'])}] | {r['served']} | {r['dropped']} | {r['unfinished']} | "
+            f"{fmt(r['flown_length'])} | {fmt(r['flown_excess'])} | "
+            f"[{fmt(r['flown_excess_ci95_low'])}, {fmt(r['flown_excess_ci95_high'])}] | "
+            f"{fmt(r['path_ratio'], 3)} | {r['blocked_moves']} |"
+        )
+    return "\n".join(lines)
+
+
+def runs_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of the training runs."""
+    lines = [
+        "| run | algo | steps | wall (s) | steps/s | n_envs | load (1 min) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['run']} | {r['algo']} | {r['num_timesteps']} | "
+            f"{fmt(r['wall_seconds'], 1)} | {fmt(r['steps_per_second'], 0)} | "
+            f"{r['n_envs']} | {r['load_average_1m']} |"
+        )
+    return "\n".join(lines)
+
+
+def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMPARE_SEED) -> Path:
+    """Evaluate and tabulate the runs into ``out`` (see the module docstring)."""
+    from baselines.io import write_csv, write_text
+
+    loaded = [(Path(d), *load_run(Path(d))) for d in run_dirs]
+    groups: dict[str, list] = {}
+    for run_dir, spec, record in loaded:
+        key = ("fleet-" if spec.is_fleet else "") + spec.scenario_name
+        groups.setdefault(key, []).append((run_dir, spec, record))
+    sections = []
+    for scenario, runs in groups.items():
+        summary = evaluate_group(scenario, runs, episodes, seed, out)
+        table = fleet_table if runs[0][1].is_fleet else dispatch_table
+        sections.append(table(scenario.removeprefix("fleet-"), summary, episodes, seed))
+    rows = [run_row(d, s, r) for d, s, r in loaded]
+    write_csv(out / "training_runs.csv", rows, RUN_FIELDS)
+    text = "\n\n".join(["## Evaluation", *sections, "## Training runs", runs_table(rows)])
+    return write_text(out / "results.md", text + "\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line."""
+    parser = argparse.ArgumentParser(prog="python -m baselines.train_results")
+    parser.add_argument("--runs", nargs="+", required=True, help="run folders")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=COMPARE_SEED)
+    parser.add_argument("--out", default="docs/results")
+    args = parser.parse_args(argv)
+    try:
+        path = collect([Path(r) for r in args.runs], args.episodes, Path(args.out), args.seed)
+    except (ValueError, TypeError, FileNotFoundError) as error:
+        print(f"train_results: error: {error}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
