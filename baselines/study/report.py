@@ -66,9 +66,13 @@ def medians(rows: Iterable[dict], engine: str) -> dict[int, tuple[float, bool, i
 
 def fits_for(scn: Scenario, rows: list[dict]) -> dict[str, dict[str, PolyFit | None]]:
     """engine -> model name -> fit, over measured rows: the scenario's polynomial in x (cubic
-    in cells for scenario 2, a line otherwise) and, for scenario 2, also a cubic in free cells."""
+    in cells for scenario 2, a line otherwise) and, for scenario 2, also a cubic in free cells.
+    The dispatch query gets no cubic (it is a gather over the K UAVs, not a function of the
+    field size)."""
     out: dict[str, dict[str, PolyFit | None]] = {}
     for engine in engines_in(rows):
+        if ENGINES[engine].power is None and scn.degree == 3:
+            continue  # a K-entry gather does not grow with the field: no cubic to fit
         mine = measured(rows, engine)
         x = [r["x"] for r in mine]
         t = [r["seconds"] for r in mine]
@@ -111,7 +115,7 @@ def plot_scenario(scn: Scenario, rows: list[dict], fits: dict) -> object:
     points hollow, log y when the times span more than two decades."""
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(8, 5), dpi=110)
+    figure = Figure(figsize=(11, 5), dpi=110)
     ax = figure.add_subplot()
     xs = np.linspace(min(r["x"] for r in rows), max(r["x"] for r in rows), 200)
     for engine in engines_in(rows):
@@ -143,7 +147,8 @@ def plot_scenario(scn: Scenario, rows: list[dict], fits: dict) -> object:
     figure_no = {"scenario2": 6, "scenario3": 7, "scenario4": 8}[scn.name]
     ax.set_title(f"{scn.name}: {scn.title} (cf. the paper's Figure {figure_no})")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    # Outside the axes: inside, it hides points of one engine or another in every scenario.
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     figure.tight_layout()
     return figure
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from baselines.machine import machine_markdown
 from baselines.study.engines import ENGINES
-from baselines.study.fit import PolyFit, format_polynomial
+from baselines.study.fit import PolyFit, fit_scale, format_polynomial
 from baselines.study.report import engines_in, fits_for, measured, medians, model_name
 from baselines.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
 
@@ -187,8 +187,9 @@ def _interpretation(scn: Scenario, rows: list[dict]) -> list[str]:
 def _memory_rows(all_rows: list[dict]) -> list[str]:
     lines = [
         "| engine | largest measured run (free cells) | peak RSS (MB) | increase + input "
-        "(MB) | bytes per free cell² | largest field in 8 GB (computed) |",
-        "|---|---|---|---|---|---|",
+        "(MB) | bytes per free cell² | largest field in 8 GB (computed) | its time there "
+        "(extrapolated) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for engine in MEMORY_ENGINES:
         runs = [r for r in measured(all_rows, engine) if r.get("peak_rss_bytes")]
@@ -199,15 +200,17 @@ def _memory_rows(all_rows: list[dict]) -> list[str]:
         used = top["rss_increase_bytes"] + top["input_bytes"]
         per_cell2 = used / n**2
         baseline = top["peak_rss_bytes"] - top["rss_increase_bytes"]
+        fits, when = "n/a (no measurable increase)", ""
         if per_cell2 > 0:
             n_max = math.sqrt(max(MEMORY_LIMIT_BYTES - baseline, 0) / per_cell2)
             side = math.isqrt(int(n_max) + 100)
             fits = f"{n_max:,.0f} free cells (~{side}x{side} with 100 obstacles)"
-        else:
-            fits = "n/a (no measurable increase)"
+            power = ENGINES[engine].power or 3
+            scale = fit_scale([r["n_free"] for r in runs], [r["seconds"] for r in runs], power)
+            when = _with_unit(scale * n_max**power)
         lines.append(
             f"| {engine} | {n:,} | {top['peak_rss_bytes'] / 1e6:,.0f} | {used / 1e6:,.1f} "
-            f"| {per_cell2:.1f} | {fits} |"
+            f"| {per_cell2:.1f} | {fits} | {when} |"
         )
     return lines
 
@@ -221,8 +224,10 @@ def _memory_section(all_rows: list[dict], method: str) -> list[str]:
         "plus the weight matrix an engine was handed (scipy, Python). Bytes per free "
         "cell² = that total / n_free² at the engine's largest measured run; the largest "
         "field within 8 GB (8e9 bytes, minus the interpreter's resident set) is computed "
-        "from it, not measured. The expected floor for this project's Floyd-Warshall is "
-        "10 bytes (float32 weights and distances, int16 successors).",
+        "from it, not measured; the time it would take there comes from the engine's own "
+        "`t = a n^p` fit. The floor for this project's Floyd-Warshall is 6 bytes (float32 "
+        "distances computed in place of the weights, int16 successors). A small run's "
+        "increase can read 0: memory freed by earlier runs stays resident and is reused.",
         "",
     ]
     fw = [r for r in measured(all_rows, "fw") if r["scenario"] == "scenario2"]
