@@ -173,7 +173,7 @@ def test_make_policy_knows_every_baseline_and_rejects_the_rest(monkeypatch):
     with pytest.raises(ValueError, match="oracle, nearest_straight_line, nearest_idle, random"):
         make_policy("greedy")
     with pytest.raises(ValueError, match="known schemes"):
-        make_policy("sb3:models/ppo.zip")
+        make_policy("onnx:models/ppo.onnx")
     with pytest.raises(TypeError):
         make_policy(3)
 

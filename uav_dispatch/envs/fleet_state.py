@@ -300,7 +300,7 @@ class FleetState:
             "leg_flown": legs[:, 0].tolist(),
             "leg_planner": legs[:, 1].tolist(),
             "leg_residual": legs[:, 2].tolist(),
-            "path_ratio": stat(lambda v: v[:, 0].sum() / v[:, 1].sum(), legs),
+            "path_ratio": _path_ratio(legs),
             "flown_length": float(self.totals[:, 0].sum()),
             "blocked_moves": int(self.totals[:, 2].sum()),
             "blocked_per_uav": self.totals[:, 2].astype(int).tolist(),
@@ -346,3 +346,10 @@ def _remember(cache: dict[int, np.ndarray], key: int, value: np.ndarray) -> np.n
     if len(cache) > COLUMN_CACHE_SIZE:
         del cache[next(iter(cache))]
     return value
+
+
+def _path_ratio(legs: np.ndarray) -> float:
+    """Flown length over planner distance of the served legs; ``nan`` when the planner
+    distance is zero (no legs, or every incident at its UAV's own cell)."""
+    planner = float(legs[:, 1].sum()) if legs.size else 0.0
+    return float(legs[:, 0].sum()) / planner if planner > 0 else float("nan")
