@@ -31,7 +31,7 @@ import functools
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import yaml
 
@@ -39,9 +39,11 @@ from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import (
     AfterService,
     CellSpec,
+    ConfigMixin,
     FieldConfig,
     FleetConfig,
     IncidentConfig,
+    sub_config,
 )
 
 #: The env id a scenario file without ``env_id`` is for.
@@ -51,7 +53,7 @@ SCENARIO_KEYS = ("env_id", "description", "kwargs")
 
 
 @dataclasses.dataclass(frozen=True)
-class DispatchConfig:
+class DispatchConfig(ConfigMixin):
     """Everything that defines a ``Dispatch`` environment (see the env's docstring).
 
     Args:
@@ -84,9 +86,11 @@ class DispatchConfig:
     image_scale: int = 1
     time_scale: float | None = None
 
+    OWNER: ClassVar[str] = "DispatchConfig"
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "field", _sub_config(self.field, FieldConfig, "field"))
-        incidents = _sub_config(self.incidents, IncidentConfig, "incidents")
+        object.__setattr__(self, "field", sub_config(self.field, FieldConfig, "field"))
+        incidents = sub_config(self.incidents, IncidentConfig, "incidents")
         object.__setattr__(self, "incidents", incidents)
         fleet = self.fleet  # validates n_uavs, speeds, bases, after_service
         object.__setattr__(self, "speeds", fleet.speeds)
@@ -125,21 +129,6 @@ class DispatchConfig:
         height, width = self.field.sample().shape
         return max(height, width) / float(self.fleet.speed_array().mean())
 
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any] | None = None, **overrides: Any) -> DispatchConfig:
-        """Build from plain data (a YAML ``kwargs`` block); unknown keys raise ``ValueError``."""
-        merged = {**(values or {}), **overrides}
-        checks.check_keys(merged, [f.name for f in dataclasses.fields(cls)], "DispatchConfig")
-        return cls(**merged)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data (lists, dicts, scalars); ``from_dict(to_dict())`` gives an equal config."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            out[f.name] = value.to_dict() if hasattr(value, "to_dict") else checks.thaw(value)
-        return out
-
     def __getstate__(self) -> dict[str, Any]:
         # Drop the cached ``fleet``; it is rebuilt on first use.
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -147,14 +136,6 @@ class DispatchConfig:
     def __setstate__(self, state: dict[str, Any]) -> None:
         for key, value in state.items():
             object.__setattr__(self, key, value)
-
-
-def _sub_config(value: object, kind: type, name: str) -> Any:
-    if isinstance(value, kind):
-        return value
-    if isinstance(value, Mapping):
-        return kind.from_dict(value)
-    raise TypeError(f"{name} must be a dict or a {kind.__name__}, got {type(value).__name__}")
 
 
 def load_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
@@ -170,6 +151,19 @@ def load_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
     from uav_dispatch.envs.registry import ENV_IDS, registered_kwargs
 
     path = Path(path)
+    env_id, kwargs = read_scenario_file(path, DEFAULT_ENV_ID)
+    if env_id not in ENV_IDS:
+        raise ValueError(f"{path}: env_id {env_id!r} is not one of {list(ENV_IDS)}")
+    try:
+        DispatchConfig.from_dict({**registered_kwargs(env_id), **kwargs})
+    except (TypeError, ValueError) as error:
+        raise type(error)(f"{path}: {error}") from None
+    return env_id, kwargs
+
+
+def read_scenario_file(path: Path, default_env_id: str) -> tuple[str, dict[str, Any]]:
+    """The ``env_id`` and ``kwargs`` of a scenario YAML file, with ``field.path`` resolved
+    against the file's folder; the caller checks the kwargs against its config class."""
     with path.open(encoding="utf-8") as stream:
         data = yaml.safe_load(stream)
     if not isinstance(data, Mapping):
@@ -178,23 +172,13 @@ def load_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
         checks.check_keys(data, SCENARIO_KEYS, "scenario")
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from None
-    env_id = data.get("env_id", DEFAULT_ENV_ID)
-    if env_id not in ENV_IDS:
-        raise ValueError(f"{path}: env_id {env_id!r} is not one of {list(ENV_IDS)}")
-    kwargs = dict(data.get("kwargs") or {})
-    if not isinstance(data.get("kwargs") or {}, Mapping):
-        raise ValueError(f"{path}: 'kwargs' must be a mapping of DispatchConfig keys")
-    _resolve_map_path(kwargs, path.parent)
-    try:
-        DispatchConfig.from_dict({**registered_kwargs(env_id), **kwargs})
-    except (TypeError, ValueError) as error:
-        raise type(error)(f"{path}: {error}") from None
-    return env_id, kwargs
-
-
-def _resolve_map_path(kwargs: dict[str, Any], folder: Path) -> None:
+    kwargs = data.get("kwargs") or {}
+    if not isinstance(kwargs, Mapping):
+        raise ValueError(f"{path}: 'kwargs' must be a mapping of config keys")
+    kwargs = dict(kwargs)
     field = kwargs.get("field")
     if isinstance(field, Mapping) and isinstance(field.get("path"), str):
         map_path = Path(field["path"])
         if not map_path.is_absolute():
-            kwargs["field"] = {**field, "path": str(folder / map_path)}
+            kwargs["field"] = {**field, "path": str(path.parent / map_path)}
+    return data.get("env_id", default_env_id), kwargs

@@ -28,19 +28,24 @@ import dataclasses
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
-import yaml
-
+from uav_dispatch.envs.config import read_scenario_file
 from uav_dispatch.sim import checks
-from uav_dispatch.sim.config import AfterService, CellSpec, FieldConfig, FleetConfig, IncidentConfig
+from uav_dispatch.sim.config import (
+    AfterService,
+    CellSpec,
+    ConfigMixin,
+    FieldConfig,
+    FleetConfig,
+    IncidentConfig,
+    sub_config,
+)
 from uav_dispatch.sim.flight import MAX_SIDE
 
 ActionType = Literal["continuous", "discrete"]
 #: The env id of the fleet environment (a PettingZoo env: not registered with Gymnasium).
 FLEET_ENV_ID = "uav_dispatch/Fleet-v0"
-#: Top-level keys of a scenario file.
-SCENARIO_KEYS = ("env_id", "description", "kwargs")
 
 
 def _default_incidents() -> IncidentConfig:
@@ -48,7 +53,7 @@ def _default_incidents() -> IncidentConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class FleetEnvConfig:
+class FleetEnvConfig(ConfigMixin):
     """Everything that defines a ``Fleet`` environment (see :class:`FleetEnv`).
 
     Args:
@@ -97,9 +102,11 @@ class FleetEnvConfig:
     blocked_penalty: float = 1.0
     conflict_penalty: float = 1.0
 
+    OWNER: ClassVar[str] = "FleetEnvConfig"
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "field", _sub_config(self.field, FieldConfig, "field"))
-        incidents = _sub_config(self.incidents, IncidentConfig, "incidents")
+        object.__setattr__(self, "field", sub_config(self.field, FieldConfig, "field"))
+        incidents = sub_config(self.incidents, IncidentConfig, "incidents")
         object.__setattr__(self, "incidents", incidents)
         fleet = FleetConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
         object.__setattr__(self, "speeds", fleet.speeds)
@@ -140,21 +147,6 @@ class FleetEnvConfig:
         """The fleet options as a :class:`~uav_dispatch.sim.config.FleetConfig`."""
         return FleetConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
 
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any] | None = None, **overrides: Any) -> FleetEnvConfig:
-        """Build from plain data (a YAML ``kwargs`` block); unknown keys raise ``ValueError``."""
-        merged = {**(values or {}), **overrides}
-        checks.check_keys(merged, [f.name for f in dataclasses.fields(cls)], "FleetEnvConfig")
-        return cls(**merged)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data; ``from_dict(to_dict())`` gives an equal config."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            out[f.name] = value.to_dict() if hasattr(value, "to_dict") else checks.thaw(value)
-        return out
-
 
 def make_fleet_config(
     config: FleetEnvConfig | Mapping[str, Any] | None, kwargs: Mapping[str, Any]
@@ -169,14 +161,6 @@ def make_fleet_config(
     raise TypeError(f"config must be a FleetEnvConfig or a dict, got {type(config).__name__}")
 
 
-def _sub_config(value: object, kind: type, name: str) -> Any:
-    if isinstance(value, kind):
-        return value
-    if isinstance(value, Mapping):
-        return kind.from_dict(value)
-    raise TypeError(f"{name} must be a dict or a {kind.__name__}, got {type(value).__name__}")
-
-
 def load_fleet_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
     """Read a fleet scenario YAML file: ``(env_id, kwargs)`` for ``fleet_v0.parallel_env``.
 
@@ -188,26 +172,9 @@ def load_fleet_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, An
         ValueError: Not a mapping, unknown keys, bad values, another env id.
     """
     path = Path(path)
-    with path.open(encoding="utf-8") as stream:
-        data = yaml.safe_load(stream)
-    if not isinstance(data, Mapping):
-        raise ValueError(f"{path}: a scenario file must be a mapping with a 'kwargs' block")
-    try:
-        checks.check_keys(data, SCENARIO_KEYS, "scenario")
-    except ValueError as error:
-        raise ValueError(f"{path}: {error}") from None
-    env_id = data.get("env_id", FLEET_ENV_ID)
+    env_id, kwargs = read_scenario_file(path, FLEET_ENV_ID)
     if env_id != FLEET_ENV_ID:
         raise ValueError(f"{path}: env_id {env_id!r} is not {FLEET_ENV_ID!r}")
-    kwargs = data.get("kwargs") or {}
-    if not isinstance(kwargs, Mapping):
-        raise ValueError(f"{path}: 'kwargs' must be a mapping of FleetEnvConfig keys")
-    kwargs = dict(kwargs)
-    field = kwargs.get("field")
-    if isinstance(field, Mapping) and isinstance(field.get("path"), str):
-        map_path = Path(field["path"])
-        if not map_path.is_absolute():
-            kwargs["field"] = {**field, "path": str(path.parent / map_path)}
     try:
         FleetEnvConfig.from_dict(kwargs)
     except (TypeError, ValueError) as error:

@@ -30,8 +30,8 @@ CellSpec = int | tuple[int, int]
 PAPER_SMALL_FIELD = {"height": 10, "width": 10, "n_obstacles": 20}
 
 
-class _ConfigMixin:
-    """``from_dict`` / ``to_dict`` for the config dataclasses."""
+class ConfigMixin:
+    """``from_dict`` / ``to_dict`` for the frozen config dataclasses (here and in ``envs/``)."""
 
     #: Name used in error messages (``field``, ``incidents``...).
     OWNER: ClassVar[str] = "config"
@@ -45,11 +45,24 @@ class _ConfigMixin:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (lists, dicts, scalars) that ``from_dict`` turns back into this config."""
-        return {f.name: checks.thaw(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.to_dict() if isinstance(value, ConfigMixin) else checks.thaw(value)
+        return out
+
+
+def sub_config(value: object, kind: type[ConfigMixin], name: str) -> Any:
+    """A nested config given as its dataclass or as a plain mapping (a YAML block)."""
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, Mapping):
+        return kind.from_dict(value)
+    raise TypeError(f"{name} must be a dict or a {kind.__name__}, got {type(value).__name__}")
 
 
 @dataclasses.dataclass(frozen=True)
-class FieldConfig(_ConfigMixin):
+class FieldConfig(ConfigMixin):
     """Where the obstacle field comes from.
 
     Args:
@@ -157,7 +170,7 @@ def _generator_args(kind: str) -> list[str]:
 
 
 @dataclasses.dataclass(frozen=True)
-class FleetConfig(_ConfigMixin):
+class FleetConfig(ConfigMixin):
     """The UAVs: how many, how fast, where they live, what they do after a service.
 
     Args:
@@ -230,7 +243,7 @@ class FleetConfig(_ConfigMixin):
 
 
 @dataclasses.dataclass(frozen=True)
-class Hotspot(_ConfigMixin):
+class Hotspot(ConfigMixin):
     """A disc of cells where incidents are more likely.
 
     Args:
@@ -252,7 +265,7 @@ class Hotspot(_ConfigMixin):
 
 
 @dataclasses.dataclass(frozen=True)
-class IncidentConfig(_ConfigMixin):
+class IncidentConfig(ConfigMixin):
     """The incident stream of an episode.
 
     Args:
