@@ -334,3 +334,10 @@ def test_symmetrize_kernel_matches_twin() -> None:
             D[rng.random((n, n)) < 0.2] = np.inf
             expected = symmetrize_min_reference(D)
             np.testing.assert_array_equal(symmetrize_min(D), expected)
+
+
+def test_too_large_a_field_is_refused_before_any_work() -> None:
+    field = Field.random(100, 100, 0, seed=0)
+    assert Oracle(field, engine="floyd_warshall").table_bytes() == 10_000**2 * 6
+    with pytest.raises(ValueError, match=r"10000 free cells.*max_table_bytes"):
+        Oracle(field, max_table_bytes=10**8)

@@ -34,6 +34,9 @@ ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra")
 
 #: ``"auto"`` uses Floyd-Warshall up to this many free cells, the single-target engine above.
 AUTO_FLOYD_WARSHALL_MAX_FREE = 4096
+#: Default cap on the engine's tables (``max_table_bytes``): an all-pairs table or a dense
+#: weight matrix beyond this raises a clear error instead of exhausting memory.
+DEFAULT_MAX_TABLE_BYTES = 8 * 1024**3
 #: Relative tolerance under which two arrival times count as a tie (lowest index wins):
 #: float32 distance tables carry a relative rounding error of about 1e-7 per added hop.
 TIE_RTOL = {np.dtype(np.float32): 1e-5, np.dtype(np.float64): 1e-12}
@@ -69,6 +72,14 @@ class Oracle:
             docstring).
         dtype: ``float32`` (default) or ``float64`` for the stored weights and distances.
         cache_size: Number of per-target results the single-target engine keeps.
+        max_table_bytes: Refuse fields whose tables would exceed this many bytes (the
+            all-pairs distances and successors, or the dense weight matrix): both engines
+            store an ``n_free x n_free`` table, so a 256x256 city map (about 48,000 free
+            cells) needs about 14 GB with Floyd-Warshall and 9 GB with the single-target
+            engine.
+
+    Raises:
+        ValueError: A bad argument, or a field too large for ``max_table_bytes``.
 
     Example:
         >>> from uav_dispatch import Field, Oracle
@@ -90,6 +101,7 @@ class Oracle:
         engine: Engine = "auto",
         dtype: object = np.float32,
         cache_size: int = 1024,
+        max_table_bytes: int = DEFAULT_MAX_TABLE_BYTES,
     ) -> None:
         if not isinstance(field, Field):
             raise TypeError(f"field must be a uav_dispatch.Field, got {type(field).__name__}")
@@ -108,6 +120,14 @@ class Oracle:
             small = field.n_free <= AUTO_FLOYD_WARSHALL_MAX_FREE
             engine = "floyd_warshall" if small else "dijkstra"
         self.engine: str = engine
+        needed = self.table_bytes()
+        if needed > max_table_bytes:
+            raise ValueError(
+                f"field {field.height}x{field.width} has {field.n_free} free cells: the "
+                f"{engine} engine's tables need {needed / 1024**3:.1f} GiB, above "
+                f"max_table_bytes={max_table_bytes / 1024**3:.1f} GiB (both exact engines "
+                "store an n_free x n_free table; use a smaller field or raise the cap)"
+            )
         # Cell index -> row of the compact free-cell tables (-1 on obstacles).
         self._compact = np.full(field.n_cells, -1, dtype=np.int64)
         self._compact[field.free_cells] = np.arange(field.n_free)
@@ -120,6 +140,14 @@ class Oracle:
     def __repr__(self) -> str:
         state = "ready" if self.is_prepared else "lazy"
         return f"Oracle({self.field!r}, engine={self.engine!r}, {state})"
+
+    def table_bytes(self) -> int:
+        """Bytes of the engine's tables: distances (+ successors) or the weight matrix."""
+        m = self.field.n_free
+        per_entry = self.dtype.itemsize
+        if self.engine == "floyd_warshall":
+            per_entry += 2 if m <= 32767 else 4
+        return m * m * per_entry
 
     # ------------------------------------------------------------------ preparation
     @property
