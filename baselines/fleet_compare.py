@@ -167,51 +167,39 @@ def evaluate_fleet(
 
 
 def summarize_fleet(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """One :data:`SUMMARY_FIELDS` row per policy (excess: paired, vs the oracle flight policy)."""
+    """One :data:`SUMMARY_FIELDS` row per policy (excess: paired, vs the oracle flight policy).
+
+    The response times are over served incidents only: a policy that leaves incidents
+    unfinished is not penalised there (see ``unfinished``).
+    """
     names = list(dict.fromkeys(r["policy"] for r in rows))
     reference = [r for r in rows if r["policy"] == REFERENCE]
-    out = []
-    for name in names:
-        runs = [r for r in rows if r["policy"] == name]
-        mean, low, high = mean_interval([r["mean_response_time"] for r in runs])
-        times = np.concatenate([np.asarray(r["response_times"], float) for r in runs])
-        flown = mean_interval([r["flown_length"] for r in runs])
-        excess = (math.nan,) * 3
-        if reference:
-            excess = mean_interval(
-                [
-                    a["flown_length"] - b["flown_length"]
-                    for a, b in zip(runs, reference, strict=True)
-                ]
-            )
-        planner = sum(r["leg_planner"] for r in runs)
-        out.append(
-            dict(
-                zip(
-                    SUMMARY_FIELDS,
-                    (
-                        name,
-                        len(runs),
-                        mean,
-                        low,
-                        high,
-                        float(np.percentile(times, 90)) if times.size else math.nan,
-                        *(
-                            sum(r[k] for r in runs)
-                            for k in ("served", "dropped", "unfinished", "n_incidents")
-                        ),
-                        *flown,
-                        *excess,
-                        sum(r["leg_flown"] for r in runs) / planner if planner else math.nan,
-                        sum(r["blocked_moves"] for r in runs),
-                        sum(r["conflicts"] for r in runs),
-                        float(np.mean([r["agent_return"] for r in runs])),
-                    ),
-                    strict=True,
-                )
-            )
-        )
-    return out
+    return [_summary_row(name, [r for r in rows if r["policy"] == name], reference)
+            for name in names]  # fmt: skip
+
+
+def _summary_row(name: str, runs: list, reference: list) -> dict[str, Any]:
+    mean, low, high = mean_interval([r["mean_response_time"] for r in runs])
+    times = np.concatenate([np.asarray(r["response_times"], float) for r in runs])
+    flown = mean_interval([r["flown_length"] for r in runs])
+    excess = (math.nan,) * 3
+    if reference:
+        pairs = zip(runs, reference, strict=True)
+        excess = mean_interval([a["flown_length"] - b["flown_length"] for a, b in pairs])
+    planner = sum(r["leg_planner"] for r in runs)
+    row: dict[str, Any] = {"policy": name, "episodes": len(runs), "mean_response_time": mean,
+                           "ci95_low": low, "ci95_high": high}  # fmt: skip
+    row["p90_response_time"] = float(np.percentile(times, 90)) if times.size else math.nan
+    for key in ("served", "dropped", "unfinished", "n_incidents"):
+        row[key] = sum(r[key] for r in runs)
+    row.update(zip(("flown_length", "flown_ci95_low", "flown_ci95_high"), flown, strict=True))
+    keys = ("flown_excess", "flown_excess_ci95_low", "flown_excess_ci95_high")
+    row.update(zip(keys, excess, strict=True))
+    row["path_ratio"] = sum(r["leg_flown"] for r in runs) / planner if planner else math.nan
+    row["blocked_moves"] = sum(r["blocked_moves"] for r in runs)
+    row["conflicts"] = sum(r["conflicts"] for r in runs)
+    row["agent_return"] = float(np.mean([r["agent_return"] for r in runs]))
+    return row
 
 
 def format_fleet_table(summary: Sequence[Mapping[str, Any]]) -> str:

@@ -8,9 +8,11 @@ without the training config's reward scaling: response times do not depend on it
 
     results.md                       Markdown tables (evaluation, then the training runs)
     training_runs.csv                one row per run: steps, wall time, steps/s, machine load
+    runs/<run>/config.yaml, run.json each run's resolved config and record (machine, versions)
     <scenario>/summary.csv, .json    the evaluation (evaluate's files, fleet_* for the fleet)
     <scenario>/response_times.png    response-time distributions
     <scenario>/learning_curves.png   evaluation return per decision of every run, and the oracle
+    <scenario>/decisions.json        dispatch: how each policy decides (decision_stats)
 
 Usage::
 
@@ -101,9 +103,12 @@ def plot_curves(runs: Sequence[tuple[Path, dict[str, Any]]], title: str):
     return figure
 
 
-def evaluate_group(scenario: str, runs, episodes: int, seed: int, out: Path) -> list[dict]:
-    """Evaluate one scenario's models with the baselines; write its files; summary rows."""
-    from baselines.io import save_figure
+def evaluate_group(
+    scenario: str, runs: list, episodes: int, seed: int, out: Path
+) -> tuple[list[dict], list[dict] | None]:
+    """Evaluate one scenario's models with the baselines and write its files; the summary
+    rows and (dispatch env) the :func:`decision_stats` rows."""
+    from baselines.io import save_figure, write_json
 
     spec = runs[0][1]
     env_id, kwargs = load_any_scenario(spec.scenario)
@@ -114,7 +119,7 @@ def evaluate_group(scenario: str, runs, episodes: int, seed: int, out: Path) -> 
         from baselines.fleet_compare import compare_fleet
 
         policies = ["oracle_flight", "straight_line", *(f"sb3:{m}" for m in models)]
-        summary = compare_fleet(kwargs, policies, episodes, seed, folder)
+        summary, decisions = compare_fleet(kwargs, policies, episodes, seed, folder), None
     else:
         from baselines.evaluate import evaluate, write_outputs
         from baselines.learned import SB3Policy
@@ -123,11 +128,80 @@ def evaluate_group(scenario: str, runs, episodes: int, seed: int, out: Path) -> 
         result = evaluate(env_id, kwargs, policies, episodes, seed)
         write_outputs(result, folder, {"scenario": spec.scenario, "models": models})
         summary = result.summary()
+        decisions = decision_stats(env_id, kwargs, ["oracle", *policies[-len(models):]],
+                                   min(episodes, 20), seed)  # fmt: skip
+        write_json(folder / "decisions.json", decisions)
     curves = plot_curves(
         [(r, rec) for r, _, rec in runs], f"{scenario}: evaluation during training"
     )
     save_figure(curves, folder / "learning_curves.png", dpi=110)
-    return summary
+    return summary, decisions
+
+
+def _decisions(env: Any, policy: Any, episodes: int, seed: int):
+    """Per decision of ``policy``: agrees with the oracle, ETA given up, UAV, distance."""
+    import numpy as np
+
+    from baselines.policies import OraclePolicy
+
+    oracle, out = OraclePolicy(), []
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed + i)
+        policy.reset(env, seed + i)
+        oracle.reset(env, seed + i)
+        bases, width = np.array(info["uav_cells"]), env.unwrapped.field.width
+        done = False
+        while not done:
+            action, etas = policy.act(obs, info), np.asarray(info["etas"], dtype=float)
+            gap = np.subtract(
+                divmod(int(info["incident"]), width), divmod(int(bases[action]), width)
+            )
+            out.append((action == oracle.act(obs, info), etas[action] - etas.min(), action,
+                        float(np.hypot(*gap))))  # fmt: skip
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+    return out
+
+
+def decision_stats(
+    env_id: str, kwargs: dict, policies: Sequence[Any], episodes: int, seed: int
+) -> list[dict[str, Any]]:
+    """How each policy decides, on the evaluation episodes: the share of decisions equal to
+    the oracle's greedy choice, the mean immediate ETA given up (``etas[a] - min(etas)``),
+    and per UAV its share of the incidents and the mean straight-line distance (cells) from
+    its base (``info["uav_cells"]`` at reset) to them."""
+    import gymnasium as gym
+    import numpy as np
+
+    from baselines.policies import make_policy
+
+    env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    rows = []
+    for policy in [make_policy(p) if isinstance(p, str) else p for p in policies]:
+        decisions = _decisions(env, policy, episodes, seed)
+        agree, extra, chosen, far = (np.array(column) for column in zip(*decisions, strict=True))
+        uavs = range(env.action_space.n)
+        rows.append({
+            "policy": policy.name, "decisions": int(agree.size),
+            "agree_with_oracle": float(agree.mean()),
+            "mean_extra_eta": float(extra[np.isfinite(extra)].mean()),
+            "assigned_share": [round(float(np.mean(chosen == u)), 3) for u in uavs],
+            "mean_distance_from_base": [round(float(far[chosen == u].mean()), 2)
+                                        if (chosen == u).any() else None for u in uavs],
+        })  # fmt: skip
+    env.close()
+    return rows
+
+
+def decisions_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`decision_stats`."""
+    lines = ["| policy | agrees with oracle | ETA given up per decision | share per UAV | "
+             "mean distance from base per UAV |", "|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        lines.append(f"| {r['policy']} | {r['agree_with_oracle']:.3f} | "
+                     f"{r['mean_extra_eta']:.3f} | {r['assigned_share']} | "
+                     f"{r['mean_distance_from_base']} |")  # fmt: skip
+    return "\n".join(lines)
 
 
 def dispatch_table(
@@ -197,11 +271,21 @@ def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMP
         groups.setdefault(key, []).append((run_dir, spec, record))
     sections = []
     for scenario, runs in groups.items():
-        summary = evaluate_group(scenario, runs, episodes, seed, out)
-        table = fleet_table if runs[0][1].is_fleet else dispatch_table
-        sections.append(table(scenario.removeprefix("fleet-"), summary, episodes, seed))
+        summary, decisions = evaluate_group(scenario, runs, episodes, seed, out)
+        if decisions is None:
+            sections.append(fleet_table(scenario.removeprefix("fleet-"), summary, episodes, seed))
+            continue
+        sections.append(dispatch_table(scenario, summary, episodes, seed))
+        sections.append(
+            f"How they decide ({min(episodes, 20)} of those episodes):\n\n"
+            + decisions_table(decisions)
+        )
     rows = [run_row(d, s, r) for d, s, r in loaded]
     write_csv(out / "training_runs.csv", rows, RUN_FIELDS)
+    for run_dir, _, _ in loaded:  # the resolved config and record beside the results
+        (out / "runs" / run_dir.name).mkdir(parents=True, exist_ok=True)
+        for name in ("config.yaml", "run.json"):
+            write_text(out / "runs" / run_dir.name / name, (run_dir / name).read_text("utf-8"))
     text = "\n\n".join(["## Evaluation", *sections, "## Training runs", runs_table(rows)])
     return write_text(out / "results.md", text + "\n")
 

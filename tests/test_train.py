@@ -302,6 +302,7 @@ def test_results_collect_tables_and_plots(ppo_run, tmp_path: Path) -> None:
     for name in ("summary.csv", "summary.json", "response_times.png", "learning_curves.png"):
         assert (folder / name).is_file(), name
     assert (tmp_path / "results" / "training_runs.csv").is_file()
+    assert (tmp_path / "results" / "runs" / "ppo-tiny-s0" / "config.yaml").is_file()
 
 
 def test_unfinished_run_and_bad_fleet_input_are_rejected(tmp_path: Path, capsys) -> None:

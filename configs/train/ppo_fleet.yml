@@ -5,7 +5,7 @@
 default:
   algo: ppo
   scenario: ../fleet/tiny.yaml
-  n_timesteps: 300000
+  n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 4
   vec_env: dummy
@@ -20,4 +20,7 @@ default:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
+  # A smaller initial action noise (std e^-1 instead of 1): with the default, the stochastic
+  # policy reached the oracle's training return but its deterministic (mean) action left
+  # 18 of 120 evaluation incidents unserved after 1M steps; with -1, 6 of 120.
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0}
