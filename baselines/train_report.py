@@ -120,12 +120,27 @@ def plot_learning_curve(run_dir: Path, reference: dict[str, Any] | None, title: 
     if reference is not None:
         level = reference["return_per_step"] if per_step else reference["episode_return"]
         ax.axhline(level, color="black", ls="--", lw=1, label=f"{reference['policy']} (reference)")
+        zoom(ax, level)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(_reward_label(run_dir) if per_step else "return per agent and episode")
     ax.set_title(title or run_dir.name, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     return figure
+
+
+def zoom(ax, level: float) -> None:
+    """Keep the oracle's level readable: early returns far below it leave the axes (they are
+    many times worse) instead of squashing the curves near it."""
+    if level < 0 and ax.get_ylim()[0] < 3 * level:
+        ax.set_ylim(bottom=3 * level)
+        ax.annotate(
+            "early evaluations below the axis",
+            (0.01, 0.02),
+            xycoords="axes fraction",
+            fontsize=7,
+            color="gray",
+        )
 
 
 def _reward_label(run_dir: Path) -> str:

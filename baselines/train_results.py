@@ -32,7 +32,7 @@ from typing import Any
 import yaml
 
 from baselines.train_config import TrainSpec, load_any_scenario, spec_from_dict
-from baselines.train_report import COMPARE_SEED, DISPATCH_BASELINES, fmt, read_evaluations
+from baselines.train_report import COMPARE_SEED, DISPATCH_BASELINES, fmt, read_evaluations, zoom
 
 RUN_FIELDS = (
     "run",
@@ -95,6 +95,7 @@ def plot_curves(runs: Sequence[tuple[Path, dict[str, Any]]], title: str):
     reference = runs[0][1]["oracle_reference"]
     level = reference["return_per_step"] if per_step else reference["episode_return"]
     ax.axhline(level, color="black", ls="--", lw=1, label=reference["policy"])
+    zoom(ax, level)
     ax.set_xlabel("environment steps")
     ax.set_ylabel("evaluation return per decision" if per_step else "return per agent")
     ax.set_title(title, fontsize=9)
