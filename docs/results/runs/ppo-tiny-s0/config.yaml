@@ -1,0 +1,35 @@
+algo: ppo
+env_id: uav_dispatch/Dispatch-v0
+scenario: configs/tiny.yaml
+env_kwargs:
+  n_uavs: 2
+  speeds: [1.0, 1.5]
+  field:
+    kind: uniform
+    params: {height: 8, width: 8, n_obstacles: 8}
+    seed: 0
+  incidents: {rate: 0.3, n_incidents: 10, service_time: 0.5}
+  reward_scale: 0.1
+  drop_penalty: 10.0
+n_timesteps: 100000
+policy: MlpPolicy
+n_envs: 4
+vec_env: dummy
+seed: 0
+eval_freq: 10000
+n_eval_episodes: 20
+save_freq: 50000
+hyperparams:
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: lin_3.0e-4
+  gamma: 0.95
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.01
+  policy_kwargs:
+    net_arch: [64, 64]
+    activation_fn: tanh
+config_path: configs/train/ppo.yml
+blocks: [default]
