@@ -7,9 +7,10 @@ A policy sees what an agent sees: ``act(obs, info)`` after ``reset(env, seed)``.
 oracle and config from ``env.unwrapped``.
 
 Policies are made by name with :func:`make_policy`. Plain names come from :data:`POLICIES`;
-a name ``"scheme:argument"`` goes to the factory in :data:`POLICY_SCHEMES` (empty for now:
-issue 5 adds ``"sb3"``, so that ``make_policy("sb3:models/ppo.zip")`` returns
-``SB3Policy("models/ppo.zip")``). Both tables are filled with :func:`register_policy`.
+a name ``"scheme:argument"`` goes to the factory in :data:`POLICY_SCHEMES`: ``"sb3"``
+(``make_policy("sb3:runs/ppo/model.zip")`` returns ``baselines.learned.SB3Policy``), whose
+module is imported on first use (:data:`SCHEME_MODULES`; torch loads slowly). Both tables are
+filled with :func:`register_policy`.
 
 Example:
     >>> policy = make_policy("oracle")
@@ -20,6 +21,7 @@ Example:
 from __future__ import annotations
 
 import abc
+import importlib
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -178,6 +180,8 @@ POLICIES: dict[str, Callable[[], DispatchPolicy]] = {
 }
 #: Scheme -> factory taking the text after ``"scheme:"`` (e.g. a model path).
 POLICY_SCHEMES: dict[str, Callable[[str], DispatchPolicy]] = {}
+#: Scheme -> module that registers it when imported (lazily: it imports torch).
+SCHEME_MODULES: dict[str, str] = {"sb3": "baselines.learned"}
 
 
 def register_policy(
@@ -202,9 +206,11 @@ def make_policy(spec: str) -> DispatchPolicy:
     name = spec.strip()
     scheme, sep, argument = name.partition(":")
     if sep:
+        if scheme not in POLICY_SCHEMES and scheme in SCHEME_MODULES:
+            importlib.import_module(SCHEME_MODULES[scheme])
         factory = POLICY_SCHEMES.get(scheme)
         if factory is None or not argument:
-            known = ", ".join(f"{s}:..." for s in sorted(POLICY_SCHEMES)) or "none yet"
+            known = ", ".join(f"{s}:..." for s in sorted({*POLICY_SCHEMES, *SCHEME_MODULES}))
             raise ValueError(f"unknown policy {spec!r}: known schemes are {known}")
         return factory(argument)
     if name not in POLICIES:

@@ -207,3 +207,9 @@ def test_every_baseline_plays_a_whole_episode(name):
         obs, _, terminated, truncated, info = env.step(action)
         steps, done = steps + 1, terminated or truncated
     assert steps == 20 and info["metrics"]["n_incidents"] == 20
+
+
+def test_sb3_scheme_is_loaded_on_first_use(tmp_path):
+    # baselines.learned registers "sb3" when imported; make_policy imports it lazily.
+    with pytest.raises(FileNotFoundError, match="not found"):
+        make_policy(f"sb3:{tmp_path / 'missing.zip'}")
