@@ -8,7 +8,6 @@ import re
 import pytest
 from PIL import Image
 
-from baselines import cli
 from baselines.cli import COMMANDS, main
 
 
@@ -63,10 +62,6 @@ def test_bad_input_is_one_line_on_stderr_and_a_non_zero_exit(
     tmp_path, monkeypatch, capsys, args, message
 ):
     monkeypatch.chdir(tmp_path)
-    # An unknown command builds every subcommand's parser; other subcommands' modules are
-    # tested by their owners, so only the ones present here take part.
-    present = {k: v for k, v in COMMANDS.items() if importlib.util.find_spec(v[0]) is not None}
-    monkeypatch.setattr(cli, "COMMANDS", present)
     assert main(args) != 0
     captured = capsys.readouterr()
     lines = captured.err.strip().splitlines()
@@ -78,3 +73,6 @@ def test_bad_input_is_one_line_on_stderr_and_a_non_zero_exit(
 def test_every_listed_subcommand_of_mine_is_in_the_table():
     assert COMMANDS["demo"][0] == "baselines.demo"
     assert COMMANDS["evaluate"][0] == "baselines.evaluate"
+    # Every module in the table exists (an unknown command builds every subcommand's parser).
+    for module, _ in COMMANDS.values():
+        assert importlib.util.find_spec(module) is not None, module
