@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import doctest
 import importlib
-import math
 
 import numba
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from paper_figure3 import paper_matrix
 from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
 
 from uav_dispatch.planner.floyd_warshall import (
@@ -29,30 +29,9 @@ from uav_dispatch.planner.reference import (
     path_from_intermediates,
 )
 
-R2, R5 = math.sqrt(2), math.sqrt(5)
-INF = math.inf
-# The paper's Figure 3 (4x4 field, obstacles in its grids 2, 7, 8, 10), 0-based here. Row 14 of
-# the printed figure lacks its entry at column 11; it is inf (the matrix is symmetric).
-PAPER_W = np.array(
-    [
-        [0, INF, INF, INF, 1, INF, INF, INF, 2, INF, INF, INF, 3, INF, INF, INF],
-        [INF, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-        [INF, INF, 0, 1, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-        [INF, INF, 1, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-        [1, INF, INF, INF, 0, 1, INF, INF, 1, INF, INF, INF, 2, INF, INF, INF],
-        [INF, INF, INF, INF, 1, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-        [INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-        [INF, INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF, INF, INF],
-        [2, INF, INF, INF, 1, INF, INF, INF, 0, INF, INF, INF, 1, INF, INF, INF],
-        [INF, INF, INF, INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF],
-        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 0, 1, INF, INF, 1, R2],
-        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 1, 0, INF, R5, R2, 1],
-        [3, INF, INF, INF, 2, INF, INF, INF, 1, INF, INF, INF, 0, 1, 2, 3],
-        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, R5, 1, 0, 1, 2],
-        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 1, R2, 2, 1, 0, 1],
-        [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, R2, 1, 3, 2, 1, 0],
-    ]
-)
+# The paper's Figure 3 (4x4 field, obstacles in its grids 2, 7, 8, 10), 0-based, with the
+# missing entry of its printed row 14 restored (inf at column 11; the matrix is symmetric).
+PAPER_W = paper_matrix()
 #: The same kernel source compiled without parallel=True (and without a cache).
 SERIAL_KERNEL = numba.njit(_fw_blocked_impl)
 # Sizes around the tile edges, where blocked kernels go wrong.

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from paper_figure3 import INF, PAPER_FIELD, R5, paper_matrix
 
 from uav_dispatch.planner import cells_see, free_visibility_graph, visibility_graph
 from uav_dispatch.planner.reference_visibility import (
@@ -15,46 +14,6 @@ from uav_dispatch.planner.reference_visibility import (
     visibility_graph_reference,
 )
 from uav_dispatch.world import Field, make_field
-
-INF = math.inf
-R2, R5 = math.sqrt(2), math.sqrt(5)
-
-#: The paper's Figure 1: 16 grids, obstacles in its grids 2, 7, 8 and 10 (numbered from 1).
-PAPER_FIELD = """
-    .@..
-    ..@@
-    .@..
-    ....
-"""
-
-#: The paper's Figure 3, row by row as printed (numbered from 1). Row 14 is printed with 15
-#: entries: the missing one is the inf at column 11 (grids 11 and 14 do not see each other,
-#: and the matrix is symmetric: row 11 has inf at column 14).
-PAPER_W_ROWS = [
-    [0, INF, INF, INF, 1, INF, INF, INF, 2, INF, INF, INF, 3, INF, INF, INF],
-    [INF, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-    [INF, INF, 0, 1, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-    [INF, INF, 1, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-    [1, INF, INF, INF, 0, 1, INF, INF, 1, INF, INF, INF, 2, INF, INF, INF],
-    [INF, INF, INF, INF, 1, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-    [INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF, INF, INF, INF],
-    [INF, INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF, INF, INF],
-    [2, INF, INF, INF, 1, INF, INF, INF, 0, INF, INF, INF, 1, INF, INF, INF],
-    [INF, INF, INF, INF, INF, INF, INF, INF, INF, 0, INF, INF, INF, INF, INF, INF],
-    [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 0, 1, INF, INF, 1, R2],
-    [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 1, 0, INF, R5, R2, 1],
-    [3, INF, INF, INF, 2, INF, INF, INF, 1, INF, INF, INF, 0, 1, 2, 3],
-    [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, R5, 1, 0, 1, 2],  # as printed
-    [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, 1, R2, 2, 1, 0, 1],
-    [INF, INF, INF, INF, INF, INF, INF, INF, INF, INF, R2, 1, 3, 2, 1, 0],
-]
-
-
-def paper_matrix() -> np.ndarray:
-    rows = [list(row) for row in PAPER_W_ROWS]
-    assert len(rows[13]) == 15  # the printed typo, repaired here
-    rows[13].insert(10, INF)
-    return np.array(rows, dtype=float)
 
 
 def test_paper_figure_3_all_256_entries() -> None:
