@@ -378,3 +378,13 @@ def test_config_defaults_are_not_shared_and_are_frozen():
     with pytest.raises(AttributeError):
         a.n_uavs = 4  # type: ignore[misc]
     assert hash(a) == hash(b)
+
+
+@pytest.mark.parametrize("size", [(0, 64), (64,), (64.0, 64), "512x512", (True, 64)])
+def test_bad_render_size_is_refused(size) -> None:
+    with pytest.raises(ValueError, match="render_size"):
+        DispatchEnv(render_size=size)
+    from uav_dispatch import fleet_v0
+
+    with pytest.raises(ValueError, match="render_size"):
+        fleet_v0.parallel_env(render_size=size)

@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import logger, spaces
 
 from uav_dispatch.envs.config import DispatchConfig
+from uav_dispatch.envs.rendering import check_render_args
 from uav_dispatch.sim import kernels
 from uav_dispatch.sim.checks import check_keys
 from uav_dispatch.sim.simulator import DispatchSimulator
@@ -111,13 +112,9 @@ class DispatchEnv(gym.Env):
         render_size: tuple[int, int] = (512, 512),
         **kwargs: Any,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
-        self.render_size = (int(render_size[0]), int(render_size[1]))
+        self.render_mode, self.render_size = check_render_args(
+            render_mode, render_size, self.metadata["render_modes"]
+        )
         self.config = _make_config(config, kwargs)
         self.sim = DispatchSimulator(self.config.field, self.config.fleet, self.config.incidents)
         k = self.config.n_uavs

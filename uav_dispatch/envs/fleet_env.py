@@ -14,6 +14,7 @@ from pettingzoo import ParallelEnv
 
 from uav_dispatch.envs.fleet_config import FleetEnvConfig, make_fleet_config
 from uav_dispatch.envs.fleet_state import FleetState
+from uav_dispatch.envs.rendering import check_render_args
 from uav_dispatch.sim import flight
 
 #: Relative ETA tolerance of the default dispatcher before it knows the oracle (float32 tables).
@@ -149,13 +150,9 @@ class FleetEnv(ParallelEnv):
         render_size: tuple[int, int] = (512, 512),
         **kwargs: Any,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
-        self.render_size = (int(render_size[0]), int(render_size[1]))
+        self.render_mode, self.render_size = check_render_args(
+            render_mode, render_size, self.metadata["render_modes"]
+        )
         self.config = make_fleet_config(config, kwargs)
         self.dispatcher = OracleRule() if dispatcher is None else dispatcher
         if not (hasattr(self.dispatcher, "act") or callable(self.dispatcher)):
