@@ -1,4 +1,4 @@
-"""Shared test fixtures: the benchmark maps in ``../shared/maps`` (never copied into the repo)."""
+"""Shared test fixtures: the MovingAI benchmark maps shipped with the package."""
 
 from __future__ import annotations
 
@@ -6,29 +6,17 @@ from pathlib import Path
 
 import pytest
 
-#: The MovingAI benchmark maps live beside the repository, in ``../shared/maps``.
-MAPS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
-MAPS_MISSING = f"benchmark maps folder {MAPS_DIR} not found"
-
-
-def map_paths() -> list[Path]:
-    """Every ``*.map`` file in :data:`MAPS_DIR`, sorted; empty when the folder is missing."""
-    return sorted(MAPS_DIR.glob("*.map")) if MAPS_DIR.is_dir() else []
+from uav_dispatch.world import MAPS_DIR, map_names
 
 
 @pytest.fixture(scope="session")
 def maps_dir() -> Path:
-    """The maps folder; skips the test when it is missing."""
-    if not MAPS_DIR.is_dir():
-        pytest.skip(MAPS_MISSING)
+    """The folder of the shipped maps."""
     return MAPS_DIR
 
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
-    # A test that takes ``map_path`` runs once per benchmark map, or is skipped with a reason.
+    # A test that takes ``map_path`` runs once per shipped benchmark map.
     if "map_path" in metafunc.fixturenames:
-        paths = map_paths()
-        params = [pytest.param(path, id=path.stem) for path in paths] or [
-            pytest.param(None, id="no-maps", marks=pytest.mark.skip(reason=MAPS_MISSING))
-        ]
+        params = [pytest.param(MAPS_DIR / f"{name}.map", id=name) for name in map_names()]
         metafunc.parametrize("map_path", params)

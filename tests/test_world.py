@@ -753,3 +753,14 @@ def test_make_field_errors() -> None:
     assert make_field("uniform", height=5, width=5, n_obstacles=3, seed=1) == Field.random(
         5, 5, 3, seed=1
     )
+
+
+def test_shipped_maps_load_by_name() -> None:
+    from uav_dispatch.world import map_names
+
+    assert "Berlin_1_256" in map_names() and "den520d" in map_names()
+    assert Field.from_map("den520d").shape == (257, 256)
+    with pytest.raises(ValueError, match="unknown map 'nope'"):
+        Field.from_map("nope")
+    with pytest.raises(TypeError, match="map name must be a str"):
+        Field.from_map(3)  # type: ignore[arg-type]

@@ -1,6 +1,6 @@
 """World layer: obstacle fields, their generators and map loaders (numpy only)."""
 
-from uav_dispatch.world.field import Field, as_generator
+from uav_dispatch.world.field import MAPS_DIR, Field, as_generator, map_names, map_path
 from uav_dispatch.world.generators import (
     GENERATORS,
     city_field,
@@ -12,11 +12,14 @@ from uav_dispatch.world.generators import (
 
 __all__ = [
     "GENERATORS",
+    "MAPS_DIR",
     "Field",
     "as_generator",
     "city_field",
     "clustered_field",
     "make_field",
+    "map_names",
+    "map_path",
     "rooms_field",
     "uniform_field",
 ]

@@ -24,6 +24,23 @@ ASCII_FREE_CHARS = frozenset(".")
 MOVINGAI_OBSTACLE_CHARS = frozenset("@OT")
 #: MovingAI terrain characters that are passable ground, swamp or water: free for aircraft.
 MOVINGAI_FREE_CHARS = frozenset(".GSW")
+#: The MovingAI benchmark maps shipped with the package (see ``maps/README.md`` there).
+MAPS_DIR = Path(__file__).resolve().parent / "maps"
+
+
+def map_names() -> tuple[str, ...]:
+    """Names of the shipped benchmark maps (for :meth:`Field.from_map`), sorted."""
+    return tuple(sorted(path.stem for path in MAPS_DIR.glob("*.map")))
+
+
+def map_path(name: str) -> Path:
+    """The file of the shipped map ``name`` (for example ``"Berlin_1_256"``)."""
+    if not isinstance(name, str):
+        raise TypeError(f"map name must be a str, got {type(name).__name__}")
+    names = map_names()
+    if name not in names:
+        raise ValueError(f"unknown map {name!r}; shipped maps: {', '.join(names)}")
+    return MAPS_DIR / f"{name}.map"
 
 
 def check_size(value: object, name: str, minimum: int = 1) -> int:
@@ -151,6 +168,16 @@ class Field:
         if grid.shape[1] != width:
             raise ValueError(f"{path}: header says width {width}, rows have {grid.shape[1]}")
         return cls(grid, name=path.stem)
+
+    @classmethod
+    def from_map(cls, name: str) -> Field:
+        """Load a shipped MovingAI benchmark map by name (see :func:`map_names`).
+
+        Example:
+            >>> Field.from_map("Berlin_1_256").shape
+            (256, 256)
+        """
+        return cls.from_movingai(map_path(name))
 
     # ------------------------------------------------------------------ sizes
     @property
