@@ -11,15 +11,20 @@ import math
 import numpy as np
 import pytest
 
-from baselines.cli import main
-from baselines.machine import PeakMemory, machine_info, run_isolated
-from baselines.study import engines as study_engines
-from baselines.study import run as study_run
-from baselines.study.engines import Measurement
-from baselines.study.fit import fit_polynomial, fit_scale, format_polynomial, r_squared
-from baselines.study.report import write_scenario
-from baselines.study.run import CSV_COLUMNS, Budget, Study
-from baselines.study.scenarios import SCENARIOS, make_case, scenario
+from uav_dispatch.cli import main
+from uav_dispatch.tools.benchmarks.study import engines as study_engines
+from uav_dispatch.tools.benchmarks.study import run as study_run
+from uav_dispatch.tools.benchmarks.study.engines import Measurement
+from uav_dispatch.tools.benchmarks.study.fit import (
+    fit_polynomial,
+    fit_scale,
+    format_polynomial,
+    r_squared,
+)
+from uav_dispatch.tools.benchmarks.study.report import write_scenario
+from uav_dispatch.tools.benchmarks.study.run import CSV_COLUMNS, Budget, Study
+from uav_dispatch.tools.benchmarks.study.scenarios import SCENARIOS, make_case, scenario
+from uav_dispatch.tools.machine import PeakMemory, machine_info, run_isolated
 
 EXPECTED_CSV = ["scenario", "engine", "x", "repeat", "seed", "seconds", "n_free", "extrapolated"]
 
@@ -60,7 +65,7 @@ def test_quick_planner_bench_has_the_expected_rows(planner, capsys):
 
 
 def test_planner_markdown_is_a_table_with_targets_and_machine(planner):
-    from baselines.bench_planner import planner_markdown
+    from uav_dispatch.tools.benchmarks.planner import planner_markdown
 
     text = planner_markdown(json.loads(planner.read_text()))
     header = "| work | engine | field | n | runs | seconds | relaxations/s | vs scipy |"
@@ -242,7 +247,7 @@ class _FailingFigure:
 
 
 def test_a_failed_write_leaves_nothing_half_written(tmp_path, monkeypatch):
-    import baselines.study.report as report
+    import uav_dispatch.tools.benchmarks.study.report as report
 
     rows = [
         dict.fromkeys(CSV_COLUMNS, 1)
@@ -279,7 +284,7 @@ def test_machine_record_and_peak_memory():
 
 
 def test_run_isolated_reports_the_child_peak():
-    result = run_isolated("baselines.machine:machine_info", {}, timeout=120)
+    result = run_isolated("uav_dispatch.tools.machine:machine_info", {}, timeout=120)
     assert result["cpu"] and result["process_peak_rss_bytes"] > 1_000_000
     with pytest.raises(RuntimeError):
-        run_isolated("baselines.machine:no_such_function", {}, timeout=120)
+        run_isolated("uav_dispatch.tools.machine:no_such_function", {}, timeout=120)

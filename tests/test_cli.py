@@ -8,7 +8,7 @@ import re
 import pytest
 from PIL import Image
 
-from baselines.cli import COMMANDS, main
+from uav_dispatch.cli import COMMANDS, main
 
 
 def demo(*extra: str) -> list[str]:
@@ -71,8 +71,8 @@ def test_bad_input_is_one_line_on_stderr_and_a_non_zero_exit(
 
 
 def test_every_listed_subcommand_of_mine_is_in_the_table():
-    assert COMMANDS["demo"][0] == "baselines.demo"
-    assert COMMANDS["evaluate"][0] == "baselines.evaluate"
+    assert COMMANDS["demo"][0] == "uav_dispatch.tools.demo"
+    assert COMMANDS["evaluate"][0] == "uav_dispatch.tools.evaluation.evaluate"
     # Every module in the table exists (an unknown command builds every subcommand's parser).
     for module, _ in COMMANDS.values():
         assert importlib.util.find_spec(module) is not None, module

@@ -14,16 +14,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pettingzoo.test import api_test, parallel_api_test
 
-from baselines.flight_policies import (
+from uav_dispatch import fleet_v0
+from uav_dispatch.envs.fleet_config import FleetEnvConfig, load_fleet_scenario
+from uav_dispatch.envs.registry import PARALLEL_ENVS
+from uav_dispatch.policies.dispatch import NearestIdlePolicy, OraclePolicy
+from uav_dispatch.policies.flight import (
     OracleFlightPolicy,
     RandomFlightPolicy,
     StraightLineFlightPolicy,
     run_episode,
 )
-from baselines.policies import NearestIdlePolicy, OraclePolicy
-from uav_dispatch import fleet_v0
-from uav_dispatch.envs.fleet_config import FleetEnvConfig, load_fleet_scenario
-from uav_dispatch.envs.registry import PARALLEL_ENVS
 from uav_dispatch.sim.flight import LATTICE, segment_blocked_reference
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "fleet"

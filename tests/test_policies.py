@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uav_dispatch.envs  # noqa: F401 (registers the envs)
-from baselines import policies
-from baselines.policies import (
+from uav_dispatch import Field, Oracle
+from uav_dispatch.policies import dispatch as policies
+from uav_dispatch.policies.dispatch import (
     POLICIES,
     DispatchPolicy,
     NearestIdlePolicy,
@@ -21,7 +22,6 @@ from baselines.policies import (
     RandomPolicy,
     make_policy,
 )
-from uav_dispatch import Field, Oracle
 
 FIELD = Field.random(12, 12, 30, seed=5)
 ORACLE = Oracle(FIELD)
@@ -210,6 +210,6 @@ def test_every_baseline_plays_a_whole_episode(name):
 
 
 def test_sb3_scheme_is_loaded_on_first_use(tmp_path):
-    # baselines.learned registers "sb3" when imported; make_policy imports it lazily.
+    # uav_dispatch.policies.learned registers "sb3" when imported; make_policy imports it lazily.
     with pytest.raises(FileNotFoundError, match="not found"):
         make_policy(f"sb3:{tmp_path / 'missing.zip'}")

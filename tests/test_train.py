@@ -13,11 +13,11 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 
-from baselines import learned  # registers the sb3 scheme
-from baselines.cli import main
-from baselines.policies import make_policy
-from baselines.train import train
-from baselines.train_config import load_any_scenario, load_train_config
+from uav_dispatch.cli import main
+from uav_dispatch.policies import learned  # registers the sb3 scheme
+from uav_dispatch.policies.dispatch import make_policy
+from uav_dispatch.tools.training.command import train
+from uav_dispatch.tools.training.config import load_any_scenario, load_train_config
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "tiny.yaml"
@@ -91,7 +91,7 @@ def test_ppo_smoke_run_and_config_saved(ppo_run) -> None:
 
 def test_fleet_ppo_with_parameter_sharing(tmp_path: Path) -> None:
     pytest.importorskip("supersuit")
-    from baselines.fleet_compare import SB3FlightPolicy, evaluate_fleet
+    from uav_dispatch.tools.evaluation.fleet import SB3FlightPolicy, evaluate_fleet
 
     config = write_config(
         tmp_path, "ppo", FLEET_TINY, n_envs=1, n_steps=64, batch_size=64, n_epochs=1
@@ -272,7 +272,7 @@ def test_blocks_merge_default_then_env_id_then_scenario_then_cli(tmp_path: Path)
     assert spec.n_envs == 3 and spec.seed == 5 and spec.hyperparams["gamma"] == 0.9
     other = load_train_config(config, scenario=PAPER)
     assert other.hyperparams["n_steps"] == 128 and other.env_kwargs["n_uavs"] == 3
-    from baselines.train_config import build_hyperparams
+    from uav_dispatch.tools.training.config import build_hyperparams
 
     built = build_hyperparams(spec.hyperparams)
     assert built["learning_rate"](1.0) == pytest.approx(1e-3) and built["learning_rate"](0.0) == 0
@@ -293,7 +293,7 @@ def test_shipped_training_configs_resolve() -> None:
 
 # ---------------------------------------------------------------------------- results
 def test_results_collect_tables_and_plots(ppo_run, tmp_path: Path) -> None:
-    from baselines.train_results import collect
+    from uav_dispatch.tools.training.results import collect
 
     path = collect([ppo_run.run_dir], episodes=2, out=tmp_path / "results")
     text = path.read_text()
@@ -306,7 +306,8 @@ def test_results_collect_tables_and_plots(ppo_run, tmp_path: Path) -> None:
 
 
 def test_unfinished_run_and_bad_fleet_input_are_rejected(tmp_path: Path, capsys) -> None:
-    from baselines import fleet_compare, train_results
+    from uav_dispatch.tools.evaluation import fleet as fleet_compare
+    from uav_dispatch.tools.training import results as train_results
 
     assert train_results.main(["--runs", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
     assert "not a run folder" in capsys.readouterr().err

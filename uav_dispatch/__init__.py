@@ -1,9 +1,48 @@
-"""uav-dispatch: multi-UAV dispatch environments over obstacle fields with an exact oracle."""
+"""uav-dispatch: multi-UAV dispatch environments over obstacle fields with an exact oracle.
 
-from uav_dispatch import envs as _envs  # noqa: F401  (registers the gymnasium ids)
-from uav_dispatch.planner import Dispatch, Oracle
-from uav_dispatch.world import Field
+``import uav_dispatch`` registers the Gymnasium ids (``uav_dispatch/Dispatch-v0`` and the rows
+of :data:`uav_dispatch.envs.registry.ENV_SPECS`) and nothing heavier: the names below load
+their modules on first use, so ``import uav_dispatch.world`` does not compile or import numba.
+"""
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from uav_dispatch.envs.registry import register_envs
+
+#: The package version (the one place it is written; ``pyproject.toml`` reads it).
 __version__ = "0.1.0"
 
-__all__ = ["Dispatch", "Field", "Oracle", "__version__"]
+register_envs()
+
+#: Public name -> module that defines it (loaded on first attribute access).
+_EXPORTS: dict[str, str] = {
+    "Dispatch": "uav_dispatch.planner",
+    "Field": "uav_dispatch.world",
+    "Oracle": "uav_dispatch.planner",
+    "fleet_v0": "uav_dispatch.fleet_v0",
+    "make_field": "uav_dispatch.world",
+}
+
+if TYPE_CHECKING:
+    from uav_dispatch import fleet_v0
+    from uav_dispatch.planner import Dispatch, Oracle
+    from uav_dispatch.world import Field, make_field
+
+__all__ = ["Dispatch", "Field", "Oracle", "__version__", "fleet_v0", "make_field"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uav_dispatch' has no attribute {name!r}")
+    loaded = importlib.import_module(module)
+    value = loaded if name == "fleet_v0" else getattr(loaded, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -1,20 +1,47 @@
 """Environments: thin Gymnasium / PettingZoo layers over :mod:`uav_dispatch.sim`.
 
-Importing this package registers every id of :data:`ENV_SPECS` with Gymnasium.
+The ids are registered by ``import uav_dispatch`` (from :mod:`uav_dispatch.envs.registry`);
+the classes below load on first use.
 """
 
-from uav_dispatch.envs.config import DispatchConfig, load_scenario
-from uav_dispatch.envs.dispatch_env import DispatchEnv
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from uav_dispatch.envs.registry import ENV_IDS, ENV_SPECS, register_envs, registered_kwargs
 
-register_envs()
+_EXPORTS: dict[str, str] = {
+    "DispatchConfig": "uav_dispatch.envs.config",
+    "DispatchEnv": "uav_dispatch.envs.dispatch_env",
+    "FleetEnv": "uav_dispatch.envs.fleet_env",
+    "FleetEnvConfig": "uav_dispatch.envs.fleet_config",
+    "load_scenario": "uav_dispatch.envs.config",
+}
+
+if TYPE_CHECKING:
+    from uav_dispatch.envs.config import DispatchConfig, load_scenario
+    from uav_dispatch.envs.dispatch_env import DispatchEnv
+    from uav_dispatch.envs.fleet_config import FleetEnvConfig
+    from uav_dispatch.envs.fleet_env import FleetEnv
 
 __all__ = [
     "ENV_IDS",
     "ENV_SPECS",
     "DispatchConfig",
     "DispatchEnv",
+    "FleetEnv",
+    "FleetEnvConfig",
     "load_scenario",
     "register_envs",
     "registered_kwargs",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uav_dispatch.envs' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

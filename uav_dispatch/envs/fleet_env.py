@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -15,6 +14,7 @@ from pettingzoo import ParallelEnv
 from uav_dispatch.envs.fleet_config import FleetEnvConfig, make_fleet_config
 from uav_dispatch.envs.fleet_state import FleetState
 from uav_dispatch.envs.rendering import check_render_args
+from uav_dispatch.planner.rule import soonest
 from uav_dispatch.sim import flight
 
 #: Relative ETA tolerance of the default dispatcher before it knows the oracle (float32 tables).
@@ -22,8 +22,8 @@ DEFAULT_TIE_RTOL = 1e-5
 
 
 class OracleRule:
-    """The default dispatcher, the paper's rule: the UAV with the smallest ETA, ties to the
-    lowest index (the same choice as ``baselines.policies.OraclePolicy``)."""
+    """The default dispatcher, the paper's rule (:func:`uav_dispatch.planner.rule.soonest`):
+    the UAV with the smallest ETA, ties to the lowest index."""
 
     name = "oracle"
 
@@ -36,11 +36,8 @@ class OracleRule:
 
     def act(self, obs: Any, info: Mapping[str, Any]) -> int:
         """The UAV to send (0 when none can reach the incident: it is dropped anyway)."""
-        etas = np.asarray(info["etas"], dtype=np.float64)
-        best = float(etas.min())
-        if not math.isfinite(best):
-            return 0
-        return int(np.flatnonzero(etas <= best + self.tie_rtol * max(1.0, abs(best)))[0])
+        chosen = soonest(info["etas"], self.tie_rtol)
+        return 0 if chosen is None else chosen
 
 
 class FleetEnv(ParallelEnv):
@@ -58,7 +55,7 @@ class FleetEnv(ParallelEnv):
     its base (``after_service="return"``) or holds where it is (``"stay"``). A move whose
     segment meets a closed obstacle square, touching an edge or corner included (the planner's
     rule), or leaves the field, is not made: the UAV hovers and is penalised. The oracle
-    flight policy (``baselines.flight_policies.OracleFlightPolicy``) follows the planner's
+    flight policy (``uav_dispatch.policies.flight.OracleFlightPolicy``) follows the planner's
     waypoints at full speed and is never blocked.
 
     ## Action Space
@@ -118,7 +115,7 @@ class FleetEnv(ParallelEnv):
     render_size=(512, 512), **kwargs)``: the keywords are
     :class:`~uav_dispatch.envs.fleet_config.FleetEnvConfig` keys (or ``config=``). The
     dispatcher is an object with ``act(obs, info) -> int`` (and optionally ``reset(env,
-    seed)``), such as any policy of ``baselines.policies``, or a callable ``info -> int``; its
+    seed)``), such as any policy of ``uav_dispatch.policies.dispatch``, or a callable ``info -> int``; its
     ``info`` has ``etas``, ``action_mask``, ``incident``, ``uav_cells``, ``ready_times``,
     ``speeds``, ``time``, ``idle`` as in the dispatch env. ``reset(options=...)`` takes no
     option (other keys are ignored: PettingZoo's API test passes some).

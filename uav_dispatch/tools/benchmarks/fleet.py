@@ -17,8 +17,8 @@ average says how busy it was).
 
 Usage::
 
-    python -m baselines.bench_fleet                  # all rows, 3 s each
-    python -m baselines.bench_fleet --duration 1 --config configs/fleet/tiny.yaml
+    python -m uav_dispatch.tools.benchmarks.fleet                  # all rows, 3 s each
+    python -m uav_dispatch.tools.benchmarks.fleet --duration 1 --config configs/fleet/tiny.yaml
 """
 
 from __future__ import annotations
@@ -32,10 +32,10 @@ from typing import Any
 
 import numpy as np
 
-from baselines.flight_policies import OracleFlightPolicy
-from baselines.machine import machine_info, machine_markdown
 from uav_dispatch import fleet_v0
 from uav_dispatch.envs.fleet_config import load_fleet_scenario
+from uav_dispatch.policies.flight import OracleFlightPolicy
+from uav_dispatch.tools.machine import machine_info, machine_markdown
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "fleet" / "paper_60x60.yaml"
 #: Issue 4's target: parallel-env steps per second with random actions, 10 UAVs on 60x60.

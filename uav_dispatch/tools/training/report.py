@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.train_config import TrainSpec
-from baselines.train_envs import EVAL_SEED_OFFSET
+from uav_dispatch.tools.training.config import TrainSpec
+from uav_dispatch.tools.training.envs import EVAL_SEED_OFFSET
 
 #: Seed of the first comparison episode: apart from the training and evaluation resets.
 COMPARE_SEED = 20_000
@@ -33,14 +33,14 @@ def oracle_reference(spec: TrainSpec, episodes: int = 10) -> dict[str, Any]:
     """The oracle's mean episode return (and per step) on evaluation-seeded episodes."""
     seed = spec.seed + EVAL_SEED_OFFSET
     if spec.is_fleet:
-        from baselines.fleet_compare import evaluate_fleet
+        from uav_dispatch.tools.evaluation.fleet import evaluate_fleet
 
         rows = evaluate_fleet(spec.env_kwargs, ["oracle_flight"], episodes, seed)
         returns = [r["agent_return"] for r in rows]
         steps = [r["steps"] for r in rows]
         policy = "oracle_flight"
     else:
-        from baselines.evaluate import evaluate
+        from uav_dispatch.tools.evaluation.evaluate import evaluate
 
         result = evaluate(spec.env_id, spec.env_kwargs, ["oracle"], episodes, seed)
         returns = [e.episode_return for e in result.episodes]
@@ -158,7 +158,7 @@ def _reward_label(run_dir: Path) -> str:
 
 def write_learning_curve(run_dir: Path, reference: dict[str, Any] | None) -> Path:
     """``run_dir / "learning_curve.png"``, atomically."""
-    from baselines.io import save_figure
+    from uav_dispatch.tools.io import save_figure
 
     return save_figure(
         plot_learning_curve(run_dir, reference), run_dir / "learning_curve.png", dpi=110
@@ -178,14 +178,14 @@ def compare_run(
     model = run_dir / "model.zip"
     out = run_dir / "evaluation"
     if spec.is_fleet:
-        from baselines.fleet_compare import compare_fleet, format_fleet_table
+        from uav_dispatch.tools.evaluation.fleet import compare_fleet, format_fleet_table
 
         summary = compare_fleet(
             spec.env_kwargs, ["oracle_flight", "straight_line", f"sb3:{model}"], episodes, seed, out
         )
         return summary, format_fleet_table(summary)
-    from baselines.evaluate import evaluate, format_table, write_outputs
-    from baselines.learned import SB3Policy
+    from uav_dispatch.policies.learned import SB3Policy
+    from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write_outputs
 
     policies = [*DISPATCH_BASELINES, SB3Policy(model)]
     result = evaluate(spec.env_id, spec.env_kwargs, policies, episodes, seed)

@@ -8,7 +8,7 @@ oracle and config from ``env.unwrapped``.
 
 Policies are made by name with :func:`make_policy`. Plain names come from :data:`POLICIES`;
 a name ``"scheme:argument"`` goes to the factory in :data:`POLICY_SCHEMES`: ``"sb3"``
-(``make_policy("sb3:runs/ppo/model.zip")`` returns ``baselines.learned.SB3Policy``), whose
+(``make_policy("sb3:runs/ppo/model.zip")`` returns ``uav_dispatch.policies.learned.SB3Policy``), whose
 module is imported on first use (:data:`SCHEME_MODULES`; torch loads slowly). Both tables are
 filled with :func:`register_policy`.
 
@@ -26,6 +26,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
+
+from uav_dispatch.planner.rule import soonest
 
 #: Relative tolerance for ETA ties when the env's oracle does not say (float32 tables).
 DEFAULT_TIE_RTOL = 1e-5
@@ -55,15 +57,10 @@ class DispatchPolicy(abc.ABC):
 
 
 def _first_min(values: np.ndarray, rtol: float = 0.0) -> int:
-    """Lowest index whose value is within ``rtol`` (relative) of the minimum.
-
-    All values infinite (nothing can reach the incident): index 0, an arbitrary valid action.
-    """
-    best = float(np.min(values))
-    if not np.isfinite(best):
-        return 0
-    limit = best + rtol * max(1.0, abs(best))
-    return int(np.flatnonzero(values <= limit)[0])
+    """The paper's rule (:func:`~uav_dispatch.planner.rule.soonest`); all values infinite
+    (nothing can reach the incident): index 0, an arbitrary valid action."""
+    chosen = soonest(values, rtol)
+    return 0 if chosen is None else chosen
 
 
 class OraclePolicy(DispatchPolicy):
@@ -181,7 +178,7 @@ POLICIES: dict[str, Callable[[], DispatchPolicy]] = {
 #: Scheme -> factory taking the text after ``"scheme:"`` (e.g. a model path).
 POLICY_SCHEMES: dict[str, Callable[[str], DispatchPolicy]] = {}
 #: Scheme -> module that registers it when imported (lazily: it imports torch).
-SCHEME_MODULES: dict[str, str] = {"sb3": "baselines.learned"}
+SCHEME_MODULES: dict[str, str] = {"sb3": "uav_dispatch.policies.learned"}
 
 
 def register_policy(

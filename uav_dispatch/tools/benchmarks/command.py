@@ -2,10 +2,10 @@
 
 - ``uav-dispatch bench planner [--quick] [--repeats N] [--out table.md|table.json]`` prints
   the planner table (this project's kernels against scipy and the paper's Python loop, the
-  targets with PASS/FAIL, the machine); see :mod:`baselines.bench_planner`.
+  targets with PASS/FAIL, the machine); see :mod:`uav_dispatch.tools.benchmarks.planner`.
 - ``uav-dispatch bench scenario2|scenario3|scenario4|all [--quick] [--repeats N] [--seed S]
   [--budget-scale F] [--out results/]`` runs the timing study and writes CSV, fits, plots and
-  ``summary.md`` into the folder; see :mod:`baselines.timing_study`.
+  ``summary.md`` into the folder; see :mod:`uav_dispatch.tools.benchmarks.study.timing`.
 - ``uav-dispatch bench full --out results/`` is the README measurement in one command: the
   planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
 
@@ -66,7 +66,7 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _planner(args: argparse.Namespace, outs: list) -> None:
-    from baselines.bench_planner import (
+    from uav_dispatch.tools.benchmarks.planner import (
         DEFAULT_REPEATS,
         planner_markdown,
         run_planner_bench,
@@ -80,7 +80,7 @@ def _planner(args: argparse.Namespace, outs: list) -> None:
 
 
 def _study(args: argparse.Namespace, what: str) -> None:
-    from baselines.timing_study import DEFAULT_REPEATS, QUICK_REPEATS, run_study
+    from uav_dispatch.tools.benchmarks.study.timing import DEFAULT_REPEATS, QUICK_REPEATS, run_study
 
     run_study(
         [what],
@@ -97,12 +97,12 @@ def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark; returns the exit code."""
     _check(args)
     if args.what == "planner":
-        from baselines.bench_planner import check_out
+        from uav_dispatch.tools.benchmarks.planner import check_out
 
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])
     elif args.what == "full":
-        from baselines.timing_study import check_folder
+        from uav_dispatch.tools.benchmarks.study.timing import check_folder
 
         folder = check_folder(args.out or "results")
         _planner(args, [folder / "planner.md", folder / "planner.json"])
@@ -113,6 +113,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from baselines.cli import main
+    from uav_dispatch.cli import main
 
     sys.exit(main(["bench", *sys.argv[1:]]))

@@ -14,10 +14,19 @@ from collections.abc import Sequence
 
 #: Subcommand name -> (module, one-line help).
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("baselines.demo", "plan on a field, print the dispatch decision, save a PNG"),
-    "bench": ("baselines.bench", "time the planner (planner table, paper scenarios 2-4)"),
-    "evaluate": ("baselines.evaluate", "run policies on the same seeded episodes and compare"),
-    "train": ("baselines.train", "train a stable-baselines3 policy from a YAML config"),
+    "demo": ("uav_dispatch.tools.demo", "plan on a field, print the dispatch decision, save a PNG"),
+    "bench": (
+        "uav_dispatch.tools.benchmarks.command",
+        "time the planner (planner table, paper scenarios 2-4)",
+    ),
+    "evaluate": (
+        "uav_dispatch.tools.evaluation.evaluate",
+        "run policies on the same seeded episodes and compare",
+    ),
+    "train": (
+        "uav_dispatch.tools.training.command",
+        "train a stable-baselines3 policy from a YAML config",
+    ),
 }
 
 #: Exceptions that mean "bad input": reported in one line, exit code 2.

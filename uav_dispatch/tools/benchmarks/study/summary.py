@@ -6,11 +6,17 @@ import math
 
 import numpy as np
 
-from baselines.machine import machine_markdown
-from baselines.study.engines import ENGINES
-from baselines.study.fit import PolyFit, fit_scale, format_polynomial
-from baselines.study.report import engines_in, fits_for, measured, medians, model_name
-from baselines.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
+from uav_dispatch.tools.benchmarks.study.engines import ENGINES
+from uav_dispatch.tools.benchmarks.study.fit import PolyFit, fit_scale, format_polynomial
+from uav_dispatch.tools.benchmarks.study.report import (
+    engines_in,
+    fits_for,
+    measured,
+    medians,
+    model_name,
+)
+from uav_dispatch.tools.benchmarks.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
+from uav_dispatch.tools.machine import machine_markdown
 
 __all__ = ["summary_markdown"]
 

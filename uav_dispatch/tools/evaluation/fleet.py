@@ -9,7 +9,7 @@ the legs of served incidents: 1.0 is the oracle's optimum), blocked moves and co
 
 Usage::
 
-    python -m baselines.fleet_compare --config configs/fleet_tiny.yaml \\
+    python -m uav_dispatch.tools.evaluation.fleet --config configs/fleet_tiny.yaml \\
         --policies oracle_flight,straight_line,sb3:runs/ppo-fleet_tiny-s0/model.zip \\
         --episodes 20 --seed 20000 --out results/fleet
 """
@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.evaluate import mean_interval
-from baselines.flight_policies import FlightPolicy, make_flight_policy
+from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
+from uav_dispatch.tools.evaluation.evaluate import mean_interval
 
 REFERENCE = "oracle_flight"
 EPISODE_FIELDS = (
@@ -84,7 +84,7 @@ class SB3FlightPolicy(FlightPolicy):
     """
 
     def __init__(self, path: str | Path, name: str | None = None) -> None:
-        from baselines.learned import default_name, detect_algorithm, load_model
+        from uav_dispatch.policies.learned import default_name, detect_algorithm, load_model
 
         self.path = Path(path)
         self.model = load_model(self.path, detect_algorithm(self.path))
@@ -92,7 +92,7 @@ class SB3FlightPolicy(FlightPolicy):
 
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Check the spaces against the env's agents' (``ValueError`` otherwise)."""
-        from baselines.learned import check_spaces
+        from uav_dispatch.policies.learned import check_spaces
 
         self.env = env
         agent = env.possible_agents[0]
@@ -236,8 +236,8 @@ def compare_fleet(
 ) -> list[dict[str, Any]]:
     """Evaluate, write ``fleet_results.csv``, ``fleet_summary.csv`` / ``.json`` and
     ``fleet_response_times.png`` into ``out`` (atomically); returns the summary rows."""
-    from baselines.io import save_figure, write_csv, write_json
     from uav_dispatch.render.charts import plot_response_times
+    from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
     rows = evaluate_fleet(env_kwargs, policies, episodes, seed)
     summary = summarize_fleet(rows)
@@ -264,9 +264,9 @@ def compare_fleet(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line (one-line errors, exit 2)."""
-    from baselines.train_config import load_any_scenario
+    from uav_dispatch.tools.training.config import load_any_scenario
 
-    parser = argparse.ArgumentParser(prog="python -m baselines.fleet_compare")
+    parser = argparse.ArgumentParser(prog="python -m uav_dispatch.tools.evaluation.fleet")
     parser.add_argument("--config", required=True, help="fleet scenario YAML")
     parser.add_argument("--policies", default="oracle_flight,straight_line,random")
     parser.add_argument("--episodes", type=int, default=20)

@@ -8,9 +8,9 @@ numba compilation are excluded. Prints the hardware and library versions with th
 
 Usage::
 
-    python -m baselines.bench_env                    # all three measurements
-    python -m baselines.bench_env --duration 2 --config configs/paper_60x60.yaml
-    python -m baselines.bench_env --numba-threads 1   # serial planner kernels
+    python -m uav_dispatch.tools.benchmarks.env                    # all three measurements
+    python -m uav_dispatch.tools.benchmarks.env --duration 2 --config configs/paper_60x60.yaml
+    python -m uav_dispatch.tools.benchmarks.env --numba-threads 1   # serial planner kernels
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Each engine group has a budget per scenario: a run predicted to take longer than
 ``per_run_s``, or one that would take the group's measured seconds in this scenario past
 ``total_s``, is not made; its rows are extrapolated instead (``extrapolated=True``) from the
-engine's own ``t = a n^p`` fit (:func:`~baselines.study.fit.fit_scale`) to its measured runs in
+engine's own ``t = a n^p`` fit (:func:`~uav_dispatch.tools.benchmarks.study.fit.fit_scale`) to its measured runs in
 the same scenario. The prediction behind that decision comes from the same fit, or, before the
 engine has a run in the scenario, from a *calibration*: the engine on the small fields of
 scenario 2 (10x10, 20x20, ...), while each run is predicted under :data:`CALIBRATION_RUN_S`.
@@ -18,9 +18,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 from tqdm import tqdm
 
-from baselines.study.engines import ENGINES, GROUPS, NEEDS_WEIGHTS, Measurement, run_group
-from baselines.study.fit import fit_scale
-from baselines.study.scenarios import Case, Point, make_case, scenario
+from uav_dispatch.tools.benchmarks.study.engines import (
+    ENGINES,
+    GROUPS,
+    NEEDS_WEIGHTS,
+    Measurement,
+    run_group,
+)
+from uav_dispatch.tools.benchmarks.study.fit import fit_scale
+from uav_dispatch.tools.benchmarks.study.scenarios import Case, Point, make_case, scenario
 
 __all__ = ["CSV_COLUMNS", "Budget", "Study", "budgets_for"]
 

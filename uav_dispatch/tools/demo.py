@@ -70,9 +70,9 @@ def _scene(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Plan, print the decision and write the PNG; returns the exit code."""
     out = _check(args)
-    from baselines.io import save_figure
     from uav_dispatch import Oracle
     from uav_dispatch.render import plot_dispatch
+    from uav_dispatch.tools.io import save_figure
 
     field, uav_cells, target = _scene(args)
     rc = field.cell_rc
@@ -120,6 +120,6 @@ def _print_decision(field, uav_cells: np.ndarray, decision) -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from baselines.cli import main
+    from uav_dispatch.cli import main
 
     sys.exit(main(["demo", *sys.argv[1:]]))

@@ -1,8 +1,8 @@
 """Trained stable-baselines3 models as policies: ``make_policy("sb3:runs/<run>/model.zip")``.
 
-Importing this module registers the ``"sb3"`` scheme of :func:`baselines.policies.make_policy`
+Importing this module registers the ``"sb3"`` scheme of :func:`uav_dispatch.policies.dispatch.make_policy`
 (:class:`SB3Policy`, for ``uav_dispatch/Dispatch-v0``); the fleet env's counterpart is
-:class:`baselines.fleet_compare.SB3FlightPolicy`.
+:class:`uav_dispatch.tools.evaluation.fleet.SB3FlightPolicy`.
 
 The algorithm is read from the model file (its policy class), so one scheme loads PPO, DQN
 and MaskablePPO models. A policy checks at ``reset(env)`` that the model's observation and
@@ -12,7 +12,7 @@ trained on another scenario). Actions are the model's deterministic ones, masked
 
 Usage::
 
-    python -m baselines.learned --config configs/tiny.yaml \\
+    python -m uav_dispatch.policies.learned --config configs/tiny.yaml \\
         --policies oracle,nearest_straight_line,sb3:runs/ppo-tiny-s0/model.zip --out results/
 
 runs ``uav-dispatch evaluate`` with the scheme registered (the same options).
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policies import DispatchPolicy, register_policy
+from uav_dispatch.policies.dispatch import DispatchPolicy, register_policy
 
 #: ``(policy class module, a key only that algorithm saves) -> algorithm`` (train_config.ALGOS).
 _POLICY_MODULES: tuple[tuple[str, str | None, str], ...] = (
@@ -74,7 +74,7 @@ def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> An
         algo: Expected algorithm (``ValueError`` if the file is another's); ``None``: any.
         env: Env to attach (resume); SB3 then checks the spaces.
     """
-    from baselines.train_config import algo_class
+    from uav_dispatch.tools.training.config import algo_class
 
     path = Path(path)
     found = detect_algorithm(path)
@@ -179,7 +179,7 @@ register_policy("sb3", SB3Policy, scheme=True)
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``uav-dispatch evaluate`` with the ``sb3`` scheme registered (same options)."""
-    from baselines import cli
+    from uav_dispatch import cli
 
     return cli.main(["evaluate", *(sys.argv[1:] if argv is None else argv)])
 

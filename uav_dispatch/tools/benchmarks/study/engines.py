@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines.machine import PeakMemory
-from baselines.study.scenarios import Case
+from uav_dispatch.tools.benchmarks.study.scenarios import Case
+from uav_dispatch.tools.machine import PeakMemory
 
 __all__ = [
     "ENGINES",
@@ -313,8 +313,8 @@ def run_group(group: str, case: Case, weights: np.ndarray | None = None) -> list
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel the study times, on a tiny field."""
-    from baselines.study.scenarios import Point, make_case
     from uav_dispatch.planner import free_visibility_graph
+    from uav_dispatch.tools.benchmarks.study.scenarios import Point, make_case
 
     case = make_case(Point(1, 6, 4, 2), 0, 0, 2)
     weights = free_visibility_graph(case.field, dtype=np.float64)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policies import POLICIES, DispatchPolicy, make_policy
+from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
 #: The policy whose mean response time the regret is measured against.
@@ -225,7 +225,7 @@ def evaluate(
     Args:
         env_id: A registered env id (``"uav_dispatch/Dispatch-v0"``).
         env_kwargs: Keyword arguments for ``gymnasium.make`` (e.g. from ``load_scenario``).
-        policies: Names for :func:`~baselines.policies.make_policy`, or policy objects.
+        policies: Names for :func:`~uav_dispatch.policies.dispatch.make_policy`, or policy objects.
         episodes: Episodes per policy (>= 1).
         seed: Seed of episode 0 (>= 0).
         progress: Show a tqdm progress bar on stderr.
@@ -357,7 +357,7 @@ def write_outputs(
     Returns:
         The paths written.
     """
-    from baselines.io import save_figure, write_csv, write_json
+    from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Vectorised training and evaluation envs for a :class:`~baselines.train_config.TrainSpec`.
+"""Vectorised training and evaluation envs for a :class:`~uav_dispatch.tools.training.config.TrainSpec`.
 
 Dispatch envs (Gymnasium ids) go through SB3's ``make_vec_env`` (``Monitor`` per env,
 ``DummyVecEnv`` or ``SubprocVecEnv``). The fleet env (PettingZoo Parallel) is trained with
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
-from baselines.train_config import TrainSpec
+from uav_dispatch.tools.training.config import TrainSpec
 
 #: Offset of the evaluation envs' seeds from the training seed (disjoint episodes).
 EVAL_SEED_OFFSET = 10_000

@@ -2,7 +2,7 @@
 
 PPO, DQN and MaskablePPO (sb3-contrib, with the env's ``action_masks()``) on the dispatch
 env; PPO with parameter sharing on the fleet env through SuperSuit. The hyperparameter files
-(``configs/train/*.yml``) follow rl-baselines3-zoo: see :mod:`baselines.train_config`.
+(``configs/train/*.yml``) follow rl-baselines3-zoo: see :mod:`uav_dispatch.tools.training.config`.
 
 Each run writes into one new folder ``<out>/<algo>-<scenario>-s<seed>`` (``-2``, ``-3``, ...
 when taken; an explicit ``--name`` that exists is an error), never into an existing one::
@@ -34,7 +34,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from baselines.train_config import ALGOS, VEC_ENVS, TrainSpec, load_train_config
+from uav_dispatch.tools.training.config import ALGOS, VEC_ENVS, TrainSpec, load_train_config
 
 DESCRIPTION = "train a stable-baselines3 policy from a YAML config"
 
@@ -77,8 +77,8 @@ def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
     """
     if path is None:
         return None
-    from baselines.learned import check_spaces, detect_algorithm, load_model
-    from baselines.train_envs import env_spaces
+    from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
+    from uav_dispatch.tools.training.envs import env_spaces
 
     path = Path(path)
     if not path.is_file():
@@ -101,8 +101,8 @@ def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
 
 def dry_build(spec: TrainSpec) -> None:
     """Build the model on one plain env, so a bad hyperparameter fails before any file."""
-    from baselines.train_config import algo_class, build_hyperparams
-    from baselines.train_envs import make_train_env
+    from uav_dispatch.tools.training.config import algo_class, build_hyperparams
+    from uav_dispatch.tools.training.envs import make_train_env
 
     env = make_train_env(spec, n_envs=1, vec_env="dummy")
     try:
@@ -152,20 +152,20 @@ def train(
     """Train one run (see the module docstring for the folder it writes).
 
     Args:
-        spec: The resolved spec (:func:`~baselines.train_config.load_train_config`).
+        spec: The resolved spec (:func:`~uav_dispatch.tools.training.config.load_train_config`).
         out: Parent folder of the run folder.
         name: Run folder name (default ``<algo>-<scenario>-s<seed>``; must not exist).
         resume: A checkpoint to continue until ``spec.n_timesteps``.
         progress: Show SB3's progress bar.
         threads: torch and numba threads here and numba threads in env workers (see
-            :func:`~baselines.train_envs.limit_threads`).
+            :func:`~uav_dispatch.tools.training.envs.limit_threads`).
         eval_episodes: After training, compare with the baselines on this many episodes.
 
     Raises:
         FileNotFoundError, ValueError: Bad input, before anything is written.
     """
-    from baselines.train_envs import limit_threads
-    from baselines.train_run import run_training
+    from uav_dispatch.tools.training.envs import limit_threads
+    from uav_dispatch.tools.training.run import run_training
 
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
@@ -240,8 +240,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m baselines.train``: the ``uav-dispatch train`` command."""
-    from baselines import cli
+    """``python -m uav_dispatch.tools.training.command``: the ``uav-dispatch train`` command."""
+    from uav_dispatch import cli
 
     return cli.main(["train", *(sys.argv[1:] if argv is None else argv)])
 

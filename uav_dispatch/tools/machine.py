@@ -13,7 +13,7 @@ function in a fresh interpreter, for a peak that nothing else in the parent can 
 
 Usage::
 
-    python -m baselines.machine          # print this machine's record as Markdown
+    python -m uav_dispatch.tools.machine          # print this machine's record as Markdown
 """
 
 from __future__ import annotations
@@ -267,7 +267,14 @@ def run_isolated(target: str, kwargs: dict[str, Any], timeout: float | None = No
     Raises:
         RuntimeError: The child failed or printed no result.
     """
-    command = [sys.executable, "-m", "baselines.machine", "--isolated", target, json.dumps(kwargs)]
+    command = [
+        sys.executable,
+        "-m",
+        "uav_dispatch.tools.machine",
+        "--isolated",
+        target,
+        json.dumps(kwargs),
+    ]
     child = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
     # communicate() would reap the child and lose its rusage: read, then wait4 ourselves.
     timer = threading.Timer(timeout, child.kill) if timeout else None

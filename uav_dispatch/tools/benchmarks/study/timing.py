@@ -10,8 +10,8 @@ For each scenario it writes into the output folder (atomically):
 
 and for the whole run ``summary.md`` (fits against the paper's, memory, the largest field per
 engine within 8 GB, the machine), ``machine.json`` and, when an engine needed a calibration,
-``calibration.csv``. See :mod:`baselines.study.engines` for what each engine's seconds include
-and :mod:`baselines.study.run` for the time budgets and the extrapolation beyond them.
+``calibration.csv``. See :mod:`uav_dispatch.tools.benchmarks.study.engines` for what each engine's seconds include
+and :mod:`uav_dispatch.tools.benchmarks.study.run` for the time budgets and the extrapolation beyond them.
 
 Usage::
 
@@ -19,7 +19,7 @@ Usage::
     uav-dispatch bench all --out results/            # ~13 minutes on an idle 2-core machine
     uav-dispatch bench scenario3 --repeats 5 --out results/
     uav-dispatch bench all --quick --out /tmp/quick   # < 1 minute (CI)
-    python -m baselines.timing_study all --out results/
+    python -m uav_dispatch.tools.benchmarks.study.timing all --out results/
 """
 
 from __future__ import annotations
@@ -29,13 +29,13 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from baselines.io import write_csv, write_json, write_text
-from baselines.machine import PeakMemory, machine_info
-from baselines.study.engines import warm_up
-from baselines.study.report import write_scenario
-from baselines.study.run import CSV_COLUMNS, Study, budgets_for
-from baselines.study.scenarios import SCENARIOS, scenario
-from baselines.study.summary import summary_markdown
+from uav_dispatch.tools.benchmarks.study.engines import warm_up
+from uav_dispatch.tools.benchmarks.study.report import write_scenario
+from uav_dispatch.tools.benchmarks.study.run import CSV_COLUMNS, Study, budgets_for
+from uav_dispatch.tools.benchmarks.study.scenarios import SCENARIOS, scenario
+from uav_dispatch.tools.benchmarks.study.summary import summary_markdown
+from uav_dispatch.tools.io import write_csv, write_json, write_text
+from uav_dispatch.tools.machine import PeakMemory, machine_info
 
 __all__ = [
     "DEFAULT_REPEATS",
@@ -144,9 +144,9 @@ def run_study(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m baselines.timing_study [scenario] ...`` = ``uav-dispatch bench ...``;
+    """``python -m uav_dispatch.tools.benchmarks.study.timing [scenario] ...`` = ``uav-dispatch bench ...``;
     the scenario defaults to ``all``."""
-    from baselines.cli import main as cli_main
+    from uav_dispatch.cli import main as cli_main
 
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0].startswith("-"):

@@ -1,7 +1,7 @@
 """One training run inside its (new, empty) run folder: envs, callbacks, ``learn``, outputs.
 
-Called by :func:`baselines.train.train` once every input is checked; see
-:mod:`baselines.train` for the folder layout.
+Called by :func:`uav_dispatch.tools.training.command.train` once every input is checked; see
+:mod:`uav_dispatch.tools.training.command` for the folder layout.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from typing import Any
 
 import yaml
 
-from baselines.io import atomic_open, write_json, write_text
-from baselines.train import Resume, TrainResult
-from baselines.train_config import TrainSpec, algo_class, build_hyperparams
+from uav_dispatch.tools.io import atomic_open, write_json, write_text
+from uav_dispatch.tools.training.command import Resume, TrainResult
+from uav_dispatch.tools.training.config import TrainSpec, algo_class, build_hyperparams
 
-#: Libraries whose versions every run records (beside :func:`baselines.machine.machine_info`).
+#: Libraries whose versions every run records (beside :func:`uav_dispatch.tools.machine.machine_info`).
 LIBRARIES = (
     "stable_baselines3",
     "sb3_contrib",
@@ -60,7 +60,7 @@ def write_yaml(path: Path, data: Any) -> Path:
 
 
 def _record(spec: TrainSpec, resume: Resume | None, threads: int, env_seed: int) -> dict:
-    from baselines.machine import machine_info
+    from uav_dispatch.tools.machine import machine_info
 
     return {
         "status": "running",
@@ -150,8 +150,8 @@ def run_training(
     eval_episodes: int,
     threads: int,
 ) -> TrainResult:
-    """Train into ``run_dir`` (new and empty); see :func:`baselines.train.train`."""
-    from baselines.train_envs import make_eval_env, make_train_env
+    """Train into ``run_dir`` (new and empty); see :func:`uav_dispatch.tools.training.command.train`."""
+    from uav_dispatch.tools.training.envs import make_eval_env, make_train_env
 
     env_seed = spec.seed + (0 if resume is None else resume.steps)
     record = _record(spec, resume, threads, env_seed)
@@ -202,7 +202,11 @@ def _fail(run_dir: Path, record: dict, error: BaseException, model: Any, wall: f
 def _finish(spec: TrainSpec, run_dir: Path, record: dict, eval_episodes: int) -> str | None:
     """Oracle reference, learning curve, optional comparison (its table is returned); then
     the final ``run.json``."""
-    from baselines.train_report import compare_run, oracle_reference, write_learning_curve
+    from uav_dispatch.tools.training.report import (
+        compare_run,
+        oracle_reference,
+        write_learning_curve,
+    )
 
     record["oracle_reference"] = oracle_reference(spec, episodes=max(spec.n_eval_episodes, 5))
     write_json(run_dir / "run.json", record)

@@ -3,8 +3,8 @@
 Runs are grouped by scenario. For each dispatch scenario every run's model is evaluated next
 to the baselines on the same seeded episodes of the *plain* scenario (``configs/<name>.yaml``,
 without the training config's reward scaling: response times do not depend on it), with
-:func:`baselines.evaluate.evaluate`; for each fleet scenario with
-:func:`baselines.fleet_compare.compare_fleet`. It writes, into ``--out``::
+:func:`uav_dispatch.tools.evaluation.evaluate.evaluate`; for each fleet scenario with
+:func:`uav_dispatch.tools.evaluation.fleet.compare_fleet`. It writes, into ``--out``::
 
     results.md                       Markdown tables (evaluation, then the training runs)
     training_runs.csv                one row per run: steps, wall time, steps/s, machine load
@@ -16,7 +16,7 @@ without the training config's reward scaling: response times do not depend on it
 
 Usage::
 
-    python -m baselines.train_results --runs runs/ppo-tiny-s0 runs/dqn-tiny-s0 \\
+    python -m uav_dispatch.tools.training.results --runs runs/ppo-tiny-s0 runs/dqn-tiny-s0 \\
         --episodes 100 --out docs/results
 """
 
@@ -31,8 +31,14 @@ from typing import Any
 
 import yaml
 
-from baselines.train_config import TrainSpec, load_any_scenario, spec_from_dict
-from baselines.train_report import COMPARE_SEED, DISPATCH_BASELINES, fmt, read_evaluations, zoom
+from uav_dispatch.tools.training.config import TrainSpec, load_any_scenario, spec_from_dict
+from uav_dispatch.tools.training.report import (
+    COMPARE_SEED,
+    DISPATCH_BASELINES,
+    fmt,
+    read_evaluations,
+    zoom,
+)
 
 RUN_FIELDS = (
     "run",
@@ -109,7 +115,7 @@ def evaluate_group(
 ) -> tuple[list[dict], list[dict] | None]:
     """Evaluate one scenario's models with the baselines and write its files; the summary
     rows and (dispatch env) the :func:`decision_stats` rows."""
-    from baselines.io import save_figure, write_json
+    from uav_dispatch.tools.io import save_figure, write_json
 
     spec = runs[0][1]
     env_id, kwargs = load_any_scenario(spec.scenario)
@@ -117,13 +123,13 @@ def evaluate_group(
     folder.mkdir(parents=True, exist_ok=True)
     models = [str(run_dir / "model.zip") for run_dir, _, _ in runs]
     if spec.is_fleet:
-        from baselines.fleet_compare import compare_fleet
+        from uav_dispatch.tools.evaluation.fleet import compare_fleet
 
         policies = ["oracle_flight", "straight_line", *(f"sb3:{m}" for m in models)]
         summary, decisions = compare_fleet(kwargs, policies, episodes, seed, folder), None
     else:
-        from baselines.evaluate import evaluate, write_outputs
-        from baselines.learned import SB3Policy
+        from uav_dispatch.policies.learned import SB3Policy
+        from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
 
         policies = [*DISPATCH_BASELINES, *(SB3Policy(m) for m in models)]
         result = evaluate(env_id, kwargs, policies, episodes, seed)
@@ -143,7 +149,7 @@ def _decisions(env: Any, policy: Any, episodes: int, seed: int):
     """Per decision of ``policy``: agrees with the oracle, ETA given up, UAV, distance."""
     import numpy as np
 
-    from baselines.policies import OraclePolicy
+    from uav_dispatch.policies.dispatch import OraclePolicy
 
     oracle, out = OraclePolicy(), []
     for i in range(episodes):
@@ -174,7 +180,7 @@ def decision_stats(
     import gymnasium as gym
     import numpy as np
 
-    from baselines.policies import make_policy
+    from uav_dispatch.policies.dispatch import make_policy
 
     env = gym.make(env_id, disable_env_checker=True, **kwargs)
     rows = []
@@ -263,7 +269,7 @@ def runs_table(rows: Sequence[dict[str, Any]]) -> str:
 
 def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMPARE_SEED) -> Path:
     """Evaluate and tabulate the runs into ``out`` (see the module docstring)."""
-    from baselines.io import write_csv, write_text
+    from uav_dispatch.tools.io import write_csv, write_text
 
     loaded = [(Path(d), *load_run(Path(d))) for d in run_dirs]
     groups: dict[str, list] = {}
@@ -293,7 +299,7 @@ def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMP
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m baselines.train_results")
+    parser = argparse.ArgumentParser(prog="python -m uav_dispatch.tools.training.results")
     parser.add_argument("--runs", nargs="+", required=True, help="run folders")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=COMPARE_SEED)

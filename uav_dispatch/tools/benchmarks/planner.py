@@ -24,7 +24,7 @@ Usage::
 
     uav-dispatch bench planner --out results/planner.md     # ~4 minutes on an idle 2-core box
     uav-dispatch bench planner --quick                       # < 30 s, small sizes only
-    python -m baselines.bench_planner --out results/planner.json
+    python -m uav_dispatch.tools.benchmarks.planner --out results/planner.json
 """
 
 from __future__ import annotations
@@ -38,9 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.io import write_json, write_text
-from baselines.machine import machine_info, machine_markdown, run_isolated
-from baselines.study.scenarios import paper_obstacles
+from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
+from uav_dispatch.tools.io import write_json, write_text
+from uav_dispatch.tools.machine import machine_info, machine_markdown, run_isolated
 
 __all__ = ["Row", "oracle_step", "planner_markdown", "run_planner_bench", "time_median"]
 
@@ -267,8 +267,8 @@ def oracle_step(size: int, obstacles: int, seed: int) -> dict:
     memory of the ``prepare`` step (the whole process, and its increase over the resident set
     before it).
     """
-    from baselines.study.engines import prepare_stages
     from uav_dispatch import Field
+    from uav_dispatch.tools.benchmarks.study.engines import prepare_stages
 
     _warm_up()
     field = Field.random(size, size, obstacles, seed=seed)
@@ -465,8 +465,8 @@ def check_out(out: str | Path | None) -> Path | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m baselines.bench_planner ...`` = ``uav-dispatch bench planner ...``."""
-    from baselines.cli import main as cli_main
+    """``python -m uav_dispatch.tools.benchmarks.planner ...`` = ``uav-dispatch bench planner ...``."""
+    from uav_dispatch.cli import main as cli_main
 
     return cli_main(["bench", "planner", *(sys.argv[1:] if argv is None else argv)])
 

@@ -1,6 +1,6 @@
 """The study's per-scenario outputs: raw CSV, fitted polynomials (JSON) and the plot (PNG).
 
-Every file is written atomically (:mod:`baselines.io`). Fits use measured rows only; an
+Every file is written atomically (:mod:`uav_dispatch.tools.io`). Fits use measured rows only; an
 extrapolated row is a prediction of the engine's own power law and is never fitted again.
 """
 
@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.io import save_figure, write_csv, write_json
-from baselines.study.engines import ENGINES
-from baselines.study.fit import PolyFit, fit_polynomial, format_polynomial
-from baselines.study.run import CSV_COLUMNS
-from baselines.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
+from uav_dispatch.tools.benchmarks.study.engines import ENGINES
+from uav_dispatch.tools.benchmarks.study.fit import PolyFit, fit_polynomial, format_polynomial
+from uav_dispatch.tools.benchmarks.study.run import CSV_COLUMNS
+from uav_dispatch.tools.benchmarks.study.scenarios import PAPER_FIT_SCENARIO2, Scenario
+from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 __all__ = [
     "engines_in",
