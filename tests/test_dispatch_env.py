@@ -16,8 +16,9 @@ from gymnasium.utils.env_checker import check_env
 import uav_dispatch
 from uav_dispatch import Field
 from uav_dispatch.envs import ENV_IDS, ENV_SPECS, DispatchConfig, DispatchEnv, load_scenario
+from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
 
-CONFIGS_DIR = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS_DIR = SCENARIOS_DIR
 CONFIGS = sorted(CONFIGS_DIR.glob("*.yaml"))
 TINY = CONFIGS_DIR / "tiny.yaml"
 INFO_KEYS = {
@@ -138,7 +139,9 @@ def test_same_seed_same_trajectory_different_seed_differs(env_id: str):
     runs = []
     for seed in (7, 7, 8):
         counter = iter(range(10**6))
-        runs.append(_episode(gym.make(env_id), seed, lambda info, c=counter: next(c) % 3)[0])
+        runs.append(
+            _episode(gym.make(env_id), seed, lambda info, c=counter: next(c) % len(info["etas"]))[0]
+        )
     _assert_same_trace(runs[0], runs[1])
     assert not np.array_equal(runs[0][0][0], runs[2][0][0])
 

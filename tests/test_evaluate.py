@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from uav_dispatch.tools.evaluation import evaluate as ev
 from uav_dispatch.cli import main
 from uav_dispatch.policies.dispatch import RandomPolicy
+from uav_dispatch.tools.evaluation import evaluate as ev
 
 TINY = """\
 description: tiny test scenario

@@ -15,8 +15,9 @@ from hypothesis import strategies as st
 from pettingzoo.test import api_test, parallel_api_test
 
 from uav_dispatch import fleet_v0
-from uav_dispatch.envs.fleet_config import FleetEnvConfig, load_fleet_scenario
+from uav_dispatch.envs.fleet_config import FleetEnvConfig
 from uav_dispatch.envs.registry import PARALLEL_ENVS
+from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.dispatch import NearestIdlePolicy, OraclePolicy
 from uav_dispatch.policies.flight import (
     OracleFlightPolicy,
@@ -25,8 +26,9 @@ from uav_dispatch.policies.flight import (
     run_episode,
 )
 from uav_dispatch.sim.flight import LATTICE, segment_blocked_reference
+from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "fleet"
+CONFIGS = SCENARIOS_DIR / "fleet"
 SMALL = {
     "field": {"kind": "uniform", "params": {"height": 8, "width": 8, "n_obstacles": 10}},
     "n_uavs": 3,

@@ -10,19 +10,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
+
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 
+from uav_dispatch import cli
 from uav_dispatch.cli import main
+from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies import learned  # registers the sb3 scheme
 from uav_dispatch.policies.dispatch import make_policy
 from uav_dispatch.tools.training.command import train
-from uav_dispatch.tools.training.config import load_any_scenario, load_train_config
+from uav_dispatch.tools.training.config import load_train_config
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "tiny.yaml"
-PAPER = ROOT / "configs" / "paper_10x10.yaml"
-FLEET_TINY = ROOT / "configs" / "fleet" / "tiny.yaml"
+TINY = SCENARIOS_DIR / "tiny.yaml"
+PAPER = SCENARIOS_DIR / "paper_10x10.yaml"
+FLEET_TINY = SCENARIOS_DIR / "fleet" / "tiny.yaml"
 #: Tiny-run keys shared by every algorithm (a few hundred steps, evaluations, checkpoints).
 RUN = {"n_timesteps": 256, "eval_freq": 128, "n_eval_episodes": 2, "save_freq": 128}
 ALGO_KEYS = {
@@ -91,7 +95,8 @@ def test_ppo_smoke_run_and_config_saved(ppo_run) -> None:
 
 def test_fleet_ppo_with_parameter_sharing(tmp_path: Path) -> None:
     pytest.importorskip("supersuit")
-    from uav_dispatch.tools.evaluation.fleet import SB3FlightPolicy, evaluate_fleet
+    from uav_dispatch.policies.learned import SB3FlightPolicy
+    from uav_dispatch.tools.evaluation.fleet import evaluate_fleet
 
     config = write_config(
         tmp_path, "ppo", FLEET_TINY, n_envs=1, n_steps=64, batch_size=64, n_epochs=1
@@ -104,7 +109,7 @@ def test_fleet_ppo_with_parameter_sharing(tmp_path: Path) -> None:
     assert list(rows) == ["oracle_flight", "straight_line", "ppo-fleet-tiny-s0"]
     assert float(rows["oracle_flight"]["flown_excess"]) == 0.0
     assert math.isfinite(float(rows["ppo-fleet-tiny-s0"]["flown_length"]))
-    _, kwargs = load_any_scenario(FLEET_TINY)
+    _, kwargs = load_scenario(FLEET_TINY)
     policy = SB3FlightPolicy(result.model_path)
     (row,) = evaluate_fleet({**kwargs, "max_cycles": 30}, [policy], 1, 3)
     assert row["policy"] == "ppo-fleet-tiny-s0" and row["steps"] <= 30
@@ -114,8 +119,6 @@ def test_fleet_ppo_with_parameter_sharing(tmp_path: Path) -> None:
 def test_sb3_scheme_plays_the_models_deterministic_actions(ppo_run) -> None:
     import gymnasium as gym
     from stable_baselines3 import PPO
-
-    from uav_dispatch.envs.config import load_scenario
 
     policy = make_policy(f"sb3:{ppo_run.model_path}")
     assert isinstance(policy, learned.SB3Policy) and policy.name == "ppo-tiny-s0"
@@ -155,7 +158,7 @@ def test_comparison_table_has_a_row_per_policy(ppo_run, tmp_path: Path, capsys) 
     out = tmp_path / "compare"
     policies = f"oracle,nearest_straight_line,random,sb3:{ppo_run.model_path}"
     args = ["--config", str(TINY), "--policies", policies, "--episodes", "3", "--out", str(out)]
-    assert learned.main([*args, "--no-progress"]) == 0
+    assert cli.main(["evaluate", *args, "--no-progress"]) == 0
     with open(out / "summary.csv", newline="") as handle:
         rows = {r["policy"]: r for r in csv.DictReader(handle)}
     assert list(rows) == ["oracle", "nearest_straight_line", "random", "ppo-tiny-s0"]
@@ -232,8 +235,9 @@ def test_missing_inputs_are_one_line_errors(ppo_run, tmp_path, capsys) -> None:
 
 def test_model_for_another_env_is_rejected(ppo_run, tmp_path, capsys) -> None:
     out = tmp_path / "eval"
-    code = learned.main(
+    code = cli.main(
         [
+            "evaluate",
             "--config",
             str(PAPER),
             "--policies",
@@ -306,13 +310,11 @@ def test_results_collect_tables_and_plots(ppo_run, tmp_path: Path) -> None:
 
 
 def test_unfinished_run_and_bad_fleet_input_are_rejected(tmp_path: Path, capsys) -> None:
-    from uav_dispatch.tools.evaluation import fleet as fleet_compare
-    from uav_dispatch.tools.training import results as train_results
-
-    assert train_results.main(["--runs", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    assert cli.main(["report", "--runs", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
     assert "not a run folder" in capsys.readouterr().err
-    code = fleet_compare.main(
+    code = cli.main(
         [
+            "evaluate-fleet",
             "--config",
             str(FLEET_TINY),
             "--policies",

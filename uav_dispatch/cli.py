@@ -14,18 +14,29 @@ from collections.abc import Sequence
 
 #: Subcommand name -> (module, one-line help).
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("uav_dispatch.tools.demo", "plan on a field, print the dispatch decision, save a PNG"),
+    "demo": (
+        "uav_dispatch.tools.demo",
+        "plan on a field, print the dispatch decision, save a PNG",
+    ),
     "bench": (
         "uav_dispatch.tools.benchmarks.command",
-        "time the planner (planner table, paper scenarios 2-4)",
+        "time the planner (planner table, paper scenarios 2-4) and the environments",
     ),
     "evaluate": (
         "uav_dispatch.tools.evaluation.evaluate",
-        "run policies on the same seeded episodes and compare",
+        "run dispatch policies on the same seeded episodes and compare",
+    ),
+    "evaluate-fleet": (
+        "uav_dispatch.tools.evaluation.fleet",
+        "run flight policies on the same seeded fleet-env episodes and compare",
     ),
     "train": (
         "uav_dispatch.tools.training.command",
         "train a stable-baselines3 policy from a YAML config",
+    ),
+    "report": (
+        "uav_dispatch.tools.training.results",
+        "evaluate finished training runs against the baselines: tables and plots",
     ),
 }
 

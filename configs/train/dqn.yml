@@ -2,7 +2,7 @@
 # ppo.yml; checkpoints also save the replay buffer, so a resumed run keeps it.
 default:
   algo: dqn
-  scenario: ../tiny.yaml
+  scenario: tiny
   env_kwargs: {reward_scale: 0.1, drop_penalty: 10.0}
   n_timesteps: 100000
   policy: MlpPolicy

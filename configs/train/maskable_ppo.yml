@@ -3,7 +3,7 @@
 # hyperparameters as ppo.yml; see baselines/train_config.py.
 default:
   algo: maskable_ppo
-  scenario: ../tiny.yaml
+  scenario: tiny
   env_kwargs: {reward_scale: 0.1, drop_penalty: 10.0}
   n_timesteps: 100000
   policy: MlpPolicy

@@ -2,12 +2,12 @@
 # by env id or scenario name (the scenario file's stem) merge over `default:` in that order.
 # Run keys (algo, scenario, env_id, env_kwargs, n_timesteps, policy, n_envs, vec_env, seed,
 # eval_freq, n_eval_episodes, save_freq) configure the run; every other key is a PPO
-# constructor argument. See baselines/train_config.py.
+# constructor argument. See uav_dispatch/tools/training/config.py.
 #
-#   uav-dispatch train --config configs/train/ppo.yml --scenario configs/hotspots.yaml
+#   uav-dispatch train --config configs/train/ppo.yml --scenario hotspots
 default:
   algo: ppo
-  scenario: ../tiny.yaml            # relative to this file; --scenario replaces it
+  scenario: tiny                    # a shipped scenario or a file beside this one; --scenario replaces it
   # Rewards scaled by 0.1 (drop penalty 100 -> 10) so the value targets stay O(10); the
   # observation and action spaces are unchanged, so models evaluate on the plain scenario.
   env_kwargs: {reward_scale: 0.1, drop_penalty: 10.0}

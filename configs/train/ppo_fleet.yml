@@ -4,7 +4,7 @@
 # Keep gamma equal to the env's shaping gamma (0.99 by default). Format as ppo.yml.
 default:
   algo: ppo
-  scenario: ../fleet/tiny.yaml
+  scenario: fleet/tiny
   n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 4

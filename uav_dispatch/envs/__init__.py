@@ -16,14 +16,17 @@ _EXPORTS: dict[str, str] = {
     "DispatchEnv": "uav_dispatch.envs.dispatch_env",
     "FleetEnv": "uav_dispatch.envs.fleet_env",
     "FleetEnvConfig": "uav_dispatch.envs.fleet_config",
-    "load_scenario": "uav_dispatch.envs.config",
+    "load_fleet_scenario": "uav_dispatch.envs.scenarios",
+    "load_scenario": "uav_dispatch.envs.scenarios",
+    "scenario_names": "uav_dispatch.envs.scenarios",
 }
 
 if TYPE_CHECKING:
-    from uav_dispatch.envs.config import DispatchConfig, load_scenario
+    from uav_dispatch.envs.config import DispatchConfig
     from uav_dispatch.envs.dispatch_env import DispatchEnv
     from uav_dispatch.envs.fleet_config import FleetEnvConfig
     from uav_dispatch.envs.fleet_env import FleetEnv
+    from uav_dispatch.envs.scenarios import load_fleet_scenario, load_scenario, scenario_names
 
 __all__ = [
     "ENV_IDS",
@@ -32,9 +35,11 @@ __all__ = [
     "DispatchEnv",
     "FleetEnv",
     "FleetEnvConfig",
+    "load_fleet_scenario",
     "load_scenario",
     "register_envs",
     "registered_kwargs",
+    "scenario_names",
 ]
 
 

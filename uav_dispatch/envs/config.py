@@ -12,29 +12,18 @@ the default sub-config, it is not merged with it). Fleet options are top-level k
         incidents={"rate": 0.4, "n_incidents": 100, "hotspots": [[[8, 8], 3.0, 20.0]]},
     )
 
-A scenario file (``configs/*.yaml``) names the env id and its keyword arguments::
-
-    env_id: uav_dispatch/Dispatch-v0    # optional, this is the default
-    description: one line              # optional
-    kwargs:                            # DispatchConfig keys
-      n_uavs: 5
-      field: {kind: uniform, params: {height: 60, width: 60, n_obstacles: 100}, seed: 0}
-      incidents: {rate: 0.5, n_incidents: 200, service_time: 2.0}
-
-A relative ``field.path`` (a MovingAI map) is resolved against the YAML file's folder.
+Scenario files (shipped in ``uav_dispatch/scenarios``) hold the same keys under ``kwargs``;
+see :mod:`uav_dispatch.envs.scenarios`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import os
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, ClassVar
 
-import yaml
-
+from uav_dispatch.envs.registry import ENV_IDS, registered_kwargs
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import (
     AfterService,
@@ -45,11 +34,6 @@ from uav_dispatch.sim.config import (
     IncidentConfig,
     sub_config,
 )
-
-#: The env id a scenario file without ``env_id`` is for.
-DEFAULT_ENV_ID = "uav_dispatch/Dispatch-v0"
-#: Top-level keys of a scenario file.
-SCENARIO_KEYS = ("env_id", "description", "kwargs")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,47 +122,12 @@ class DispatchConfig(ConfigMixin):
             object.__setattr__(self, key, value)
 
 
-def load_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
-    """Read a scenario YAML file: ``(env_id, kwargs)`` for ``gymnasium.make``.
-
-    The kwargs are checked by building a :class:`DispatchConfig` from them (merged over the
-    env id's registered kwargs), so a bad file fails here with the key named.
-
-    Raises:
-        FileNotFoundError: No such file.
-        ValueError: Not a mapping, unknown top-level or config keys, bad values, unknown id.
-    """
-    from uav_dispatch.envs.registry import ENV_IDS, registered_kwargs
-
-    path = Path(path)
-    env_id, kwargs = read_scenario_file(path, DEFAULT_ENV_ID)
+def check_dispatch_kwargs(env_id: str, kwargs: Mapping[str, Any], where: str) -> None:
+    """Check a dispatch env's keyword arguments (over the id's registered ones) by building a
+    :class:`DispatchConfig`; errors name ``where`` (a file) and the key."""
     if env_id not in ENV_IDS:
-        raise ValueError(f"{path}: env_id {env_id!r} is not one of {list(ENV_IDS)}")
+        raise ValueError(f"{where}: env_id {env_id!r} is not one of {list(ENV_IDS)}")
     try:
         DispatchConfig.from_dict({**registered_kwargs(env_id), **kwargs})
     except (TypeError, ValueError) as error:
-        raise type(error)(f"{path}: {error}") from None
-    return env_id, kwargs
-
-
-def read_scenario_file(path: Path, default_env_id: str) -> tuple[str, dict[str, Any]]:
-    """The ``env_id`` and ``kwargs`` of a scenario YAML file, with ``field.path`` resolved
-    against the file's folder; the caller checks the kwargs against its config class."""
-    with path.open(encoding="utf-8") as stream:
-        data = yaml.safe_load(stream)
-    if not isinstance(data, Mapping):
-        raise ValueError(f"{path}: a scenario file must be a mapping with a 'kwargs' block")
-    try:
-        checks.check_keys(data, SCENARIO_KEYS, "scenario")
-    except ValueError as error:
-        raise ValueError(f"{path}: {error}") from None
-    kwargs = data.get("kwargs") or {}
-    if not isinstance(kwargs, Mapping):
-        raise ValueError(f"{path}: 'kwargs' must be a mapping of config keys")
-    kwargs = dict(kwargs)
-    field = kwargs.get("field")
-    if isinstance(field, Mapping) and isinstance(field.get("path"), str):
-        map_path = Path(field["path"])
-        if not map_path.is_absolute():
-            kwargs["field"] = {**field, "path": str(path.parent / map_path)}
-    return data.get("env_id", default_env_id), kwargs
+        raise type(error)(f"{where}: {error}") from None

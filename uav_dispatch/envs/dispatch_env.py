@@ -273,12 +273,14 @@ class DispatchEnv(gym.Env):
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
         """An RGB frame (``rgb_array``), or show it in a window (``human``)."""
+        # Lazy: matplotlib takes a second to import and most envs never render.
+        from uav_dispatch.render import render_frame, show_frame
+
         if self.render_mode is None:
             logger.warn("DispatchEnv.render() called without a render_mode; returning None")
             return None
         if not self._started:
             raise RuntimeError("DispatchEnv.render() called before reset()")
-        from uav_dispatch.render import render_frame, show_frame  # lazy: matplotlib is slow
 
         sim, t = self.sim, self.sim.time
         frame = render_frame(

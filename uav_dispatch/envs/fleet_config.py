@@ -12,8 +12,8 @@ nested dicts (a nested dict *replaces* the default sub-config), unknown keys are
         min_separation=0.5,
     )
 
-A scenario file (``configs/fleet/*.yaml``, apart from the dispatch scenarios of ``configs/``)
-is read by :func:`load_fleet_scenario`::
+A scenario file (shipped in ``uav_dispatch/scenarios/fleet``) is read by
+:func:`uav_dispatch.envs.scenarios.load_scenario`::
 
     env_id: uav_dispatch/Fleet-v0      # optional, this is the default
     description: one line              # optional
@@ -25,12 +25,9 @@ is read by :func:`load_fleet_scenario`::
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, ClassVar, Literal
 
-from uav_dispatch.envs.config import read_scenario_file
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import (
     AfterService,
@@ -161,22 +158,10 @@ def make_fleet_config(
     raise TypeError(f"config must be a FleetEnvConfig or a dict, got {type(config).__name__}")
 
 
-def load_fleet_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
-    """Read a fleet scenario YAML file: ``(env_id, kwargs)`` for ``fleet_v0.parallel_env``.
-
-    The kwargs are checked by building a :class:`FleetEnvConfig`, so a bad file fails here
-    with the key named. A relative ``field.path`` is resolved against the file's folder.
-
-    Raises:
-        FileNotFoundError: No such file.
-        ValueError: Not a mapping, unknown keys, bad values, another env id.
-    """
-    path = Path(path)
-    env_id, kwargs = read_scenario_file(path, FLEET_ENV_ID)
-    if env_id != FLEET_ENV_ID:
-        raise ValueError(f"{path}: env_id {env_id!r} is not {FLEET_ENV_ID!r}")
+def check_fleet_kwargs(kwargs: Mapping[str, Any], where: str) -> None:
+    """Check the fleet env's keyword arguments by building a :class:`FleetEnvConfig`; errors
+    name ``where`` (a file) and the key."""
     try:
-        FleetEnvConfig.from_dict(kwargs)
+        FleetEnvConfig.from_dict(dict(kwargs))
     except (TypeError, ValueError) as error:
-        raise type(error)(f"{path}: {error}") from None
-    return env_id, kwargs
+        raise type(error)(f"{where}: {error}") from None

@@ -341,12 +341,14 @@ class FleetEnv(ParallelEnv):
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
         """An RGB frame (``rgb_array``), or show it in a window (``human``)."""
+        # Lazy: matplotlib takes a second to import and most envs never render.
+        from uav_dispatch.render import render_frame, show_frame
+
         if self.render_mode is None:
             logger.warn("FleetEnv.render() called without a render_mode; returning None")
             return None
         if self._obs is None:
             raise RuntimeError("FleetEnv.render() called before reset()")
-        from uav_dispatch.render import render_frame, show_frame  # lazy: matplotlib is slow
 
         sim = self.sim
         frame = render_frame(

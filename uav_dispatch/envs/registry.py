@@ -12,8 +12,12 @@ from __future__ import annotations
 import copy
 from typing import Any
 
-#: One row per registered id: ``gymnasium.register`` keyword arguments.
-ENV_SPECS: tuple[dict[str, Any], ...] = (
+from gymnasium.envs.registration import register, registry
+
+from uav_dispatch.sim.scenario_files import read_scenario
+
+#: The base ids: ``gymnasium.register`` keyword arguments.
+BASE_SPECS: tuple[dict[str, Any], ...] = (
     {
         # The paper's small field: 10x10, 20 uniform obstacles, fixed (seed 0), 3 UAVs.
         "id": "uav_dispatch/Dispatch-v0",
@@ -38,6 +42,32 @@ ENV_SPECS: tuple[dict[str, Any], ...] = (
     },
 )
 
+#: Shipped dispatch scenarios (``uav_dispatch/scenarios/<name>.yaml``) registered as ids of
+#: their own: scenario name -> id. ``gymnasium.make(id)`` then builds exactly that scenario.
+SCENARIO_IDS: dict[str, str] = {
+    "tiny": "uav_dispatch/Dispatch-Tiny-v0",
+    "paper_10x10": "uav_dispatch/Dispatch-Paper10x10-v0",
+    "paper_60x60": "uav_dispatch/Dispatch-Paper60x60-v0",
+    "city": "uav_dispatch/Dispatch-City-v0",
+    "rooms": "uav_dispatch/Dispatch-Rooms-v0",
+    "hotspots": "uav_dispatch/Dispatch-Hotspots-v0",
+}
+
+
+def _scenario_spec(name: str, env_id: str) -> dict[str, Any]:
+    base_id, kwargs = read_scenario(name, "uav_dispatch/Dispatch-v0")
+    base = next(spec for spec in BASE_SPECS if spec["id"] == base_id)
+    n_incidents = (kwargs.get("incidents") or {}).get("n_incidents", 0)
+    # One step per incident: the time limit must never cut a scenario's stream short.
+    steps = max(int(base["max_episode_steps"]), int(n_incidents))
+    return {**base, "id": env_id, "max_episode_steps": steps, "kwargs": kwargs}
+
+
+#: One row per registered id: the base ids, then the scenario ids.
+ENV_SPECS: tuple[dict[str, Any], ...] = BASE_SPECS + tuple(
+    _scenario_spec(name, env_id) for name, env_id in SCENARIO_IDS.items()
+)
+
 #: Every registered id, in table order.
 ENV_IDS: tuple[str, ...] = tuple(spec["id"] for spec in ENV_SPECS)
 
@@ -55,8 +85,6 @@ def registered_kwargs(env_id: str) -> dict[str, Any]:
 
 def register_envs() -> None:
     """Register every row of :data:`ENV_SPECS` with Gymnasium (idempotent)."""
-    from gymnasium.envs.registration import register, registry
-
     for spec in ENV_SPECS:
         if spec["id"] not in registry:
             register(**copy.deepcopy(spec))

@@ -15,6 +15,7 @@ Example:
 from __future__ import annotations
 
 import abc
+import importlib
 import math
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -175,10 +176,29 @@ FLIGHT_POLICIES: dict[str, Callable[[], FlightPolicy]] = {
 }
 
 
-def make_flight_policy(name: str) -> FlightPolicy:
-    """A new flight policy by name (:data:`FLIGHT_POLICIES`)."""
+def make_flight_policy(spec: str | FlightPolicy) -> FlightPolicy:
+    """A new flight policy by name (:data:`FLIGHT_POLICIES`), ``"sb3:<model.zip>"`` (a model
+    trained with parameter sharing), or the policy object itself.
+
+    Raises:
+        TypeError: ``spec`` is neither a string nor a :class:`FlightPolicy`.
+        ValueError: An unknown name (the message lists the known ones and the scheme).
+    """
+    if isinstance(spec, FlightPolicy):
+        return spec
+    if not isinstance(spec, str):
+        raise TypeError(
+            f"flight policy must be a name or a FlightPolicy, got {type(spec).__name__}"
+        )
+    name = spec.strip()
+    scheme, sep, argument = name.partition(":")
+    if sep and scheme == "sb3" and argument:
+        # Imported on use: the sb3 loaders need stable-baselines3 and torch (the rl extra).
+        learned = importlib.import_module("uav_dispatch.policies.learned")
+        return learned.SB3FlightPolicy(argument)
     if name not in FLIGHT_POLICIES:
-        raise ValueError(f"unknown flight policy {name!r}; known: {', '.join(FLIGHT_POLICIES)}")
+        known = ", ".join(FLIGHT_POLICIES)
+        raise ValueError(f"unknown flight policy {spec!r}; known: {known}, sb3:<model.zip>")
     return FLIGHT_POLICIES[name]()
 
 

@@ -2,7 +2,7 @@
 
 Importing this module registers the ``"sb3"`` scheme of :func:`uav_dispatch.policies.dispatch.make_policy`
 (:class:`SB3Policy`, for ``uav_dispatch/Dispatch-v0``); the fleet env's counterpart is
-:class:`uav_dispatch.tools.evaluation.fleet.SB3FlightPolicy`.
+:class:`SB3FlightPolicy` (``make_flight_policy("sb3:...")``).
 
 The algorithm is read from the model file (its policy class), so one scheme loads PPO, DQN
 and MaskablePPO models. A policy checks at ``reset(env)`` that the model's observation and
@@ -12,31 +12,46 @@ trained on another scenario). Actions are the model's deterministic ones, masked
 
 Usage::
 
-    python -m uav_dispatch.policies.learned --config configs/tiny.yaml \\
+    uav-dispatch evaluate --config tiny \\
         --policies oracle,nearest_straight_line,sb3:runs/ppo-tiny-s0/model.zip --out results/
-
-runs ``uav-dispatch evaluate`` with the scheme registered (the same options).
 """
 
 from __future__ import annotations
 
+import importlib
 import json
-import sys
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 from uav_dispatch.policies.dispatch import DispatchPolicy, register_policy
+from uav_dispatch.policies.flight import FlightPolicy
 
-#: ``(policy class module, a key only that algorithm saves) -> algorithm`` (train_config.ALGOS).
+#: Algorithm name -> (module, class). DQN needs ``Discrete`` actions; MaskablePPO the mask.
+ALGOS: dict[str, tuple[str, str]] = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "dqn": ("stable_baselines3", "DQN"),
+    "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
+}
+
+#: ``(policy class module, a key only that algorithm saves) -> algorithm`` (:data:`ALGOS`).
 _POLICY_MODULES: tuple[tuple[str, str | None, str], ...] = (
     ("sb3_contrib.common.maskable.policies", None, "maskable_ppo"),
     ("stable_baselines3.dqn.policies", None, "dqn"),
     ("stable_baselines3.common.policies", "clip_range", "ppo"),
 )
+
+
+def algo_class(name: str) -> type:
+    """The SB3 class of an algorithm name (``ValueError`` listing the known names)."""
+    if name not in ALGOS:
+        raise ValueError(f"unknown algorithm {name!r}; known algorithms: {', '.join(ALGOS)}")
+    module, cls = ALGOS[name]
+    return getattr(importlib.import_module(module), cls)
 
 
 def _model_data(path: Path) -> dict[str, Any]:
@@ -74,8 +89,6 @@ def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> An
         algo: Expected algorithm (``ValueError`` if the file is another's); ``None``: any.
         env: Env to attach (resume); SB3 then checks the spaces.
     """
-    from uav_dispatch.tools.training.config import algo_class
-
     path = Path(path)
     found = detect_algorithm(path)
     if algo is not None and found != algo:
@@ -88,8 +101,6 @@ def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> An
 
 def space_text(space: Any) -> str:
     """A short description of a space: ``Box(float32, (15,))``, ``Discrete(3)``."""
-    from gymnasium import spaces
-
     if isinstance(space, spaces.Box):
         return f"Box({space.dtype}, {space.shape})"
     if isinstance(space, spaces.Discrete):
@@ -177,12 +188,37 @@ class SB3Policy(DispatchPolicy):
 register_policy("sb3", SB3Policy, scheme=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``uav-dispatch evaluate`` with the ``sb3`` scheme registered (same options)."""
-    from uav_dispatch import cli
+class SB3FlightPolicy(FlightPolicy):
+    """A model trained with parameter sharing on the fleet env, acting for every agent.
 
-    return cli.main(["evaluate", *(sys.argv[1:] if argv is None else argv)])
+    Observations are stacked in agent order (SuperSuit's slot order) and predicted in one
+    deterministic batch.
 
+    Args:
+        path: The model ``.zip``.
+        name: Table name (default: the run folder's name).
+    """
 
-if __name__ == "__main__":
-    sys.exit(main())
+    def __init__(self, path: str | Path, name: str | None = None) -> None:
+        self.path = Path(path)
+        self.model = load_model(self.path, detect_algorithm(self.path))
+        self.name = name or default_name(self.path)
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Check the spaces against the env's agents' (``ValueError`` otherwise)."""
+        self.env = env
+        agent = env.possible_agents[0]
+        check_spaces(
+            self.model,
+            env.observation_space(agent),
+            env.action_space(agent),
+            str(self.path),
+            "uav_dispatch/Fleet-v0",
+        )
+
+    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
+        """Every live agent's deterministic action."""
+        agents = list(self.env.agents)
+        batch = np.stack([np.asarray(observations[a]) for a in agents])
+        actions, _ = self.model.predict(batch, deterministic=True)
+        return {agent: actions[i] for i, agent in enumerate(agents)}

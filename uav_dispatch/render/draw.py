@@ -19,6 +19,7 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.image import AxesImage
 
+from uav_dispatch.planner import Oracle
 from uav_dispatch.render import style
 from uav_dispatch.world import Field
 
@@ -318,8 +319,6 @@ def _dispatch_paths(
     field: Field, cells: np.ndarray, target: int, dispatch: Dispatch, oracle: Oracle | None
 ) -> list[list[int] | None]:
     if oracle is None:
-        from uav_dispatch.planner import Oracle
-
         oracle = Oracle(field)
     return [
         oracle.path(int(cell), target) if np.isfinite(eta) else None

@@ -1,17 +1,45 @@
-"""Simulation layer: fleet and incident simulation in continuous time (no Gymnasium).
+"""Simulation layer: the dispatch and flight simulators in continuous time (no Gymnasium).
 
-- :mod:`~uav_dispatch.sim.config`: frozen configs of the field, the fleet and the incidents.
+- :mod:`~uav_dispatch.sim.config`: frozen configs of the field, the UAVs and the incidents.
+- :mod:`~uav_dispatch.sim.scenario_files`: the shipped YAML scenarios, by name or path.
 - :mod:`~uav_dispatch.sim.incidents`: the incident stream (Poisson arrivals, hotspots).
 - :mod:`~uav_dispatch.sim.routes`: the oracle's distances and paths, cached per field.
 - :mod:`~uav_dispatch.sim.fleet`: UAV timelines, ready states, interpolated positions.
 - :mod:`~uav_dispatch.sim.simulator`: the event-driven dispatch episode.
+- :mod:`~uav_dispatch.sim.flight` and :mod:`~uav_dispatch.sim.flight_state`: the flight
+  kernels and the state of UAVs flying step by step (the fleet env).
+
+The names below load their modules on first use (the simulators compile numba kernels).
 """
 
-from uav_dispatch.sim.config import FieldConfig, FleetConfig, Hotspot, IncidentConfig
-from uav_dispatch.sim.fleet import Fleet, Leg
-from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream, incident_weights
-from uav_dispatch.sim.routes import Routes, routes_for
-from uav_dispatch.sim.simulator import DispatchSimulator, Outcome, spawn_episode_generators
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS: dict[str, str] = {
+    "DispatchSimulator": "uav_dispatch.sim.simulator",
+    "FieldConfig": "uav_dispatch.sim.config",
+    "Fleet": "uav_dispatch.sim.fleet",
+    "FleetConfig": "uav_dispatch.sim.config",
+    "Hotspot": "uav_dispatch.sim.config",
+    "IncidentConfig": "uav_dispatch.sim.config",
+    "IncidentSampler": "uav_dispatch.sim.incidents",
+    "IncidentStream": "uav_dispatch.sim.incidents",
+    "Leg": "uav_dispatch.sim.fleet",
+    "Outcome": "uav_dispatch.sim.simulator",
+    "Routes": "uav_dispatch.sim.routes",
+    "incident_weights": "uav_dispatch.sim.incidents",
+    "routes_for": "uav_dispatch.sim.routes",
+    "spawn_episode_generators": "uav_dispatch.sim.simulator",
+}
+
+if TYPE_CHECKING:
+    from uav_dispatch.sim.config import FieldConfig, FleetConfig, Hotspot, IncidentConfig
+    from uav_dispatch.sim.fleet import Fleet, Leg
+    from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream, incident_weights
+    from uav_dispatch.sim.routes import Routes, routes_for
+    from uav_dispatch.sim.simulator import DispatchSimulator, Outcome, spawn_episode_generators
 
 __all__ = [
     "DispatchSimulator",
@@ -29,3 +57,12 @@ __all__ = [
     "routes_for",
     "spawn_episode_generators",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uav_dispatch.sim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

@@ -20,7 +20,9 @@ import numpy as np
 from uav_dispatch.sim import checks
 from uav_dispatch.world import GENERATORS, Field, make_field
 
-FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai"]
+FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai", "map"]
+#: Loaded kinds -> the attribute that holds their source.
+LOADED_SOURCES = {"ascii": "ascii", "movingai": "path", "map": "map"}
 Engine = Literal["auto", "floyd_warshall", "dijkstra"]
 AfterService = Literal["return", "stay"]
 ServiceDistribution = Literal["constant", "exponential", "uniform"]
@@ -67,8 +69,9 @@ class FieldConfig(ConfigMixin):
 
     Args:
         kind: A generator of :data:`uav_dispatch.world.GENERATORS` (``"uniform"``,
-            ``"clustered"``, ``"city"``, ``"rooms"``), ``"ascii"`` (the map in ``ascii``) or
-            ``"movingai"`` (the ``.map`` file at ``path``).
+            ``"clustered"``, ``"city"``, ``"rooms"``), ``"ascii"`` (the map in ``ascii``),
+            ``"movingai"`` (the ``.map`` file at ``path``) or ``"map"`` (the shipped benchmark
+            map named ``map``, see :func:`uav_dispatch.world.map_names`).
         params: The generator's keyword arguments (``height``, ``width``, ...; not ``seed``).
             Omitted for ``"uniform"``: the paper's 10x10 field with 20 obstacles.
         seed: Seed of a fixed generated field (used when ``regenerate`` is false).
@@ -76,6 +79,7 @@ class FieldConfig(ConfigMixin):
             (generator kinds only); otherwise the field is fixed and its oracle is built once.
         ascii: The map for ``kind="ascii"`` (``.`` free, ``@``/``#`` obstacle).
         path: The MovingAI ``.map`` file for ``kind="movingai"``.
+        map: The name of a shipped map for ``kind="map"`` (for example ``"Berlin_1_256"``).
         engine: The oracle engine (:class:`uav_dispatch.planner.Oracle`).
     """
 
@@ -87,6 +91,7 @@ class FieldConfig(ConfigMixin):
     regenerate: bool = False
     ascii: str | None = None
     path: str | None = None
+    map: str | None = None
     engine: Engine = "auto"
 
     def __post_init__(self) -> None:
@@ -95,6 +100,7 @@ class FieldConfig(ConfigMixin):
         checks.check_bool(self.regenerate, "field.regenerate")
         checks.check_optional_str(self.ascii, "field.ascii")
         checks.check_optional_str(self.path, "field.path")
+        checks.check_optional_str(self.map, "field.map")
         generated = kind in GENERATORS
         params = self.params
         if params is None:
@@ -114,8 +120,9 @@ class FieldConfig(ConfigMixin):
         self.sample()  # builds (and caches) the field: bad generator arguments fail here
 
     def _check_generated(self) -> None:
-        if self.ascii is not None or self.path is not None:
-            raise ValueError(f"field.ascii and field.path are not used with kind {self.kind!r}")
+        for source in LOADED_SOURCES.values():
+            if getattr(self, source) is not None:
+                raise ValueError(f"field.{source} is not used with kind {self.kind!r}")
         if not self.regenerate and self.seed is None:
             raise ValueError(
                 "field.seed must be an integer for a fixed generated field "
@@ -125,11 +132,12 @@ class FieldConfig(ConfigMixin):
     def _check_loaded(self, kind: str) -> None:
         if self.regenerate:
             raise ValueError(f"field.regenerate needs a generator kind, not {kind!r}")
-        source, other = ("ascii", "path") if kind == "ascii" else ("path", "ascii")
-        if getattr(self, source) is None:
-            raise ValueError(f"field.{source} is required for kind {kind!r}")
-        if getattr(self, other) is not None:
-            raise ValueError(f"field.{other} is not used with kind {kind!r}")
+        for loaded, source in LOADED_SOURCES.items():
+            given = getattr(self, source) is not None
+            if loaded == kind and not given:
+                raise ValueError(f"field.{source} is required for kind {kind!r}")
+            if loaded != kind and given:
+                raise ValueError(f"field.{source} is not used with kind {kind!r}")
 
     @property
     def kwargs(self) -> dict[str, Any]:
@@ -161,6 +169,8 @@ def _build_fixed(config: FieldConfig) -> Field:
         return Field.from_ascii(config.ascii, name="ascii")  # type: ignore[arg-type]
     if config.kind == "movingai":
         return Field.from_movingai(Path(config.path))  # type: ignore[arg-type]
+    if config.kind == "map":
+        return Field.from_map(config.map)  # type: ignore[arg-type]
     seed = 0 if config.regenerate else config.seed
     return make_field(config.kind, **config.kwargs, seed=seed)
 

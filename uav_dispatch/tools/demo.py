@@ -12,11 +12,14 @@ same field in Python; the UAV and target cells come from a second stream of the 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from uav_dispatch import Field, Oracle
+from uav_dispatch.render import plot_dispatch
+from uav_dispatch.tools.io import save_figure
 
 DESCRIPTION = "plan on a field, print the dispatch decision, save a PNG"
 
@@ -58,8 +61,6 @@ def _check(args: argparse.Namespace) -> Path:
 
 
 def _scene(args: argparse.Namespace):
-    from uav_dispatch import Field
-
     field = Field.random(args.size, args.size, args.obstacles, seed=args.seed)
     # A second stream of the same seed: the field stays Field.random(..., seed=seed).
     rng = np.random.default_rng([args.seed, 1])
@@ -70,9 +71,6 @@ def _scene(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     """Plan, print the decision and write the PNG; returns the exit code."""
     out = _check(args)
-    from uav_dispatch import Oracle
-    from uav_dispatch.render import plot_dispatch
-    from uav_dispatch.tools.io import save_figure
 
     field, uav_cells, target = _scene(args)
     rc = field.cell_rc
@@ -117,9 +115,3 @@ def _print_decision(field, uav_cells: np.ndarray, decision) -> None:
         print(f"{k:>3}  {rc(int(cell))!s:<15}  {text}{mark}")
     unreachable = np.flatnonzero(~np.isfinite(decision.etas)).tolist()
     print(f"unreachable UAVs: {unreachable if unreachable else 'none'}")
-
-
-if __name__ == "__main__":  # pragma: no cover
-    from uav_dispatch.cli import main
-
-    sys.exit(main(["demo", *sys.argv[1:]]))

@@ -30,6 +30,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numba
+import numpy as np
+
 __all__ = [
     "PeakMemory",
     "machine_info",
@@ -84,8 +87,6 @@ def _version(module: str) -> str:
 
 def _numpy_blas() -> str:
     try:
-        import numpy as np
-
         blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
         return f"{blas.get('name', '?')} {blas.get('version', '')}".strip()
     except (ImportError, KeyError, TypeError, AttributeError):
@@ -93,8 +94,6 @@ def _numpy_blas() -> str:
 
 
 def _numba_threads() -> dict[str, object]:
-    import numba
-
     try:
         layer = numba.threading_layer()
     except ValueError:  # no parallel kernel has run yet in this process

@@ -8,6 +8,10 @@
   ``summary.md`` into the folder; see :mod:`uav_dispatch.tools.benchmarks.study.timing`.
 - ``uav-dispatch bench full --out results/`` is the README measurement in one command: the
   planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
+- ``uav-dispatch bench env [--config SCENARIO] [--duration S]``: dispatch env decisions per
+  second and reset times; see :mod:`uav_dispatch.tools.benchmarks.env`.
+- ``uav-dispatch bench fleet [--config SCENARIO] [--duration S]``: fleet env steps per
+  second; see :mod:`uav_dispatch.tools.benchmarks.fleet`.
 
 Bad options are reported in one line before any work (exit code 2).
 """
@@ -16,10 +20,25 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
-DESCRIPTION = "time the planner (planner table, paper scenarios 2-4)"
-WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full")
+from uav_dispatch.tools.benchmarks.env import run_env_bench
+from uav_dispatch.tools.benchmarks.fleet import run_fleet_bench
+from uav_dispatch.tools.benchmarks.planner import DEFAULT_REPEATS as PLANNER_REPEATS
+from uav_dispatch.tools.benchmarks.planner import (
+    check_out,
+    planner_markdown,
+    run_planner_bench,
+    write_result,
+)
+from uav_dispatch.tools.benchmarks.study.timing import DEFAULT_REPEATS as STUDY_REPEATS
+from uav_dispatch.tools.benchmarks.study.timing import (
+    QUICK_REPEATS,
+    check_folder,
+    run_study,
+)
+
+DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
+WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,7 +46,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "what",
         choices=WHAT,
-        help="planner: the kernel table; scenarioN / all: the paper's study; full: both",
+        help="planner: the kernel table; scenarioN / all: the paper's study; full: both; "
+        "env / fleet: environment throughput",
+    )
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="env / fleet: a scenario name or YAML file (default: paper_60x60, fleet/paper_60x60)",
+    )
+    parser.add_argument(
+        "--duration", type=float, default=3.0, help="env / fleet: seconds per measurement"
     )
     parser.add_argument(
         "--quick",
@@ -63,29 +91,22 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")
     if not (math.isfinite(args.budget_scale) and args.budget_scale > 0):
         raise ValueError(f"--budget-scale must be positive and finite, got {args.budget_scale}")
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration must be positive and finite, got {args.duration}")
 
 
 def _planner(args: argparse.Namespace, outs: list) -> None:
-    from uav_dispatch.tools.benchmarks.planner import (
-        DEFAULT_REPEATS,
-        planner_markdown,
-        run_planner_bench,
-        write_result,
-    )
-
-    result = run_planner_bench(args.quick, args.repeats or DEFAULT_REPEATS)
+    result = run_planner_bench(args.quick, args.repeats or PLANNER_REPEATS)
     print(planner_markdown(result))
     for out in outs:
         print(f"wrote {write_result(result, out)}")
 
 
 def _study(args: argparse.Namespace, what: str) -> None:
-    from uav_dispatch.tools.benchmarks.study.timing import DEFAULT_REPEATS, QUICK_REPEATS, run_study
-
     run_study(
         [what],
         args.out or "results",
-        repeats=args.repeats or (QUICK_REPEATS if args.quick else DEFAULT_REPEATS),
+        repeats=args.repeats or (QUICK_REPEATS if args.quick else STUDY_REPEATS),
         seed=args.seed,
         quick=args.quick,
         budget_scale=args.budget_scale,
@@ -97,22 +118,16 @@ def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark; returns the exit code."""
     _check(args)
     if args.what == "planner":
-        from uav_dispatch.tools.benchmarks.planner import check_out
-
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])
+    elif args.what == "env":
+        run_env_bench(args.config or "paper_60x60", args.duration)
+    elif args.what == "fleet":
+        run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed)
     elif args.what == "full":
-        from uav_dispatch.tools.benchmarks.study.timing import check_folder
-
         folder = check_folder(args.out or "results")
         _planner(args, [folder / "planner.md", folder / "planner.json"])
         _study(args, "all")
     else:
         _study(args, args.what)
     return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    from uav_dispatch.cli import main
-
-    sys.exit(main(["bench", *sys.argv[1:]]))

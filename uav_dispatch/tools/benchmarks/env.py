@@ -8,27 +8,26 @@ numba compilation are excluded. Prints the hardware and library versions with th
 
 Usage::
 
-    python -m uav_dispatch.tools.benchmarks.env                    # all three measurements
-    python -m uav_dispatch.tools.benchmarks.env --duration 2 --config configs/paper_60x60.yaml
-    python -m uav_dispatch.tools.benchmarks.env --numba-threads 1   # serial planner kernels
+    uav-dispatch bench env                                 # all three measurements
+    uav-dispatch bench env --duration 2 --config paper_60x60
+    uav-dispatch bench env --threads 1                     # serial planner kernels
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import time
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
+import numba
 import numpy as np
 
 import uav_dispatch
 from uav_dispatch.envs import load_scenario
 
-#: Targets of issue 3 (decisions per second on 60x60; reset times in seconds).
+#: Targets (decisions per second on 60x60; reset times in seconds).
 STEP_TARGET = 20_000
 FIXED_RESET_TARGET = 1e-3
 REGENERATE_RESET_TARGET = 50e-3
@@ -36,8 +35,6 @@ REGENERATE_RESET_TARGET = 50e-3
 
 def hardware() -> dict[str, str]:
     """CPU model, core count and library versions."""
-    import numba
-
     model = platform.processor() or "unknown"
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as info:
@@ -115,30 +112,10 @@ def run_all(config: str, duration: float) -> list[tuple[str, float, str]]:
     return rows
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Print hardware, versions and the measurements."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="configs/paper_60x60.yaml", help="scenario YAML")
-    parser.add_argument("--duration", type=float, default=5.0, help="seconds per measurement")
-    parser.add_argument(
-        "--numba-threads",
-        type=int,
-        default=None,
-        help="threads for the planner's parallel kernels (default: numba's; 1 is faster for "
-        "small fields on a busy machine)",
-    )
-    args = parser.parse_args(argv)
-    if args.numba_threads is not None:
-        import numba
-
-        numba.set_num_threads(args.numba_threads)
+def run_env_bench(config: str, duration: float) -> None:
+    """Print hardware, versions and the measurements (``uav-dispatch bench env``)."""
     for key, value in hardware().items():
         print(f"{key:>13}: {value}")
     print("note: timings on a shared machine vary; compare numbers from one run")
-    for name, value, verdict in run_all(args.config, args.duration):
+    for name, value, verdict in run_all(config, duration):
         print(f"{value:12,.3f}  {name}  ({verdict})")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -2,7 +2,7 @@
 
 Measured as Gymnasium's ``benchmark_step`` does (a timed loop of ``step`` calls for a target
 duration, resetting at episode end) on the issue's scenario: 10 UAVs on the seed paper's 60x60
-field (``configs/fleet/paper_60x60.yaml``). One warm-up runs first, so numba compilation and
+field (``fleet/paper_60x60``). One warm-up runs first, so numba compilation and
 the one-off Floyd-Warshall table are excluded (its time is printed apart). Rows:
 
 - ``random (pre-drawn)``: random continuous actions drawn in one array beforehand, the
@@ -17,27 +17,25 @@ average says how busy it was).
 
 Usage::
 
-    python -m uav_dispatch.tools.benchmarks.fleet                  # all rows, 3 s each
-    python -m uav_dispatch.tools.benchmarks.fleet --duration 1 --config configs/fleet/tiny.yaml
+    uav-dispatch bench fleet                                   # all rows, 3 s each
+    uav-dispatch bench fleet --duration 1 --config fleet/tiny
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib.metadata
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from uav_dispatch import fleet_v0
-from uav_dispatch.envs.fleet_config import load_fleet_scenario
+from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import OracleFlightPolicy
 from uav_dispatch.tools.machine import machine_info, machine_markdown
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "fleet" / "paper_60x60.yaml"
 #: Issue 4's target: parallel-env steps per second with random actions, 10 UAVs on 60x60.
 STEP_TARGET = 5_000
 
@@ -139,34 +137,26 @@ def _bench_aec(kwargs: dict[str, Any], duration: float, seed: int) -> tuple[int,
     return timed(cycle, duration)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="fleet YAML file")
-    parser.add_argument("--duration", type=float, default=3.0, help="seconds per row")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    _, kwargs = load_fleet_scenario(args.config)
+def run_fleet_bench(config: str | Path, duration: float, seed: int = 0) -> None:
+    """Print the machine record and the rows (``uav-dispatch bench fleet``)."""
+    config = Path(config)
+    _, kwargs = load_fleet_scenario(config)
     info = machine_info()
     for module in ("gymnasium", "pettingzoo", "supersuit"):
         info[module] = importlib.metadata.version(module)
     print("## Machine\n" + machine_markdown(info) + "\n")
     start = time.perf_counter()
     env = fleet_v0.parallel_env(**kwargs)
-    env.reset(seed=args.seed)
+    env.reset(seed=seed)
     env.oracle.distance(int(env.field.free_cells[0]), int(env.field.free_cells[-1]))
     setup = time.perf_counter() - start
     k = env.config.n_uavs
-    print(f"## Fleet env: {args.config.name}, {k} UAVs on {env.field!r}")
+    print(f"## Fleet env: {config.name}, {k} UAVs on {env.field!r}")
     print(f"first construction + reset + planner table: {setup:.2f} s (once per process)\n")
     print("| row | steps/s | agent-steps/s |\n|---|---:|---:|")
-    rows = bench(kwargs, args.duration, args.seed)
+    rows = bench(kwargs, duration, seed)
     for name, steps, seconds in rows:
         print(f"| {name} | {steps / seconds:,.0f} | {k * steps / seconds:,.0f} |")
     rate = rows[0][1] / rows[0][2]
     verdict = "met" if rate >= STEP_TARGET else "NOT met"
     print(f"\ntarget >= {STEP_TARGET:,} steps/s with random actions: {verdict} ({rate:,.0f})")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -38,6 +38,15 @@ from pathlib import Path
 
 import numpy as np
 
+from uav_dispatch import Field, Oracle
+from uav_dispatch.planner import (
+    dense_dijkstra,
+    floyd_warshall,
+    free_visibility_graph,
+    visibility_graph,
+)
+from uav_dispatch.planner.reference import floyd_warshall_python
+from uav_dispatch.tools.benchmarks.study.engines import prepare_stages
 from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
 from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info, machine_markdown, run_isolated
@@ -92,8 +101,6 @@ def time_median(function: Callable[[], object], repeats: int) -> tuple[float, in
 
 
 def _field(size: int):
-    from uav_dispatch import Field
-
     return Field.random(size, size, paper_obstacles(size), seed=SEED)
 
 
@@ -107,9 +114,6 @@ def _log(message: str) -> None:
 
 def _warm_up() -> None:
     from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
-
-    from uav_dispatch import Field, Oracle
-    from uav_dispatch.planner import dense_dijkstra, floyd_warshall, free_visibility_graph
 
     field = Field.random(8, 8, 6, seed=SEED)
     weights = free_visibility_graph(field)
@@ -133,9 +137,6 @@ _SCIPY_TWIN = {
 def _fw_works(w32: np.ndarray, w64: np.ndarray, scipy: bool, python: bool) -> dict:
     """key -> (work, engine, call) of the all-pairs engines on one field."""
     from scipy.sparse.csgraph import floyd_warshall as sfw
-
-    from uav_dispatch.planner import floyd_warshall
-    from uav_dispatch.planner.reference import floyd_warshall_python
 
     ours, both = "this project", "Floyd-Warshall, distances + "
     works = {
@@ -164,8 +165,6 @@ def _fw_works(w32: np.ndarray, w64: np.ndarray, scipy: bool, python: bool) -> di
 
 def _fw_size(size: int, repeats: int, with_scipy: bool, with_python: bool) -> list[Row]:
     """The all-pairs rows of one field: this project, scipy, the Python loop, same matrix."""
-    from uav_dispatch.planner import free_visibility_graph
-
     field = _field(size)
     w32 = free_visibility_graph(field)
     w64 = free_visibility_graph(field, dtype=np.float64)
@@ -185,8 +184,6 @@ def _fw_size(size: int, repeats: int, with_scipy: bool, with_python: bool) -> li
 
 
 def _visibility_rows(size: int, repeats: int) -> list[Row]:
-    from uav_dispatch.planner import free_visibility_graph, visibility_graph
-
     field = _field(size)
     label = _label(field)
     free, runs = time_median(lambda: free_visibility_graph(field), repeats)
@@ -214,8 +211,6 @@ def _visibility_rows(size: int, repeats: int) -> list[Row]:
 
 
 def _dijkstra_row(size: int, repeats: int) -> Row:
-    from uav_dispatch.planner import dense_dijkstra, free_visibility_graph
-
     field = _field(size)
     weights = free_visibility_graph(field)
     n = weights.shape[0]
@@ -236,8 +231,6 @@ def _dijkstra_row(size: int, repeats: int) -> Row:
 
 
 def _dispatch_row(size: int) -> Row:
-    from uav_dispatch import Oracle
-
     field = _field(size)
     oracle = Oracle(field, engine="floyd_warshall").prepare()
     rng = np.random.default_rng([SEED, 1])
@@ -267,9 +260,6 @@ def oracle_step(size: int, obstacles: int, seed: int) -> dict:
     memory of the ``prepare`` step (the whole process, and its increase over the resident set
     before it).
     """
-    from uav_dispatch import Field
-    from uav_dispatch.tools.benchmarks.study.engines import prepare_stages
-
     _warm_up()
     field = Field.random(size, size, obstacles, seed=seed)
     oracle, prepare, visibility, memory = prepare_stages(field)
@@ -462,14 +452,3 @@ def check_out(out: str | Path | None) -> Path | None:
     if not path.parent.is_dir():
         raise FileNotFoundError(f"--out folder {str(path.parent)!r} does not exist")
     return path
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m uav_dispatch.tools.benchmarks.planner ...`` = ``uav-dispatch bench planner ...``."""
-    from uav_dispatch.cli import main as cli_main
-
-    return cli_main(["bench", "planner", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -16,6 +16,7 @@ Python API: :func:`evaluate` returns an :class:`Evaluation` (plain dataclasses, 
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import math
 import platform
@@ -25,9 +26,19 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium
+import gymnasium as gym
+import numba
 import numpy as np
+import yaml
+from tqdm import tqdm
 
+import uav_dispatch
+from uav_dispatch.envs.registry import registered_kwargs
+from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
+from uav_dispatch.render.charts import plot_response_times
+from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
 #: The policy whose mean response time the regret is measured against.
@@ -236,9 +247,6 @@ def evaluate(
     Raises:
         ValueError, TypeError: Bad arguments, raised before any episode runs.
     """
-    import gymnasium as gym
-
-    import uav_dispatch  # noqa: F401 (registers the envs)
 
     episodes = _check_count(episodes, "episodes", 1)
     seed = _check_count(seed, "seed", 0)
@@ -253,8 +261,6 @@ def evaluate(
 
 
 def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
-    from tqdm import tqdm
-
     seeds = tuple(seed + i for i in range(episodes))
     results = []
     start = time.perf_counter()
@@ -314,11 +320,6 @@ def _plain_config(config: Any) -> Any:
 
 def versions() -> dict[str, str]:
     """Library and platform versions recorded beside every result."""
-    import gymnasium
-    import numba
-
-    import uav_dispatch
-
     return {
         "uav_dispatch": uav_dispatch.__version__,
         "numpy": np.__version__,
@@ -332,8 +333,6 @@ def versions() -> dict[str, str]:
 def plot_results(result: Evaluation):
     """Per policy: a box plot of every served incident's response time, and the mean of the
     episode means with its 95 % interval (red); returns a headless matplotlib ``Figure``."""
-    from uav_dispatch.render.charts import plot_response_times
-
     rows = result.summary()
     return plot_response_times(
         result.policies,
@@ -357,7 +356,6 @@ def write_outputs(
     Returns:
         The paths written.
     """
-    from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
@@ -435,8 +433,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def parse_override(text: str) -> tuple[list[str], Any]:
     """``"a.b=3"`` -> ``(["a", "b"], 3)``; the value is parsed as YAML (safe loader)."""
-    import yaml
-
     key, sep, value = text.partition("=")
     parts = key.strip().split(".")
     if not sep or not all(part.strip() for part in parts):
@@ -449,8 +445,6 @@ def parse_override(text: str) -> tuple[list[str], Any]:
 
 def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """A copy of ``kwargs`` with each ``KEY=VALUE`` override set (nested dicts by dotted key)."""
-    import copy
-
     merged = copy.deepcopy(dict(kwargs))
     for text in overrides:
         parts, value = parse_override(text)
@@ -468,8 +462,6 @@ def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict
 
 def run(args: argparse.Namespace) -> int:
     """Check every input, run the evaluation, print the table and write the files."""
-    from uav_dispatch.envs.config import load_scenario
-
     config = Path(args.config)
     if not config.is_file():
         raise FileNotFoundError(f"config file {str(config)!r} not found")
@@ -482,7 +474,6 @@ def run(args: argparse.Namespace) -> int:
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
-        from uav_dispatch.envs.registry import registered_kwargs
 
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
     progress = not args.no_progress and sys.stderr.isatty()

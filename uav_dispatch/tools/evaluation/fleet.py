@@ -9,7 +9,7 @@ the legs of served incidents: 1.0 is the oracle's optimum), blocked moves and co
 
 Usage::
 
-    python -m uav_dispatch.tools.evaluation.fleet --config configs/fleet_tiny.yaml \\
+    uav-dispatch evaluate-fleet --config fleet/tiny \\
         --policies oracle_flight,straight_line,sb3:runs/ppo-fleet_tiny-s0/model.zip \\
         --episodes 20 --seed 20000 --out results/fleet
 """
@@ -18,15 +18,18 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from uav_dispatch import fleet_v0
+from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
+from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.tools.evaluation.evaluate import mean_interval
+from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 REFERENCE = "oracle_flight"
 EPISODE_FIELDS = (
@@ -72,56 +75,6 @@ SUMMARY_FIELDS = (
 )
 
 
-class SB3FlightPolicy(FlightPolicy):
-    """A model trained with parameter sharing on the fleet env, acting for every agent.
-
-    Observations are stacked in agent order (SuperSuit's slot order) and predicted in one
-    deterministic batch.
-
-    Args:
-        path: The model ``.zip``.
-        name: Table name (default: the run folder's name).
-    """
-
-    def __init__(self, path: str | Path, name: str | None = None) -> None:
-        from uav_dispatch.policies.learned import default_name, detect_algorithm, load_model
-
-        self.path = Path(path)
-        self.model = load_model(self.path, detect_algorithm(self.path))
-        self.name = name or default_name(self.path)
-
-    def reset(self, env: Any, seed: int | None = None) -> None:
-        """Check the spaces against the env's agents' (``ValueError`` otherwise)."""
-        from uav_dispatch.policies.learned import check_spaces
-
-        self.env = env
-        agent = env.possible_agents[0]
-        check_spaces(
-            self.model,
-            env.observation_space(agent),
-            env.action_space(agent),
-            str(self.path),
-            "uav_dispatch/Fleet-v0",
-        )
-
-    def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
-        """Every live agent's deterministic action."""
-        agents = list(self.env.agents)
-        batch = np.stack([np.asarray(observations[a]) for a in agents])
-        actions, _ = self.model.predict(batch, deterministic=True)
-        return {agent: actions[i] for i, agent in enumerate(agents)}
-
-
-def make_fleet_policy(spec: str | FlightPolicy) -> FlightPolicy:
-    """A flight policy by name, ``sb3:<model.zip>``, or the object itself."""
-    if isinstance(spec, FlightPolicy):
-        return spec
-    scheme, sep, argument = spec.strip().partition(":")
-    if sep and scheme == "sb3" and argument:
-        return SB3FlightPolicy(argument)
-    return make_flight_policy(spec.strip())
-
-
 def fleet_episode(env: Any, policy: FlightPolicy, index: int, seed: int) -> dict[str, Any]:
     """Play one seeded episode; its :data:`EPISODE_FIELDS` row (and ``response_times``)."""
     observations, infos = env.reset(seed=seed)
@@ -151,9 +104,8 @@ def evaluate_fleet(
     seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major."""
-    from uav_dispatch import fleet_v0
 
-    made = [make_fleet_policy(p) for p in policies]
+    made = [make_flight_policy(p) for p in policies]
     names = [p.name for p in made]
     if not made or len(set(names)) != len(names):
         raise ValueError(f"policy names must be given and unique, got {names}")
@@ -236,8 +188,6 @@ def compare_fleet(
 ) -> list[dict[str, Any]]:
     """Evaluate, write ``fleet_results.csv``, ``fleet_summary.csv`` / ``.json`` and
     ``fleet_response_times.png`` into ``out`` (atomically); returns the summary rows."""
-    from uav_dispatch.render.charts import plot_response_times
-    from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
     rows = evaluate_fleet(env_kwargs, policies, episodes, seed)
     summary = summarize_fleet(rows)
@@ -262,27 +212,26 @@ def compare_fleet(
     return summary
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line (one-line errors, exit 2)."""
-    from uav_dispatch.tools.training.config import load_any_scenario
+DESCRIPTION = "run flight policies on the same seeded fleet-env episodes and compare"
 
-    parser = argparse.ArgumentParser(prog="python -m uav_dispatch.tools.evaluation.fleet")
-    parser.add_argument("--config", required=True, help="fleet scenario YAML")
-    parser.add_argument("--policies", default="oracle_flight,straight_line,random")
-    parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default="results/fleet")
-    args = parser.parse_args(argv)
-    try:
-        _, kwargs = load_any_scenario(args.config)
-        policies = [p for p in args.policies.split(",") if p.strip()]
-        summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
-    except (ValueError, TypeError, FileNotFoundError) as error:
-        print(f"fleet_compare: error: {error}", file=sys.stderr)
-        return 2
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the fleet-evaluation options to its subcommand parser."""
+    parser.add_argument("--config", required=True, help="fleet scenario name or YAML file")
+    parser.add_argument(
+        "--policies",
+        default="oracle_flight,straight_line,random",
+        help="comma-separated flight policies (names or sb3:<model.zip>)",
+    )
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per policy")
+    parser.add_argument("--seed", type=int, default=0, help="seed of episode 0")
+    parser.add_argument("--out", default="results/fleet", help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate, print the table; returns the exit code."""
+    _, kwargs = load_fleet_scenario(args.config)
+    policies = [p for p in args.policies.split(",") if p.strip()]
+    summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
     print(format_fleet_table(summary))
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -23,48 +23,29 @@ Every input is checked before a folder is created.
 
 Usage::
 
-    uav-dispatch train --config configs/train/ppo.yml --scenario configs/tiny.yaml \\
+    uav-dispatch train --config configs/train/ppo.yml --scenario tiny \\
         --timesteps 50000 --seed 0 --n-envs 4 --vec subproc --out runs/
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
-from uav_dispatch.tools.training.config import ALGOS, VEC_ENVS, TrainSpec, load_train_config
+from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
+from uav_dispatch.tools.training.config import (
+    ALGOS,
+    VEC_ENVS,
+    TrainSpec,
+    algo_class,
+    build_hyperparams,
+    load_train_config,
+)
+from uav_dispatch.tools.training.envs import env_spaces, limit_threads, make_train_env
+from uav_dispatch.tools.training.run import Resume, TrainResult, run_training
 
 DESCRIPTION = "train a stable-baselines3 policy from a YAML config"
-
-
-@dataclasses.dataclass(frozen=True)
-class TrainResult:
-    """What a finished run produced.
-
-    Attributes:
-        run_dir: The run folder.
-        model_path: ``run_dir / "model.zip"``.
-        num_timesteps: The model's step count (including a resumed checkpoint's).
-        wall_seconds: Time spent in ``learn``.
-        table: The comparison with the baselines as text (``None``: not asked for).
-    """
-
-    run_dir: Path
-    model_path: Path
-    num_timesteps: int
-    wall_seconds: float
-    table: str | None = None
-
-
-@dataclasses.dataclass(frozen=True)
-class Resume:
-    """A checked checkpoint to continue: its path, step count and replay buffer (DQN)."""
-
-    path: Path
-    steps: int
-    replay_buffer: Path | None
 
 
 def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
@@ -77,8 +58,6 @@ def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
     """
     if path is None:
         return None
-    from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
-    from uav_dispatch.tools.training.envs import env_spaces
 
     path = Path(path)
     if not path.is_file():
@@ -101,9 +80,6 @@ def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
 
 def dry_build(spec: TrainSpec) -> None:
     """Build the model on one plain env, so a bad hyperparameter fails before any file."""
-    from uav_dispatch.tools.training.config import algo_class, build_hyperparams
-    from uav_dispatch.tools.training.envs import make_train_env
-
     env = make_train_env(spec, n_envs=1, vec_env="dummy")
     try:
         algo_class(spec.algo)(
@@ -164,8 +140,6 @@ def train(
     Raises:
         FileNotFoundError, ValueError: Bad input, before anything is written.
     """
-    from uav_dispatch.tools.training.envs import limit_threads
-    from uav_dispatch.tools.training.run import run_training
 
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
@@ -237,14 +211,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"run folder: {result.run_dir}")
     print(f"model: {result.model_path} ({result.num_timesteps} steps, {result.wall_seconds:.1f} s)")
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m uav_dispatch.tools.training.command``: the ``uav-dispatch train`` command."""
-    from uav_dispatch import cli
-
-    return cli.main(["train", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

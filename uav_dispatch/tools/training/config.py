@@ -2,7 +2,7 @@
 
 One YAML file per algorithm (``configs/train/ppo.yml``, ``dqn.yml``, ``maskable_ppo.yml``,
 ``ppo_fleet.yml``). Its top-level keys are env ids or scenario names (the scenario file's stem,
-``tiny`` for ``configs/tiny.yaml``) plus a ``default:`` block; each block is a flat mapping::
+``tiny`` for ``tiny``) plus a ``default:`` block; each block is a flat mapping::
 
     default:                      # applies to every env
       algo: ppo                   # ppo | dqn | maskable_ppo
@@ -35,12 +35,13 @@ from typing import Any
 
 import yaml
 
-#: Algorithm name -> (module, class). DQN needs ``Discrete`` actions; MaskablePPO the mask.
-ALGOS: dict[str, tuple[str, str]] = {
-    "ppo": ("stable_baselines3", "PPO"),
-    "dqn": ("stable_baselines3", "DQN"),
-    "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
-}
+from uav_dispatch.envs.config import DispatchConfig
+from uav_dispatch.envs.fleet_config import FleetEnvConfig
+from uav_dispatch.envs.registry import ENV_IDS, PARALLEL_ENVS, registered_kwargs
+from uav_dispatch.envs.scenarios import load_scenario
+from uav_dispatch.policies.learned import ALGOS, algo_class
+from uav_dispatch.sim.scenario_files import resolve_scenario
+
 #: Keys of a block that configure the run rather than the algorithm, with their defaults.
 RUN_KEYS: dict[str, Any] = {
     "algo": None,
@@ -121,8 +122,6 @@ class TrainSpec:
     @property
     def is_fleet(self) -> bool:
         """Whether the env is the PettingZoo fleet env (trained through SuperSuit)."""
-        from uav_dispatch.envs.registry import PARALLEL_ENVS
-
         return self.env_id in PARALLEL_ENVS
 
     @property
@@ -152,16 +151,6 @@ def spec_from_dict(data: Mapping[str, Any]) -> TrainSpec:
     values = {n: data[n] for n in names}
     values["blocks"] = tuple(values["blocks"])
     return TrainSpec(**values)
-
-
-def algo_class(name: str) -> type:
-    """The SB3 class of an algorithm name (``ValueError`` listing the known names)."""
-    import importlib
-
-    if name not in ALGOS:
-        raise ValueError(f"unknown algorithm {name!r}; known algorithms: {', '.join(ALGOS)}")
-    module, cls = ALGOS[name]
-    return getattr(importlib.import_module(module), cls)
 
 
 def read_blocks(path: Path) -> dict[str, dict[str, Any]]:
@@ -204,7 +193,9 @@ def load_train_config(
     if scenario is not None:
         merged["scenario"] = str(scenario)
     elif isinstance(merged.get("scenario"), str):
-        merged["scenario"] = str(path.parent / merged["scenario"])
+        # A file beside the config, else a shipped scenario's name.
+        beside = path.parent / merged["scenario"]
+        merged["scenario"] = str(beside) if beside.is_file() else merged["scenario"]
     env_id, scenario_path, env_kwargs = _scenario(merged, path)
     for key in (env_id, Path(scenario_path).stem if scenario_path else None):
         if key in blocks and key != "default":
@@ -224,8 +215,6 @@ def load_train_config(
 
 def _scenario(merged: Mapping[str, Any], path: Path) -> tuple[str, str | None, dict[str, Any]]:
     """``(env_id, scenario path, kwargs)`` from the merged ``scenario`` / ``env_id`` keys."""
-    from uav_dispatch.envs.registry import ENV_IDS, PARALLEL_ENVS
-
     scenario = merged.get("scenario")
     env_id = merged.get("env_id")
     if scenario is None:
@@ -234,45 +223,18 @@ def _scenario(merged: Mapping[str, Any], path: Path) -> tuple[str, str | None, d
             known = [*ENV_IDS, *PARALLEL_ENVS]
             raise ValueError(f"{path}: unknown env id {env_id!r}; known ids: {known}")
         return env_id, None, {}
-    scenario_path = Path(scenario)
-    if not scenario_path.is_file():
-        raise FileNotFoundError(f"scenario file {str(scenario_path)!r} not found")
-    file_id, kwargs = load_any_scenario(scenario_path)
+    scenario_path = resolve_scenario(scenario)
+    file_id, kwargs = load_scenario(scenario_path)
     if env_id is not None and env_id != file_id:
         raise ValueError(f"{path}: env_id {env_id!r} but {scenario_path} is for {file_id!r}")
     return file_id, os.path.normpath(scenario_path), kwargs
 
 
-def load_any_scenario(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]:
-    """A dispatch or fleet scenario file: ``(env_id, kwargs)``, by its ``env_id`` key."""
-    from uav_dispatch.envs.config import load_scenario
-    from uav_dispatch.envs.registry import PARALLEL_ENVS
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"scenario file {str(path)!r} not found")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML ({error})") from None
-    if isinstance(data, Mapping) and data.get("env_id") in PARALLEL_ENVS:
-        from uav_dispatch.envs.fleet_config import load_fleet_scenario
-
-        return load_fleet_scenario(path)
-    return load_scenario(path)
-
-
 def _check_env_kwargs(env_id: str, kwargs: Mapping[str, Any], path: Path) -> None:
-    from uav_dispatch.envs.registry import PARALLEL_ENVS, registered_kwargs
-
     try:
         if env_id in PARALLEL_ENVS:
-            from uav_dispatch.envs.fleet_config import FleetEnvConfig
-
             FleetEnvConfig.from_dict(dict(kwargs))
         else:
-            from uav_dispatch.envs.config import DispatchConfig
-
             DispatchConfig.from_dict({**registered_kwargs(env_id), **kwargs})
     except (TypeError, ValueError) as error:
         raise ValueError(f"{path}: env_kwargs: {error}") from None

@@ -16,9 +16,12 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numba
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
+from uav_dispatch import fleet_v0
 from uav_dispatch.tools.training.config import TrainSpec
 
 #: Offset of the evaluation envs' seeds from the training seed (disjoint episodes).
@@ -32,7 +35,6 @@ def limit_threads(threads: int) -> Iterator[None]:
     numba's OpenMP workers spin after each parallel kernel and starve torch's: on 2 cores a
     PPO update next to the fleet env ran 6x slower with numba's default thread count.
     """
-    import numba
     import torch
 
     saved = torch.get_num_threads(), numba.get_num_threads()
@@ -61,17 +63,11 @@ def worker_threads(threads: int) -> Iterator[None]:
 
 def make_dispatch_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
     """One Gymnasium env (module level, so subprocess workers can unpickle it by name)."""
-    import gymnasium as gym
-
-    import uav_dispatch  # noqa: F401 (registers the ids in a fresh worker process)
-
     return gym.make(env_id, **env_kwargs)
 
 
 def make_fleet_env(env_kwargs: dict[str, Any]) -> Any:
     """One fleet ``ParallelEnv``."""
-    from uav_dispatch import fleet_v0
-
     return fleet_v0.parallel_env(**env_kwargs)
 
 

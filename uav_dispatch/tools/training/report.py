@@ -17,7 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
+from uav_dispatch.policies.learned import SB3Policy
+from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write_outputs
+from uav_dispatch.tools.evaluation.fleet import compare_fleet, evaluate_fleet, format_fleet_table
+from uav_dispatch.tools.io import save_figure
 from uav_dispatch.tools.training.config import TrainSpec
 from uav_dispatch.tools.training.envs import EVAL_SEED_OFFSET
 
@@ -33,15 +38,11 @@ def oracle_reference(spec: TrainSpec, episodes: int = 10) -> dict[str, Any]:
     """The oracle's mean episode return (and per step) on evaluation-seeded episodes."""
     seed = spec.seed + EVAL_SEED_OFFSET
     if spec.is_fleet:
-        from uav_dispatch.tools.evaluation.fleet import evaluate_fleet
-
         rows = evaluate_fleet(spec.env_kwargs, ["oracle_flight"], episodes, seed)
         returns = [r["agent_return"] for r in rows]
         steps = [r["steps"] for r in rows]
         policy = "oracle_flight"
     else:
-        from uav_dispatch.tools.evaluation.evaluate import evaluate
-
         result = evaluate(spec.env_id, spec.env_kwargs, ["oracle"], episodes, seed)
         returns = [e.episode_return for e in result.episodes]
         steps = [e.steps for e in result.episodes]
@@ -145,8 +146,6 @@ def zoom(ax, level: float) -> None:
 
 def _reward_label(run_dir: Path) -> str:
     """The y label of a dispatch curve, with the reward scale the run trained with."""
-    import yaml
-
     try:
         config = yaml.safe_load((run_dir / "config.yaml").read_text(encoding="utf-8"))
         kwargs = config.get("env_kwargs") or {}
@@ -158,8 +157,6 @@ def _reward_label(run_dir: Path) -> str:
 
 def write_learning_curve(run_dir: Path, reference: dict[str, Any] | None) -> Path:
     """``run_dir / "learning_curve.png"``, atomically."""
-    from uav_dispatch.tools.io import save_figure
-
     return save_figure(
         plot_learning_curve(run_dir, reference), run_dir / "learning_curve.png", dpi=110
     )
@@ -178,14 +175,10 @@ def compare_run(
     model = run_dir / "model.zip"
     out = run_dir / "evaluation"
     if spec.is_fleet:
-        from uav_dispatch.tools.evaluation.fleet import compare_fleet, format_fleet_table
-
         summary = compare_fleet(
             spec.env_kwargs, ["oracle_flight", "straight_line", f"sb3:{model}"], episodes, seed, out
         )
         return summary, format_fleet_table(summary)
-    from uav_dispatch.policies.learned import SB3Policy
-    from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write_outputs
 
     policies = [*DISPATCH_BASELINES, SB3Policy(model)]
     result = evaluate(spec.env_id, spec.env_kwargs, policies, episodes, seed)

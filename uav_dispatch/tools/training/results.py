@@ -16,7 +16,7 @@ without the training config's reward scaling: response times do not depend on it
 
 Usage::
 
-    python -m uav_dispatch.tools.training.results --runs runs/ppo-tiny-s0 runs/dqn-tiny-s0 \\
+    uav-dispatch report --runs runs/ppo-tiny-s0 runs/dqn-tiny-s0 \\
         --episodes 100 --out docs/results
 """
 
@@ -24,14 +24,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
 import yaml
 
-from uav_dispatch.tools.training.config import TrainSpec, load_any_scenario, spec_from_dict
+from uav_dispatch.envs.scenarios import load_scenario
+from uav_dispatch.policies.dispatch import OraclePolicy, make_policy
+from uav_dispatch.policies.learned import SB3Policy
+from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
+from uav_dispatch.tools.evaluation.fleet import compare_fleet
+from uav_dispatch.tools.io import save_figure, write_csv, write_json, write_text
+from uav_dispatch.tools.training.config import TrainSpec, spec_from_dict
 from uav_dispatch.tools.training.report import (
     COMPARE_SEED,
     DISPATCH_BASELINES,
@@ -115,22 +122,16 @@ def evaluate_group(
 ) -> tuple[list[dict], list[dict] | None]:
     """Evaluate one scenario's models with the baselines and write its files; the summary
     rows and (dispatch env) the :func:`decision_stats` rows."""
-    from uav_dispatch.tools.io import save_figure, write_json
 
     spec = runs[0][1]
-    env_id, kwargs = load_any_scenario(spec.scenario)
+    env_id, kwargs = load_scenario(spec.scenario)
     folder = out / scenario
     folder.mkdir(parents=True, exist_ok=True)
     models = [str(run_dir / "model.zip") for run_dir, _, _ in runs]
     if spec.is_fleet:
-        from uav_dispatch.tools.evaluation.fleet import compare_fleet
-
         policies = ["oracle_flight", "straight_line", *(f"sb3:{m}" for m in models)]
         summary, decisions = compare_fleet(kwargs, policies, episodes, seed, folder), None
     else:
-        from uav_dispatch.policies.learned import SB3Policy
-        from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
-
         policies = [*DISPATCH_BASELINES, *(SB3Policy(m) for m in models)]
         result = evaluate(env_id, kwargs, policies, episodes, seed)
         write_outputs(result, folder, {"scenario": spec.scenario, "models": models})
@@ -147,10 +148,6 @@ def evaluate_group(
 
 def _decisions(env: Any, policy: Any, episodes: int, seed: int):
     """Per decision of ``policy``: agrees with the oracle, ETA given up, UAV, distance."""
-    import numpy as np
-
-    from uav_dispatch.policies.dispatch import OraclePolicy
-
     oracle, out = OraclePolicy(), []
     for i in range(episodes):
         obs, info = env.reset(seed=seed + i)
@@ -177,10 +174,6 @@ def decision_stats(
     the oracle's greedy choice, the mean immediate ETA given up (``etas[a] - min(etas)``),
     and per UAV its share of the incidents and the mean straight-line distance (cells) from
     its base (``info["uav_cells"]`` at reset) to them."""
-    import gymnasium as gym
-    import numpy as np
-
-    from uav_dispatch.policies.dispatch import make_policy
 
     env = gym.make(env_id, disable_env_checker=True, **kwargs)
     rows = []
@@ -269,8 +262,6 @@ def runs_table(rows: Sequence[dict[str, Any]]) -> str:
 
 def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMPARE_SEED) -> Path:
     """Evaluate and tabulate the runs into ``out`` (see the module docstring)."""
-    from uav_dispatch.tools.io import write_csv, write_text
-
     loaded = [(Path(d), *load_run(Path(d))) for d in run_dirs]
     groups: dict[str, list] = {}
     for run_dir, spec, record in loaded:
@@ -297,22 +288,19 @@ def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMP
     return write_text(out / "results.md", text + "\n")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m uav_dispatch.tools.training.results")
+DESCRIPTION = "evaluate finished training runs against the baselines: tables and plots"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the report options to its subcommand parser."""
     parser.add_argument("--runs", nargs="+", required=True, help="run folders")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=COMPARE_SEED)
-    parser.add_argument("--out", default="docs/results")
-    args = parser.parse_args(argv)
-    try:
-        path = collect([Path(r) for r in args.runs], args.episodes, Path(args.out), args.seed)
-    except (ValueError, TypeError, FileNotFoundError) as error:
-        print(f"train_results: error: {error}", file=sys.stderr)
-        return 2
+    parser.add_argument("--episodes", type=int, default=100, help="paired episodes per policy")
+    parser.add_argument("--seed", type=int, default=COMPARE_SEED, help="seed of episode 0")
+    parser.add_argument("--out", default="docs/results", help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Collect the runs into tables and plots; returns the exit code."""
+    path = collect([Path(r) for r in args.runs], args.episodes, Path(args.out), args.seed)
     print(f"wrote {path}")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -6,6 +6,8 @@ Called by :func:`uav_dispatch.tools.training.command.train` once every input is 
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
 import io
 import sys
 import time
@@ -15,8 +17,39 @@ from typing import Any
 import yaml
 
 from uav_dispatch.tools.io import atomic_open, write_json, write_text
-from uav_dispatch.tools.training.command import Resume, TrainResult
+from uav_dispatch.tools.machine import machine_info
 from uav_dispatch.tools.training.config import TrainSpec, algo_class, build_hyperparams
+from uav_dispatch.tools.training.envs import make_eval_env, make_train_env
+from uav_dispatch.tools.training.report import compare_run, oracle_reference, write_learning_curve
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainResult:
+    """What a finished run produced.
+
+    Attributes:
+        run_dir: The run folder.
+        model_path: ``run_dir / "model.zip"``.
+        num_timesteps: The model's step count (including a resumed checkpoint's).
+        wall_seconds: Time spent in ``learn``.
+        table: The comparison with the baselines as text (``None``: not asked for).
+    """
+
+    run_dir: Path
+    model_path: Path
+    num_timesteps: int
+    wall_seconds: float
+    table: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Resume:
+    """A checked checkpoint to continue: its path, step count and replay buffer (DQN)."""
+
+    path: Path
+    steps: int
+    replay_buffer: Path | None
+
 
 #: Libraries whose versions every run records (beside :func:`uav_dispatch.tools.machine.machine_info`).
 LIBRARIES = (
@@ -33,8 +66,6 @@ LIBRARIES = (
 
 def library_versions() -> dict[str, str]:
     """``{library: version}`` of the training stack."""
-    import importlib
-
     out = {}
     for name in LIBRARIES:
         try:
@@ -60,8 +91,6 @@ def write_yaml(path: Path, data: Any) -> Path:
 
 
 def _record(spec: TrainSpec, resume: Resume | None, threads: int, env_seed: int) -> dict:
-    from uav_dispatch.tools.machine import machine_info
-
     return {
         "status": "running",
         "command": list(sys.argv),
@@ -151,7 +180,6 @@ def run_training(
     threads: int,
 ) -> TrainResult:
     """Train into ``run_dir`` (new and empty); see :func:`uav_dispatch.tools.training.command.train`."""
-    from uav_dispatch.tools.training.envs import make_eval_env, make_train_env
 
     env_seed = spec.seed + (0 if resume is None else resume.steps)
     record = _record(spec, resume, threads, env_seed)
@@ -202,12 +230,6 @@ def _fail(run_dir: Path, record: dict, error: BaseException, model: Any, wall: f
 def _finish(spec: TrainSpec, run_dir: Path, record: dict, eval_episodes: int) -> str | None:
     """Oracle reference, learning curve, optional comparison (its table is returned); then
     the final ``run.json``."""
-    from uav_dispatch.tools.training.report import (
-        compare_run,
-        oracle_reference,
-        write_learning_curve,
-    )
-
     record["oracle_reference"] = oracle_reference(spec, episodes=max(spec.n_eval_episodes, 5))
     write_json(run_dir / "run.json", record)
     write_learning_curve(run_dir, record["oracle_reference"])

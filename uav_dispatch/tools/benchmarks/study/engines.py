@@ -21,7 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uav_dispatch.tools.benchmarks.study.scenarios import Case
+import uav_dispatch.planner.oracle as oracle_module
+from uav_dispatch import Oracle
+from uav_dispatch.planner import free_visibility_graph
+from uav_dispatch.planner.reference import floyd_warshall_python
+from uav_dispatch.tools.benchmarks.study.scenarios import Case, Point, make_case
 from uav_dispatch.tools.machine import PeakMemory
 
 __all__ = [
@@ -188,16 +192,12 @@ def prepare_stages(field: object) -> tuple[object, float, float, PeakMemory]:
     Floyd-Warshall stage. Should the Oracle stop calling ``free_visibility_graph`` by that
     name, the build is timed separately on the same field instead.
     """
-    import uav_dispatch.planner.oracle as oracle_module
-    from uav_dispatch import Oracle
-
     with time_calls(oracle_module, "free_visibility_graph") as builds, PeakMemory() as memory:
         start = time.perf_counter()
         oracle = Oracle(field, engine="floyd_warshall").prepare()  # type: ignore[arg-type]
         prepare = time.perf_counter() - start
     if len(builds) == 1:
         return oracle, prepare, builds[0], memory
-    from uav_dispatch.planner import free_visibility_graph
 
     start = time.perf_counter()
     free_visibility_graph(field)  # type: ignore[arg-type]
@@ -231,8 +231,6 @@ def _fw_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
 
 
 def _dijkstra_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
-    from uav_dispatch import Oracle
-
     with PeakMemory() as memory:
         start = time.perf_counter()
         oracle = Oracle(case.field, engine="dijkstra")
@@ -271,8 +269,6 @@ def _scipy_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
 
 
 def _python_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
-    from uav_dispatch.planner.reference import floyd_warshall_python
-
     assert weights is not None
     rows, column = _compact(case)
     with PeakMemory() as memory:
@@ -313,9 +309,6 @@ def run_group(group: str, case: Case, weights: np.ndarray | None = None) -> list
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) every kernel the study times, on a tiny field."""
-    from uav_dispatch.planner import free_visibility_graph
-    from uav_dispatch.tools.benchmarks.study.scenarios import Point, make_case
-
     case = make_case(Point(1, 6, 4, 2), 0, 0, 2)
     weights = free_visibility_graph(case.field, dtype=np.float64)
     for group in _RUNNERS:

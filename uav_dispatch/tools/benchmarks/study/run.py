@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from tqdm import tqdm
 
+from uav_dispatch.planner import free_visibility_graph
 from uav_dispatch.tools.benchmarks.study.engines import (
     ENGINES,
     GROUPS,
@@ -320,6 +321,4 @@ class Study:
 
 
 def _weights(case: Case) -> np.ndarray:
-    from uav_dispatch.planner import free_visibility_graph
-
     return free_visibility_graph(case.field, dtype=np.float64)

@@ -24,7 +24,6 @@ Usage::
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -141,18 +140,3 @@ def run_study(
     paths["machine"] = write_json(folder / "machine.json", machine)
     print(f"summary -> {paths['summary']}")
     return paths
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m uav_dispatch.tools.benchmarks.study.timing [scenario] ...`` = ``uav-dispatch bench ...``;
-    the scenario defaults to ``all``."""
-    from uav_dispatch.cli import main as cli_main
-
-    args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0].startswith("-"):
-        args.insert(0, "all")
-    return cli_main(["bench", *args])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
