@@ -151,7 +151,7 @@ def test_golden_episode_of_the_tiny_scenario():
     env_id, kwargs = load_scenario(TINY)
     env = gym.make(env_id, **kwargs)
     trace, metrics = _episode(env, 0, _oracle)
-    assert env.unwrapped.sim.fleet.bases.tolist() == [11, 31]
+    assert env.unwrapped.sim.timelines.bases.tolist() == [11, 31]
     first = [(round(info["time"], 6), info["incident"]) for _, _, info in trace[:4]]
     assert first == [(2.612458, 3), (5.617875, 55), (7.921542, 55), (10.895349, 40)]
     assert metrics["mean_response_time"] == pytest.approx(2.674059241104806, rel=1e-9)

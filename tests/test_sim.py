@@ -13,11 +13,11 @@ from uav_dispatch import Field
 from uav_dispatch.sim import (
     DispatchSimulator,
     FieldConfig,
-    Fleet,
-    FleetConfig,
     Hotspot,
     IncidentConfig,
     IncidentSampler,
+    UavConfig,
+    UavTimelines,
     incident_weights,
     kernels,
     routes_for,
@@ -41,11 +41,13 @@ SPLIT = Field.from_ascii(
 )
 
 
-def _fleet(field: Field, bases: list[int], speeds: list[float], after: str = "return") -> Fleet:
-    return Fleet(routes_for(field), np.array(bases), np.array(speeds), after)  # type: ignore[arg-type]
+def _fleet(
+    field: Field, bases: list[int], speeds: list[float], after: str = "return"
+) -> UavTimelines:
+    return UavTimelines(routes_for(field), np.array(bases), np.array(speeds), after)  # type: ignore[arg-type]
 
 
-def _assign(fleet: Fleet, k: int, target: int, t: float, service: float) -> float:
+def _assign(fleet: UavTimelines, k: int, target: int, t: float, service: float) -> float:
     """Decide at time ``t``: give ``target`` to UAV ``k`` as the simulator does."""
     cells, ready = fleet.ready_state(t)
     distance = fleet.routes.oracle.distance(int(cells[k]), target)
@@ -295,26 +297,24 @@ def test_service_time_distributions():
 
 # ---------------------------------------------------------------------- episodes
 def _simulator(field: FieldConfig, n_uavs=2, **incidents) -> DispatchSimulator:
-    return DispatchSimulator(field, FleetConfig(n_uavs=n_uavs), IncidentConfig(**incidents))
+    return DispatchSimulator(field, UavConfig(n_uavs=n_uavs), IncidentConfig(**incidents))
 
 
 def test_dropped_incidents_on_a_disconnected_field():
     field = FieldConfig(kind="ascii", ascii=SPLIT.to_ascii())
-    sim = DispatchSimulator(
-        field, FleetConfig(n_uavs=1, bases=(0,)), IncidentConfig(n_incidents=40)
-    )
+    sim = DispatchSimulator(field, UavConfig(n_uavs=1, bases=(0,)), IncidentConfig(n_incidents=40))
     sim.reset(np.random.default_rng(0))
     right = set(np.flatnonzero(SPLIT.components == SPLIT.components[6]).tolist())
     drops = 0
     while not sim.done:
-        before = list(sim.fleet.legs[0])
+        before = list(sim.timelines.legs[0])
         unreachable = sim.incident in right
         assert np.isinf(sim.etas[0]) == unreachable
         outcome = sim.decide(0)
         assert outcome.served == (not unreachable)
         if unreachable:
             drops += 1
-            assert sim.fleet.legs[0] == before  # nothing queued on it
+            assert sim.timelines.legs[0] == before  # nothing queued on it
     metrics = sim.metrics()
     assert drops > 0 and metrics["dropped"] == drops
     assert metrics["served"] + metrics["dropped"] == metrics["n_incidents"] == 40
@@ -329,7 +329,7 @@ def test_incident_stream_depends_on_the_seed_not_on_decisions():
         while not sim.done:
             seen.append((sim.time, sim.incident))
             sim.decide(int(np.argmin(sim.etas)) if policy == "oracle" else 2)
-        runs.append((seen, sim.fleet.bases.copy(), sim.metrics()["mean_response_time"]))
+        runs.append((seen, sim.timelines.bases.copy(), sim.metrics()["mean_response_time"]))
     assert runs[0][0] == runs[1][0]
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     assert runs[0][2] < runs[1][2]
@@ -382,7 +382,7 @@ def test_decision_invariants_hold_on_random_fields(seed, shape, n_uavs, after, r
     speeds = tuple(float(s) for s in rng.uniform(0.5, 2.0, n_uavs))
     sim = DispatchSimulator(
         FieldConfig(params=params, seed=seed % 1000),
-        FleetConfig(n_uavs=n_uavs, speeds=speeds, after_service=after),
+        UavConfig(n_uavs=n_uavs, speeds=speeds, after_service=after),
         IncidentConfig(rate=rate, n_incidents=15, service_distribution="exponential"),
     )
     sim.reset(rng)
@@ -393,7 +393,9 @@ def test_decision_invariants_hold_on_random_fields(seed, shape, n_uavs, after, r
         distance = np.array([oracle.distance(int(c), target) for c in cells])
         np.testing.assert_array_equal(sim.etas, ready + distance / sim.speeds)
         for k in np.flatnonzero(ready == t):  # free now: it is at that cell
-            assert sim.fleet.position_at(int(k), t) == pytest.approx(field.cell_center(cells[k]))
+            assert sim.timelines.position_at(int(k), t) == pytest.approx(
+                field.cell_center(cells[k])
+            )
         k = int(rng.integers(0, n_uavs))
         outcome = sim.decide(k)
         assert outcome.served == np.isfinite(distance[k])

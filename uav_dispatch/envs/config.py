@@ -19,35 +19,22 @@ see :mod:`uav_dispatch.envs.scenarios`.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from uav_dispatch.envs.registry import ENV_IDS, registered_kwargs
 from uav_dispatch.sim import checks
-from uav_dispatch.sim.config import (
-    AfterService,
-    CellSpec,
-    ConfigMixin,
-    FieldConfig,
-    FleetConfig,
-    IncidentConfig,
-    sub_config,
-)
+from uav_dispatch.sim.config import ScenarioConfig
 
 
 @dataclasses.dataclass(frozen=True)
-class DispatchConfig(ConfigMixin):
+class DispatchConfig(ScenarioConfig):
     """Everything that defines a ``Dispatch`` environment (see the env's docstring).
 
+    The scenario keys (``field``, ``incidents``, ``n_uavs``, ``speeds``, ``bases``,
+    ``after_service``) are :class:`~uav_dispatch.sim.config.ScenarioConfig`'s; the env adds:
+
     Args:
-        field: The field (:class:`~uav_dispatch.sim.config.FieldConfig` or its dict).
-        incidents: The incident stream (:class:`~uav_dispatch.sim.config.IncidentConfig` or
-            its dict).
-        n_uavs: Number of UAVs K.
-        speeds: One speed, or one per UAV (cells per unit time).
-        bases: ``"random"`` or one cell (index or ``[row, col]``) per UAV.
-        after_service: ``"return"`` to base (interruptible) or ``"stay"``.
         reward_scale: Reward of a served incident is ``-reward_scale * response_time``.
         drop_penalty: Reward of a dropped incident is ``-drop_penalty``.
         oracle_features: Add each UAV's ETA to the observation.
@@ -57,12 +44,6 @@ class DispatchConfig(ConfigMixin):
             ``None``: the time to fly across the field, ``max(height, width) / mean(speeds)``.
     """
 
-    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
-    incidents: IncidentConfig = dataclasses.field(default_factory=IncidentConfig)
-    n_uavs: int = 3
-    speeds: float | tuple[float, ...] = 1.0
-    bases: str | tuple[CellSpec, ...] = "random"
-    after_service: AfterService = "return"
     reward_scale: float = 1.0
     drop_penalty: float = 100.0
     oracle_features: bool = True
@@ -73,12 +54,7 @@ class DispatchConfig(ConfigMixin):
     OWNER: ClassVar[str] = "DispatchConfig"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "field", sub_config(self.field, FieldConfig, "field"))
-        incidents = sub_config(self.incidents, IncidentConfig, "incidents")
-        object.__setattr__(self, "incidents", incidents)
-        fleet = self.fleet  # validates n_uavs, speeds, bases, after_service
-        object.__setattr__(self, "speeds", fleet.speeds)
-        object.__setattr__(self, "bases", fleet.bases)
+        super().__post_init__()
         checks.check_real(self.reward_scale, "reward_scale", 0.0)
         checks.check_real(self.drop_penalty, "drop_penalty", 0.0)
         checks.check_bool(self.oracle_features, "oracle_features")
@@ -86,24 +62,6 @@ class DispatchConfig(ConfigMixin):
         checks.check_int(self.image_scale, "image_scale", minimum=1)
         if self.time_scale is not None:
             checks.check_real(self.time_scale, "time_scale", 0.0, strict=True)
-        sample = self.field.sample()
-        if self.field.regenerate and isinstance(fleet.bases, tuple):
-            raise ValueError(
-                "bases: fixed bases need a fixed field (field.regenerate is true); "
-                "use bases: random"
-            )
-        fleet.check_field(sample)
-        incidents.check_field(sample.shape)
-
-    @functools.cached_property
-    def fleet(self) -> FleetConfig:
-        """The fleet options as a :class:`~uav_dispatch.sim.config.FleetConfig`."""
-        return FleetConfig(
-            n_uavs=self.n_uavs,
-            speeds=self.speeds,
-            bases=self.bases,
-            after_service=self.after_service,
-        )
 
     @property
     def resolved_time_scale(self) -> float:
@@ -111,15 +69,7 @@ class DispatchConfig(ConfigMixin):
         if self.time_scale is not None:
             return float(self.time_scale)
         height, width = self.field.sample().shape
-        return max(height, width) / float(self.fleet.speed_array().mean())
-
-    def __getstate__(self) -> dict[str, Any]:
-        # Drop the cached ``fleet``; it is rebuilt on first use.
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        for key, value in state.items():
-            object.__setattr__(self, key, value)
+        return max(height, width) / float(self.uavs.speed_array().mean())
 
 
 def check_dispatch_kwargs(env_id: str, kwargs: Mapping[str, Any], where: str) -> None:

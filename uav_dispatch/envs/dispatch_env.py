@@ -116,7 +116,7 @@ class DispatchEnv(gym.Env):
             render_mode, render_size, self.metadata["render_modes"]
         )
         self.config = _make_config(config, kwargs)
-        self.sim = DispatchSimulator(self.config.field, self.config.fleet, self.config.incidents)
+        self.sim = DispatchSimulator(self.config.field, self.config.uavs, self.config.incidents)
         k = self.config.n_uavs
         self._n_uav_features = 6 if self.config.oracle_features else 5
         self._speeds = self.sim.speeds
@@ -285,9 +285,9 @@ class DispatchEnv(gym.Env):
         sim, t = self.sim, self.sim.time
         frame = render_frame(
             sim.field,
-            bases=sim.fleet.bases.tolist(),
-            uav_positions=sim.fleet.positions_at(t),
-            paths=[sim.fleet.flight_path_xy(k, t) for k in range(sim.fleet.n_uavs)],
+            bases=sim.timelines.bases.tolist(),
+            uav_positions=sim.timelines.positions_at(t),
+            paths=[sim.timelines.flight_path_xy(k, t) for k in range(sim.timelines.n_uavs)],
             incidents=sim.pending_incidents(t),
             target=sim.incident if sim.incident >= 0 else None,
             time=t,

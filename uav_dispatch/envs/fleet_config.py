@@ -29,16 +29,7 @@ from collections.abc import Mapping
 from typing import Any, ClassVar, Literal
 
 from uav_dispatch.sim import checks
-from uav_dispatch.sim.config import (
-    AfterService,
-    CellSpec,
-    ConfigMixin,
-    FieldConfig,
-    FleetConfig,
-    IncidentConfig,
-    sub_config,
-)
-from uav_dispatch.sim.flight import MAX_SIDE
+from uav_dispatch.sim.config import FlightConfig, IncidentConfig
 
 ActionType = Literal["continuous", "discrete"]
 #: The env id of the fleet environment (a PettingZoo env: not registered with Gymnasium).
@@ -50,24 +41,20 @@ def _default_incidents() -> IncidentConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class FleetEnvConfig(ConfigMixin):
-    """Everything that defines a ``Fleet`` environment (see :class:`FleetEnv`).
+class FleetEnvConfig(FlightConfig):
+    """Everything that defines the fleet environment (see :class:`FleetEnv`).
+
+    The scenario keys (``field``, ``incidents``, ``n_uavs``, ``speeds``, ``bases``,
+    ``after_service``) are :class:`~uav_dispatch.sim.config.ScenarioConfig`'s (here
+    ``incidents`` defaults to 20 incidents at rate 0.2, service time 1); ``dt``,
+    ``arrival_radius`` and ``min_separation`` are the flight simulator's
+    (:class:`~uav_dispatch.sim.config.FlightConfig`; with discrete headings keep
+    ``arrival_radius`` at least about half a step). The env adds:
 
     Args:
-        field: The field (:class:`~uav_dispatch.sim.config.FieldConfig` or its dict).
-        incidents: The incident stream (:class:`~uav_dispatch.sim.config.IncidentConfig` or
-            its dict); default 20 incidents at rate 0.2, service time 1.
-        n_uavs: Number of UAVs (agents) K.
-        speeds: Maximum speed, one for all or one per UAV (cells per unit time).
-        bases: ``"random"`` or one cell (index or ``[row, col]``) per UAV.
-        after_service: ``"return"`` to base or ``"stay"`` where the last service was.
-        dt: Time step (time units); a UAV moves at most ``speed * dt`` cells per step.
         max_cycles: Steps after which the episode is truncated.
         action_type: ``"continuous"`` (``Box(-1, 1, (2,))`` velocity) or ``"discrete"``
             (``Discrete(17)``: 16 headings at full speed, then hover).
-        arrival_radius: A UAV has reached its incident within this distance of its centre
-            (cells). With discrete headings keep it at least about half a step.
-        min_separation: Two UAVs closer than this are in conflict (0: not checked).
         patch_size: Side of the egocentric obstacle patch (odd, cells).
         n_neighbors: Number of nearest other UAVs observed (zero-padded beyond K - 1).
         waypoint_obs: Observe the oracle's next waypoint.
@@ -79,17 +66,9 @@ class FleetEnvConfig(ConfigMixin):
             UAV.
     """
 
-    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
     incidents: IncidentConfig = dataclasses.field(default_factory=_default_incidents)
-    n_uavs: int = 3
-    speeds: float | tuple[float, ...] = 1.0
-    bases: str | tuple[CellSpec, ...] = "random"
-    after_service: AfterService = "return"
-    dt: float = 0.5
     max_cycles: int = 500
     action_type: ActionType = "continuous"
-    arrival_radius: float = 0.3
-    min_separation: float = 0.0
     patch_size: int = 5
     n_neighbors: int = 2
     waypoint_obs: bool = True
@@ -102,17 +81,9 @@ class FleetEnvConfig(ConfigMixin):
     OWNER: ClassVar[str] = "FleetEnvConfig"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "field", sub_config(self.field, FieldConfig, "field"))
-        incidents = sub_config(self.incidents, IncidentConfig, "incidents")
-        object.__setattr__(self, "incidents", incidents)
-        fleet = FleetConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
-        object.__setattr__(self, "speeds", fleet.speeds)
-        object.__setattr__(self, "bases", fleet.bases)
-        checks.check_real(self.dt, "dt", 0.0, strict=True)
+        super().__post_init__()
         checks.check_int(self.max_cycles, "max_cycles", minimum=1)
         checks.check_literal(self.action_type, ActionType, "action_type")
-        checks.check_real(self.arrival_radius, "arrival_radius", 0.0, strict=True)
-        checks.check_real(self.min_separation, "min_separation", 0.0)
         size = checks.check_int(self.patch_size, "patch_size", minimum=1)
         if size % 2 == 0:
             raise ValueError(f"patch_size must be odd (the UAV's cell in the middle), got {size}")
@@ -123,26 +94,6 @@ class FleetEnvConfig(ConfigMixin):
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         for name in ("progress_scale", "arrival_bonus", "blocked_penalty", "conflict_penalty"):
             checks.check_real(getattr(self, name), name, 0.0)
-        self._check_field(fleet, incidents)
-
-    def _check_field(self, fleet: FleetConfig, incidents: IncidentConfig) -> None:
-        sample = self.field.sample()
-        if max(sample.shape) > MAX_SIDE:
-            raise ValueError(
-                f"field: the fleet env supports sides up to {MAX_SIDE} cells, got {sample.shape}"
-            )
-        if self.field.regenerate and isinstance(fleet.bases, tuple):
-            raise ValueError(
-                "bases: fixed bases need a fixed field (field.regenerate is true); "
-                "use bases: random"
-            )
-        fleet.check_field(sample)
-        incidents.check_field(sample.shape)
-
-    @property
-    def fleet(self) -> FleetConfig:
-        """The fleet options as a :class:`~uav_dispatch.sim.config.FleetConfig`."""
-        return FleetConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
 
 
 def make_fleet_config(

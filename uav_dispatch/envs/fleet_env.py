@@ -12,10 +12,10 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from uav_dispatch.envs.fleet_config import FleetEnvConfig, make_fleet_config
-from uav_dispatch.envs.fleet_state import FleetState
 from uav_dispatch.envs.rendering import check_render_args
 from uav_dispatch.planner.rule import soonest
 from uav_dispatch.sim import flight
+from uav_dispatch.sim.flight_state import FlightState
 
 #: Relative ETA tolerance of the default dispatcher before it knows the oracle (float32 tables).
 DEFAULT_TIE_RTOL = 1e-5
@@ -115,7 +115,8 @@ class FleetEnv(ParallelEnv):
     render_size=(512, 512), **kwargs)``: the keywords are
     :class:`~uav_dispatch.envs.fleet_config.FleetEnvConfig` keys (or ``config=``). The
     dispatcher is an object with ``act(obs, info) -> int`` (and optionally ``reset(env,
-    seed)``), such as any policy of ``uav_dispatch.policies.dispatch``, or a callable ``info -> int``; its
+    seed)``), such as any policy of :mod:`uav_dispatch.policies.dispatch`, or a callable
+    ``info -> int``; its
     ``info`` has ``etas``, ``action_mask``, ``incident``, ``uav_cells``, ``ready_times``,
     ``speeds``, ``time``, ``idle`` as in the dispatch env. ``reset(options=...)`` takes no
     option (other keys are ignored: PettingZoo's API test passes some).
@@ -123,7 +124,7 @@ class FleetEnv(ParallelEnv):
     ## Attributes
     ``config`` (the resolved :class:`FleetEnvConfig`), ``dispatcher``, ``field`` and
     ``oracle`` (the current episode's), and ``sim``, the gym-free episode state
-    (:class:`~uav_dispatch.envs.fleet_state.FleetState`: lattice positions ``pos``, ``targets``,
+    (:class:`~uav_dispatch.sim.flight_state.FlightState`: lattice positions ``pos``, ``targets``,
     ``seeking``, ``serving``, the latest ``motion`` and ``request``, running ``totals``), which
     the oracle flight policy and the tests read.
 
@@ -161,7 +162,7 @@ class FleetEnv(ParallelEnv):
         self.possible_agents = [f"uav_{i}" for i in range(k)]
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        self.sim = FleetState(self.config)
+        self.sim = FlightState(self.config, keep_next_hops=self.config.waypoint_obs)
         self._n_features = (
             len(flight.BASE_FEATURES)
             + 2 * self.config.waypoint_obs
@@ -252,9 +253,9 @@ class FleetEnv(ParallelEnv):
         cfg = self.config
         rewards = (
             cfg.progress_scale * (phi_before - cfg.gamma * phi_after)
-            + cfg.arrival_bonus * motion[:, 2]
-            - cfg.blocked_penalty * motion[:, 1]
-            - cfg.conflict_penalty * motion[:, 3]
+            + cfg.arrival_bonus * motion[:, flight.ARRIVED]
+            - cfg.blocked_penalty * motion[:, flight.BLOCKED]
+            - cfg.conflict_penalty * motion[:, flight.CONFLICT]
         )
         agents = self.agents
         observations = self._obs_dict()

@@ -8,7 +8,8 @@ oracle and config from ``env.unwrapped``.
 
 Policies are made by name with :func:`make_policy`. Plain names come from :data:`POLICIES`;
 a name ``"scheme:argument"`` goes to the factory in :data:`POLICY_SCHEMES`: ``"sb3"``
-(``make_policy("sb3:runs/ppo/model.zip")`` returns ``uav_dispatch.policies.learned.SB3Policy``), whose
+(``make_policy("sb3:runs/ppo/model.zip")`` returns
+:class:`uav_dispatch.policies.learned.SB3Policy`), whose
 module is imported on first use (:data:`SCHEME_MODULES`; torch loads slowly). Both tables are
 filled with :func:`register_policy`.
 

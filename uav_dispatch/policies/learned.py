@@ -1,6 +1,7 @@
 """Trained stable-baselines3 models as policies: ``make_policy("sb3:runs/<run>/model.zip")``.
 
-Importing this module registers the ``"sb3"`` scheme of :func:`uav_dispatch.policies.dispatch.make_policy`
+Importing this module registers the ``"sb3"`` scheme of
+:func:`uav_dispatch.policies.dispatch.make_policy`
 (:class:`SB3Policy`, for ``uav_dispatch/Dispatch-v0``); the fleet env's counterpart is
 :class:`SB3FlightPolicy` (``make_flight_policy("sb3:...")``).
 

@@ -1,10 +1,11 @@
 """Simulation layer: the dispatch and flight simulators in continuous time (no Gymnasium).
 
-- :mod:`~uav_dispatch.sim.config`: frozen configs of the field, the UAVs and the incidents.
+- :mod:`~uav_dispatch.sim.config`: frozen configs of the field, the UAVs and the incidents,
+  and the scenario / flight configs both envs extend.
 - :mod:`~uav_dispatch.sim.scenario_files`: the shipped YAML scenarios, by name or path.
 - :mod:`~uav_dispatch.sim.incidents`: the incident stream (Poisson arrivals, hotspots).
 - :mod:`~uav_dispatch.sim.routes`: the oracle's distances and paths, cached per field.
-- :mod:`~uav_dispatch.sim.fleet`: UAV timelines, ready states, interpolated positions.
+- :mod:`~uav_dispatch.sim.timelines`: UAV timelines, ready states, interpolated positions.
 - :mod:`~uav_dispatch.sim.simulator`: the event-driven dispatch episode.
 - :mod:`~uav_dispatch.sim.flight` and :mod:`~uav_dispatch.sim.flight_state`: the flight
   kernels and the state of UAVs flying step by step (the fleet env).
@@ -20,13 +21,16 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS: dict[str, str] = {
     "DispatchSimulator": "uav_dispatch.sim.simulator",
     "FieldConfig": "uav_dispatch.sim.config",
-    "Fleet": "uav_dispatch.sim.fleet",
-    "FleetConfig": "uav_dispatch.sim.config",
+    "FlightConfig": "uav_dispatch.sim.config",
+    "FlightState": "uav_dispatch.sim.flight_state",
     "Hotspot": "uav_dispatch.sim.config",
     "IncidentConfig": "uav_dispatch.sim.config",
     "IncidentSampler": "uav_dispatch.sim.incidents",
     "IncidentStream": "uav_dispatch.sim.incidents",
-    "Leg": "uav_dispatch.sim.fleet",
+    "Leg": "uav_dispatch.sim.timelines",
+    "ScenarioConfig": "uav_dispatch.sim.config",
+    "UavConfig": "uav_dispatch.sim.config",
+    "UavTimelines": "uav_dispatch.sim.timelines",
     "Outcome": "uav_dispatch.sim.simulator",
     "Routes": "uav_dispatch.sim.routes",
     "incident_weights": "uav_dispatch.sim.incidents",
@@ -35,17 +39,25 @@ _EXPORTS: dict[str, str] = {
 }
 
 if TYPE_CHECKING:
-    from uav_dispatch.sim.config import FieldConfig, FleetConfig, Hotspot, IncidentConfig
-    from uav_dispatch.sim.fleet import Fleet, Leg
+    from uav_dispatch.sim.config import (
+        FieldConfig,
+        FlightConfig,
+        Hotspot,
+        IncidentConfig,
+        ScenarioConfig,
+        UavConfig,
+    )
+    from uav_dispatch.sim.flight_state import FlightState
     from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream, incident_weights
     from uav_dispatch.sim.routes import Routes, routes_for
     from uav_dispatch.sim.simulator import DispatchSimulator, Outcome, spawn_episode_generators
+    from uav_dispatch.sim.timelines import Leg, UavTimelines
 
 __all__ = [
     "DispatchSimulator",
     "FieldConfig",
-    "Fleet",
-    "FleetConfig",
+    "FlightConfig",
+    "FlightState",
     "Hotspot",
     "IncidentConfig",
     "IncidentSampler",
@@ -53,6 +65,9 @@ __all__ = [
     "Leg",
     "Outcome",
     "Routes",
+    "ScenarioConfig",
+    "UavConfig",
+    "UavTimelines",
     "incident_weights",
     "routes_for",
     "spawn_episode_generators",

@@ -18,6 +18,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from uav_dispatch.sim import checks
+from uav_dispatch.sim.flight import MAX_SIDE
 from uav_dispatch.world import GENERATORS, Field, make_field
 
 FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai", "map"]
@@ -180,7 +181,7 @@ def _generator_args(kind: str) -> list[str]:
 
 
 @dataclasses.dataclass(frozen=True)
-class FleetConfig(ConfigMixin):
+class UavConfig(ConfigMixin):
     """The UAVs: how many, how fast, where they live, what they do after a service.
 
     Args:
@@ -191,7 +192,7 @@ class FleetConfig(ConfigMixin):
         after_service: ``"return"`` to base (interruptible) or ``"stay"`` where the service was.
     """
 
-    OWNER: ClassVar[str] = "fleet"
+    OWNER: ClassVar[str] = "uavs"
 
     n_uavs: int = 3
     speeds: float | tuple[float, ...] = 1.0
@@ -232,7 +233,7 @@ class FleetConfig(ConfigMixin):
         return out
 
     def check_field(self, field: Field) -> None:
-        """Check the fleet fits ``field``: K free cells, fixed bases inside and free."""
+        """Check the UAVs fit ``field``: K free cells, fixed bases inside and free."""
         if self.n_uavs > field.n_free:
             raise ValueError(
                 f"n_uavs={self.n_uavs} is more than the {field.n_free} free cells of {field!r}"
@@ -338,3 +339,88 @@ def _as_hotspot(value: object, index: int) -> Hotspot:
     if isinstance(value, (list, tuple)) and len(value) == 3:
         return Hotspot(cell=value[0], radius=value[1], weight=value[2])
     raise TypeError(f"{name} must be a dict or a [cell, radius, weight] list, got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioConfig(ConfigMixin):
+    """What both simulators share: the field, the incident stream and the UAVs.
+
+    The dispatch env's :class:`~uav_dispatch.envs.config.DispatchConfig` and the flight
+    simulator's :class:`FlightConfig` extend it; every key is a top-level keyword (the UAV
+    options too), the sub-configs ``field`` and ``incidents`` are nested dicts (a nested dict
+    *replaces* the default sub-config, it is not merged with it).
+
+    Args:
+        field: The field (:class:`FieldConfig` or its dict).
+        incidents: The incident stream (:class:`IncidentConfig` or its dict).
+        n_uavs: Number of UAVs K.
+        speeds: One speed, or one per UAV (cells per unit time).
+        bases: ``"random"`` or one cell (index or ``[row, col]``) per UAV.
+        after_service: ``"return"`` to base (interruptible) or ``"stay"``.
+    """
+
+    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
+    incidents: IncidentConfig = dataclasses.field(default_factory=IncidentConfig)
+    n_uavs: int = 3
+    speeds: float | tuple[float, ...] = 1.0
+    bases: str | tuple[CellSpec, ...] = "random"
+    after_service: AfterService = "return"
+
+    OWNER: ClassVar[str] = "ScenarioConfig"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "field", sub_config(self.field, FieldConfig, "field"))
+        incidents = sub_config(self.incidents, IncidentConfig, "incidents")
+        object.__setattr__(self, "incidents", incidents)
+        uavs = self.uavs  # validates n_uavs, speeds, bases, after_service
+        object.__setattr__(self, "speeds", uavs.speeds)
+        object.__setattr__(self, "bases", uavs.bases)
+        sample = self.field.sample()
+        self.check_field_size(sample)
+        if self.field.regenerate and isinstance(uavs.bases, tuple):
+            raise ValueError(
+                "bases: fixed bases need a fixed field (field.regenerate is true); "
+                "use bases: random"
+            )
+        uavs.check_field(sample)
+        incidents.check_field(sample.shape)
+
+    def check_field_size(self, field: Field) -> None:
+        """Hook for simulators with a size limit (none here)."""
+
+    @property
+    def uavs(self) -> UavConfig:
+        """The UAV options as a :class:`UavConfig`."""
+        return UavConfig(self.n_uavs, self.speeds, self.bases, self.after_service)
+
+
+@dataclasses.dataclass(frozen=True)
+class FlightConfig(ScenarioConfig):
+    """The flight simulator (:class:`~uav_dispatch.sim.flight_state.FlightState`): a scenario
+    flown in time steps.
+
+    Args:
+        dt: Time step (time units); a UAV moves at most ``speed * dt`` cells per step.
+        arrival_radius: A UAV has reached its incident within this distance of its centre
+            (cells).
+        min_separation: Two UAVs closer than this are in conflict (0: not checked).
+    """
+
+    dt: float = 0.5
+    arrival_radius: float = 0.3
+    min_separation: float = 0.0
+
+    OWNER: ClassVar[str] = "FlightConfig"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        checks.check_real(self.dt, "dt", 0.0, strict=True)
+        checks.check_real(self.arrival_radius, "arrival_radius", 0.0, strict=True)
+        checks.check_real(self.min_separation, "min_separation", 0.0)
+
+    def check_field_size(self, field: Field) -> None:
+        """The lattice positions of the flight kernels bound the field's sides."""
+        if max(field.shape) > MAX_SIDE:
+            raise ValueError(
+                f"field: the fleet env supports sides up to {MAX_SIDE} cells, got {field.shape}"
+            )

@@ -29,6 +29,13 @@ from uav_dispatch.planner.reference_visibility import segment_meets_square
 LATTICE = 1 << 20
 #: Largest field side the int64 arithmetic of :func:`segment_blocked` supports exactly.
 MAX_SIDE = 1024
+#: Columns of the per-step ``motion`` array that :func:`advance` fills, one row per UAV:
+#: length moved (cells), blocked (0/1), arrived (0/1), in conflict (0/1), and the move made
+#: as a share of the maximum move, ``x`` then ``y``.
+MOVED, BLOCKED, ARRIVED, CONFLICT, MOVE_X, MOVE_Y = range(6)
+#: Columns of the running ``totals`` array: length flown, length flown on the current leg,
+#: blocked moves, steps in conflict.
+FLOWN, FLOWN_ON_LEG, BLOCKED_MOVES, CONFLICT_STEPS = range(4)
 _OCTANT = [(1.0, 0.0), (math.cos(math.pi / 8), math.sin(math.pi / 8))]
 _QUADRANT = [*_OCTANT, (math.sqrt(0.5), math.sqrt(0.5)), _OCTANT[1][::-1]]
 #: Unit vectors ``(x, y)`` of the 16 discrete headings (``y`` points down, to higher rows), then
@@ -215,24 +222,24 @@ def advance(
         seeking: UAVs flying to an incident (arrival is checked for them).
         radius: Arrival radius (cells).
         separation: Minimum separation (cells; 0: not checked).
-        out: ``(K, 6)`` float64 output: length moved (cells), blocked, arrived, in conflict,
-            and the move made as a share of the maximum move, ``x`` then ``y`` (in [-1, 1]).
+        out: ``(K, 6)`` float64 output, columns :data:`MOVED` .. :data:`MOVE_Y`.
         request: ``(K, 2)`` int64 output: the lattice point each UAV asked to move to.
-        totals: ``(K, 4)`` float64 running sums, updated: length flown, length flown on the
-            current leg, blocked moves, steps in conflict.
+        totals: ``(K, 4)`` float64 running sums, updated, columns :data:`FLOWN` ..
+            :data:`CONFLICT_STEPS`.
     """
     r2 = (radius * LATTICE) ** 2
     for k in range(pos.shape[0]):
         _move_one(grid, pos, actions, step, active, k, out, request)
         dx = pos[k, 0] - goal[k, 0]
         dy = pos[k, 1] - goal[k, 1]
-        out[k, 2] = 1.0 if seeking[k] and active[k] and float(dx * dx + dy * dy) <= r2 else 0.0
-    pairs = conflicts(pos, separation, out[:, 3]) if separation > 0 else 0
+        near = float(dx * dx + dy * dy) <= r2
+        out[k, ARRIVED] = 1.0 if seeking[k] and active[k] and near else 0.0
+    pairs = conflicts(pos, separation, out[:, CONFLICT]) if separation > 0 else 0
     for k in range(pos.shape[0]):
-        totals[k, 0] += out[k, 0]
-        totals[k, 1] += out[k, 0]
-        totals[k, 2] += out[k, 1]
-        totals[k, 3] += out[k, 3]
+        totals[k, FLOWN] += out[k, MOVED]
+        totals[k, FLOWN_ON_LEG] += out[k, MOVED]
+        totals[k, BLOCKED_MOVES] += out[k, BLOCKED]
+        totals[k, CONFLICT_STEPS] += out[k, CONFLICT]
     return pairs
 
 
@@ -258,14 +265,14 @@ def _move_one(
     if x1 == x0 and y1 == y0:
         return
     if segment_blocked(grid, x0, y0, x1, y1):
-        out[k, 1] = 1.0
+        out[k, BLOCKED] = 1.0
         return
     pos[k, 0] = x1
     pos[k, 1] = y1
-    out[k, 0] = math.hypot(x1 - x0, y1 - y0) / LATTICE
+    out[k, MOVED] = math.hypot(x1 - x0, y1 - y0) / LATTICE
     unit = step[k] * LATTICE
-    out[k, 4] = min(max((x1 - x0) / unit, -1.0), 1.0)
-    out[k, 5] = min(max((y1 - y0) / unit, -1.0), 1.0)
+    out[k, MOVE_X] = min(max((x1 - x0) / unit, -1.0), 1.0)
+    out[k, MOVE_Y] = min(max((y1 - y0) / unit, -1.0), 1.0)
 
 
 @nb.njit(cache=True)
@@ -438,8 +445,8 @@ def _fill_base(
     o[1] = py / (height * LATTICE)
     o[2] = (px % LATTICE) / LATTICE
     o[3] = (py % LATTICE) / LATTICE
-    o[4] = motion[k, 4]
-    o[5] = motion[k, 5]
+    o[4] = motion[k, MOVE_X]
+    o[5] = motion[k, MOVE_Y]
     o[6] = speed[k]
     t = targets[k]
     o[7] = ((t % width) * LATTICE + _HALF - px) / side

@@ -2,7 +2,7 @@
 
 Episode life cycle::
 
-    sim = DispatchSimulator(field_config, fleet_config, incident_config)
+    sim = DispatchSimulator(field_config, uav_config, incident_config)
     sim.reset(rng)                 # field (fixed or drawn), bases, the whole incident stream
     while not sim.done:
         k = int(np.argmin(sim.etas))   # the oracle's choice (the paper's rule)
@@ -11,7 +11,7 @@ Episode life cycle::
 
 At each decision (time ``sim.time``, the arrival time of incident ``sim.index`` at cell
 ``sim.incident``) the simulator exposes, per UAV ``k``, the cell ``uav_cells[k]`` where it next
-becomes free and the time ``ready_times[k]`` when (see :mod:`uav_dispatch.sim.fleet`), and its
+becomes free and the time ``ready_times[k]`` when (see :mod:`uav_dispatch.sim.timelines`), and its
 arrival time at the incident ``etas[k] = ready_times[k] + distance(uav_cells[k], incident) /
 speeds[k]`` (``inf``: it cannot reach it). ``decide(k)`` queues the incident on UAV ``k``: its
 response time is ``etas[k] - time``. When ``etas[k]`` is infinite the incident is dropped and
@@ -30,10 +30,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uav_dispatch.sim import kernels
-from uav_dispatch.sim.config import FieldConfig, FleetConfig, IncidentConfig
-from uav_dispatch.sim.fleet import Fleet
+from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
 from uav_dispatch.sim.routes import Routes, routes_for
+from uav_dispatch.sim.timelines import UavTimelines
 from uav_dispatch.world import Field
 
 
@@ -63,33 +63,34 @@ def spawn_episode_generators(rng: np.random.Generator) -> tuple[np.random.Genera
 
 
 class DispatchSimulator:
-    """Fleet, field and incident stream of a dispatch episode (no Gymnasium involved).
+    """UAVs, field and incident stream of a dispatch episode (no Gymnasium involved).
 
     Args:
         field: Where the field comes from (fixed: built and planned once, here).
-        fleet: The UAVs.
+        uavs: The UAVs.
         incidents: The incident stream.
 
     Attributes:
         field: The current episode's field.
         routes: Its distances and paths (``routes.oracle`` is the :class:`Oracle`).
-        fleet: The UAV state (:class:`~uav_dispatch.sim.fleet.Fleet`), after :meth:`reset`.
+        timelines: The UAV timelines (:class:`~uav_dispatch.sim.timelines.UavTimelines`), after
+            :meth:`reset`.
         stream: The episode's incidents, after :meth:`reset`.
         index: Number of incidents decided so far (the one to decide now).
         time, incident, uav_cells, ready_times, etas: The pending decision (see module doc).
     """
 
-    def __init__(self, field: FieldConfig, fleet: FleetConfig, incidents: IncidentConfig) -> None:
+    def __init__(self, field: FieldConfig, uavs: UavConfig, incidents: IncidentConfig) -> None:
         self.field_config = field
-        self.fleet_config = fleet
+        self.uav_config = uavs
         self.incident_config = incidents
-        self.speeds = fleet.speed_array()
+        self.speeds = uavs.speed_array()
         self.field: Field | None = None
         self.routes: Routes | None = None
         self._sampler: IncidentSampler | None = None
         if not field.regenerate:
             self._use_field(field.build())
-        self.fleet: Fleet | None = None
+        self.timelines: UavTimelines | None = None
         self.stream: IncidentStream | None = None
         self.index = 0
         self.time = 0.0
@@ -98,7 +99,7 @@ class DispatchSimulator:
     def _use_field(self, field: Field) -> None:
         if field is self.field:
             return
-        self.fleet_config.check_field(field)
+        self.uav_config.check_field(field)
         self.field = field
         self.routes = routes_for(field, self.field_config.engine)
         if not self.field_config.regenerate:
@@ -111,8 +112,10 @@ class DispatchSimulator:
         field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
         if self.field_config.regenerate:
             self._use_field(self.field_config.build(field_rng))
-        bases = self.fleet_config.draw_bases(self.field, base_rng)
-        self.fleet = Fleet(self.routes, bases, self.speeds, self.fleet_config.after_service)
+        bases = self.uav_config.draw_bases(self.field, base_rng)
+        self.timelines = UavTimelines(
+            self.routes, bases, self.speeds, self.uav_config.after_service
+        )
         self.stream = self._sampler.draw(incident_rng)
         n = len(self.stream)
         self.index = 0
@@ -130,9 +133,9 @@ class DispatchSimulator:
         """Compute the pending decision at time ``t`` for an incident at ``target`` (-1: none)."""
         self.time = t
         self.incident = target
-        self.uav_cells, self.ready_times = self.fleet.ready_state(t)
+        self.uav_cells, self.ready_times = self.timelines.ready_state(t)
         if target < 0:
-            self._dist = np.full(self.fleet.n_uavs, np.inf)
+            self._dist = np.full(self.timelines.n_uavs, np.inf)
             self.etas = self._dist.copy()
         else:
             row, index = self.routes.target_row(target)
@@ -151,7 +154,7 @@ class DispatchSimulator:
         served = distance != np.inf
         response = np.inf
         if served:
-            arrival = self.fleet.assign(
+            arrival = self.timelines.assign(
                 k,
                 self.incident,
                 int(self.uav_cells[k]),
@@ -205,7 +208,7 @@ class DispatchSimulator:
             "total_flight_distance": float(flown.sum()),
             "assigned_per_uav": np.bincount(
                 self.assigned_to[: self.index][self.assigned_to[: self.index] >= 0],
-                minlength=self.fleet.n_uavs,
+                minlength=self.timelines.n_uavs,
             ).tolist(),
         }
 
@@ -214,17 +217,17 @@ class DispatchSimulator:
         # The oracle's tables are rebuilt (or found in the cache) on unpickling.
         state = self.__dict__.copy()
         state["routes"] = None
-        if self.fleet is not None:
-            state["fleet"] = {**self.fleet.__dict__, "routes": None}
+        if self.timelines is not None:
+            state["timelines"] = {**self.timelines.__dict__, "routes": None}
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        fleet_state = state.pop("fleet")
+        timeline_state = state.pop("timelines")
         self.__dict__.update(state)
         if self.field is not None:
             self.routes = routes_for(self.field, self.field_config.engine)
-        self.fleet = None
-        if fleet_state is not None:
-            self.fleet = Fleet.__new__(Fleet)
-            self.fleet.__dict__.update(fleet_state)
-            self.fleet.routes = self.routes
+        self.timelines = None
+        if timeline_state is not None:
+            self.timelines = UavTimelines.__new__(UavTimelines)
+            self.timelines.__dict__.update(timeline_state)
+            self.timelines.routes = self.routes

@@ -1,4 +1,4 @@
-"""Vectorised training and evaluation envs for a :class:`~uav_dispatch.tools.training.config.TrainSpec`.
+"""Vectorised training and evaluation envs for a training spec.
 
 Dispatch envs (Gymnasium ids) go through SB3's ``make_vec_env`` (``Monitor`` per env,
 ``DummyVecEnv`` or ``SubprocVecEnv``). The fleet env (PettingZoo Parallel) is trained with

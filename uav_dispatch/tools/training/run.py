@@ -51,7 +51,8 @@ class Resume:
     replay_buffer: Path | None
 
 
-#: Libraries whose versions every run records (beside :func:`uav_dispatch.tools.machine.machine_info`).
+#: Libraries whose versions every run records (beside
+#: :func:`uav_dispatch.tools.machine.machine_info`).
 LIBRARIES = (
     "stable_baselines3",
     "sb3_contrib",
@@ -179,7 +180,8 @@ def run_training(
     eval_episodes: int,
     threads: int,
 ) -> TrainResult:
-    """Train into ``run_dir`` (new and empty); see :func:`uav_dispatch.tools.training.command.train`."""
+    """Train into ``run_dir`` (new and empty); see
+    :func:`uav_dispatch.tools.training.command.train`."""
 
     env_seed = spec.seed + (0 if resume is None else resume.steps)
     record = _record(spec, resume, threads, env_seed)

@@ -3,7 +3,8 @@
 Each engine group has a budget per scenario: a run predicted to take longer than
 ``per_run_s``, or one that would take the group's measured seconds in this scenario past
 ``total_s``, is not made; its rows are extrapolated instead (``extrapolated=True``) from the
-engine's own ``t = a n^p`` fit (:func:`~uav_dispatch.tools.benchmarks.study.fit.fit_scale`) to its measured runs in
+engine's own ``t = a n^p`` fit (:func:`~uav_dispatch.tools.benchmarks.study.fit.fit_scale`)
+to its measured runs in
 the same scenario. The prediction behind that decision comes from the same fit, or, before the
 engine has a run in the scenario, from a *calibration*: the engine on the small fields of
 scenario 2 (10x10, 20x20, ...), while each run is predicted under :data:`CALIBRATION_RUN_S`.

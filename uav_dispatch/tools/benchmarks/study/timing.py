@@ -10,8 +10,9 @@ For each scenario it writes into the output folder (atomically):
 
 and for the whole run ``summary.md`` (fits against the paper's, memory, the largest field per
 engine within 8 GB, the machine), ``machine.json`` and, when an engine needed a calibration,
-``calibration.csv``. See :mod:`uav_dispatch.tools.benchmarks.study.engines` for what each engine's seconds include
-and :mod:`uav_dispatch.tools.benchmarks.study.run` for the time budgets and the extrapolation beyond them.
+``calibration.csv``. See :mod:`~uav_dispatch.tools.benchmarks.study.engines` for what each
+engine's seconds include and :mod:`~uav_dispatch.tools.benchmarks.study.run` for the time
+budgets and the extrapolation beyond them.
 
 Usage::
 

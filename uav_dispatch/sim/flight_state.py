@@ -1,4 +1,4 @@
-"""Gym-free state of one fleet episode: lattice positions, targets, queues and incidents."""
+"""The flight simulator: lattice positions, targets, queues and incidents of one episode."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from uav_dispatch.envs.fleet_config import FleetEnvConfig
 from uav_dispatch.sim import flight
+from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.incidents import IncidentSampler
 from uav_dispatch.sim.routes import routes_for
 from uav_dispatch.sim.simulator import spawn_episode_generators
@@ -22,11 +22,13 @@ WAITING, QUEUED, REACHED, DONE, DROPPED = 0, 1, 2, 3, -1
 _EPS = 1e-9
 
 
-class FleetState:
+class FlightState:
     """The UAVs, their targets and queues, and the incidents of one episode (no PettingZoo).
 
     Args:
-        config: The environment's configuration.
+        config: The scenario and the flight options.
+        keep_next_hops: Keep each UAV's next-hop column towards its target (for observing
+            the oracle's next waypoint).
 
     Attributes:
         pos: Lattice positions ``(K, 2)`` int64 (:data:`~uav_dispatch.sim.flight.LATTICE`
@@ -39,15 +41,16 @@ class FleetState:
         totals: Running sums per UAV: flown, flown on the leg, blocked moves, conflict steps.
     """
 
-    def __init__(self, config: FleetEnvConfig) -> None:
+    def __init__(self, config: FlightConfig, keep_next_hops: bool = True) -> None:
         self.config = config
-        self.fleet = config.fleet
-        self.speeds = self.fleet.speed_array()
+        self.keep_next_hops = keep_next_hops
+        self.uavs = config.uavs
+        self.speeds = self.uavs.speed_array()
         self.step_len = self.speeds * config.dt
         self.speed_feature = self.speeds / self.speeds.max()
         self.field: Field | None = None
         self.oracle = None
-        k = self.fleet.n_uavs
+        k = self.uavs.n_uavs
         self.pos = np.zeros((k, 2), dtype=np.int64)
         self.goal = np.zeros((k, 2), dtype=np.int64)
         self.targets = np.zeros(k, dtype=np.int64)
@@ -70,13 +73,13 @@ class FleetState:
     def _use_field(self, field: Field) -> None:
         if field is self.field:
             return
-        self.fleet.check_field(field)
+        self.uavs.check_field(field)
         self.field = field
         self.oracle = routes_for(field, self.config.field.engine).oracle
         self.grid = field.obstacles.astype(np.uint8)
-        k, n = self.fleet.n_uavs, field.n_cells
+        k, n = self.uavs.n_uavs, field.n_cells
         self.dist = np.full((k, n), np.inf)
-        self.hops = np.full((k, n if self.config.waypoint_obs else 0), -1, dtype=np.int64)
+        self.hops = np.full((k, n if self.keep_next_hops else 0), -1, dtype=np.int64)
         self._columns: dict[int, np.ndarray] = {}
         self._hop_columns: dict[int, np.ndarray] = {}
         self._sampler = IncidentSampler(field, self.config.incidents)
@@ -88,7 +91,7 @@ class FleetState:
         dispatcher_seed = int(rng.integers(0, 2**63 - 1))
         if self.config.field.regenerate:
             self._use_field(self.config.field.build(field_rng))
-        self.bases = self.fleet.draw_bases(self.field, base_rng)
+        self.bases = self.uavs.draw_bases(self.field, base_rng)
         self.stream = self._sampler.draw(incident_rng)
         n = len(self.stream)
         self.inc_uav = np.full(n, -1, dtype=np.int64)
@@ -97,7 +100,7 @@ class FleetState:
         self.inc_legs = np.full((n, 3), np.nan)  # flown, planner distance, residual
         self.next_incident = 0
         self.n_finished = 0
-        k = self.fleet.n_uavs
+        k = self.uavs.n_uavs
         self.queues: list[list[int]] = [[] for _ in range(k)]
         self.costs: list[list[float]] = [[] for _ in range(k)]
         self.pos[:] = flight.cell_centers_lattice(self.bases, self.field.width)
@@ -150,8 +153,8 @@ class FleetState:
     def handle_events(self, dispatch: Callable[[dict[str, Any]], int]) -> None:
         """Arrivals, ends of service, then the incidents that arrived by now, in that order."""
         t = self.time
-        if self.motion[:, 2].any():
-            for k in np.flatnonzero(self.motion[:, 2]).tolist():
+        if self.motion[:, flight.ARRIVED].any():
+            for k in np.flatnonzero(self.motion[:, flight.ARRIVED]).tolist():
                 self._arrive(k, t)
         if self.serving.any():
             for k in np.flatnonzero(self.serving & (self.serve_until <= t + _EPS)).tolist():
@@ -164,7 +167,7 @@ class FleetState:
     def observe(self, n_features: int) -> np.ndarray:
         """A new ``(K, n_features)`` float32 observation array; updates :attr:`phi`."""
         cfg = self.config
-        obs = np.empty((self.fleet.n_uavs, n_features), dtype=np.float32)
+        obs = np.empty((self.uavs.n_uavs, n_features), dtype=np.float32)
         flight.observe(
             self.grid, self.pos, self.motion, self.speed_feature, self.targets, self.seeking,
             self.serving, self.dist, self.hops, self.waypoint, self.replan, cfg.patch_size,
@@ -180,7 +183,7 @@ class FleetState:
         self.targets[k] = cell
         self.goal[k] = flight.cell_centers_lattice(np.array([cell]), self.field.width)[0]
         self.dist[k] = self._column(cell)
-        if self.config.waypoint_obs:
+        if self.keep_next_hops:
             hops = self._hop_columns.get(cell)
             if hops is None:
                 hops = _remember(self._hop_columns, cell, self.oracle.next_hops(cell))
@@ -196,7 +199,7 @@ class FleetState:
     def _start_leg(self, k: int, cell: int) -> None:
         self._set_target(k, cell)
         self.seeking[k] = True
-        self.totals[k, 1] = 0.0
+        self.totals[k, flight.FLOWN_ON_LEG] = 0.0
         self._leg_new[k] = True
 
     def _arrive(self, k: int, t: float) -> None:
@@ -204,7 +207,7 @@ class FleetState:
         self.inc_state[i] = REACHED
         self.inc_reached[i] = t
         residual = math.hypot(*(self.pos[k] - self.goal[k])) / flight.LATTICE
-        self.inc_legs[i] = (self.totals[k, 1], self.leg_plan[k], residual)
+        self.inc_legs[i] = (self.totals[k, flight.FLOWN_ON_LEG], self.leg_plan[k], residual)
         self.seeking[k] = False
         self.serving[k] = True
         self.serve_until[k] = t + self.stream.service[i]
@@ -233,9 +236,9 @@ class FleetState:
         t, speeds = self.time, self.speeds
         column = self._column(cell)
         dist, cells = flight.entries(self.grid, self.pos, column)
-        ready = np.full(self.fleet.n_uavs, t)
+        ready = np.full(self.uavs.n_uavs, t)
         etas = t + dist / speeds
-        idle = np.ones(self.fleet.n_uavs, dtype=np.bool_)
+        idle = np.ones(self.uavs.n_uavs, dtype=np.bool_)
         for k, queue in enumerate(self.queues):
             if not queue:
                 continue
@@ -301,11 +304,11 @@ class FleetState:
             "leg_planner": legs[:, 1].tolist(),
             "leg_residual": legs[:, 2].tolist(),
             "path_ratio": _path_ratio(legs),
-            "flown_length": float(self.totals[:, 0].sum()),
-            "blocked_moves": int(self.totals[:, 2].sum()),
-            "blocked_per_uav": self.totals[:, 2].astype(int).tolist(),
+            "flown_length": float(self.totals[:, flight.FLOWN].sum()),
+            "blocked_moves": int(self.totals[:, flight.BLOCKED_MOVES].sum()),
+            "blocked_per_uav": self.totals[:, flight.BLOCKED_MOVES].astype(int).tolist(),
             "conflicts": int(self.conflict_pairs),
-            "conflict_steps_per_uav": self.totals[:, 3].astype(int).tolist(),
+            "conflict_steps_per_uav": self.totals[:, flight.CONFLICT_STEPS].astype(int).tolist(),
             "steps": self.steps,
             "time": self.time,
         }
@@ -319,7 +322,7 @@ class FleetState:
         planner's path from its entry cell to its target (for rendering)."""
         centers = flight.cell_centers_lattice(np.arange(self.field.n_cells), self.field.width)
         paths = []
-        for k in range(self.fleet.n_uavs):
+        for k in range(self.uavs.n_uavs):
             _, start = flight.entry(self.grid, self.pos[k, 0], self.pos[k, 1], self.dist[k])
             cells = self.oracle.path(int(start), int(self.targets[k])) if start >= 0 else None
             points = [self.pos[k]] + ([] if cells is None else [centers[c] for c in cells])

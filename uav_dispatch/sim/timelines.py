@@ -2,7 +2,7 @@
 
 Continuous time, cell units. A UAV's future is a FIFO of *legs* (fly to an incident, serve it,
 fly back towards base); the simulator reads two numbers per UAV at each decision, computed by
-:meth:`Fleet.ready_state`:
+:meth:`UavTimelines.ready_state`:
 
 - a busy UAV (its queued work ends after ``t``) becomes free at its last queued incident's
   cell when that service ends;
@@ -12,7 +12,7 @@ fly back towards base); the simulator reads two numbers per UAV at each decision
   to cell centre, so this is exact within the cost model (DESIGN section 1): the UAV never
   turns between waypoints.
 
-Positions are interpolated along the planner's paths (:meth:`Fleet.position_at`), for the
+Positions are interpolated along the planner's paths (:meth:`UavTimelines.position_at`), for the
 renderer and the fleet environment; the hot path (:meth:`ready_state`, :meth:`assign`) only
 does arithmetic on arrays and expands a path only for a UAV on its way back to base.
 """
@@ -44,7 +44,7 @@ class Leg(NamedTuple):
     stop: int | None = None
 
 
-class Fleet:
+class UavTimelines:
     """State of K UAVs during one episode.
 
     Args:
