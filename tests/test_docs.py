@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
-#: Each layer may import itself and the layers listed before it (DESIGN section 3).
+#: Each layer may import itself and the layers listed before it (docs/DESIGN.md, "Layers").
 LAYERS = ("world", "planner", "sim", "render", "envs")
 
 

@@ -54,7 +54,8 @@ def canonical(labels: np.ndarray) -> np.ndarray:
 
 
 def visibility_components(grid: np.ndarray) -> np.ndarray:
-    """Components of the closed-square visibility graph, by brute force (DESIGN.md section 1).
+    """Components of the closed-square visibility graph, by brute force (the cost model of
+    ``docs/DESIGN.md``).
 
     Coordinates are doubled so that centres and square corners are integers and every test
     is exact: the centre of cell (r, c) is (2c + 1, 2r + 1), its square [2c, 2c + 2] x

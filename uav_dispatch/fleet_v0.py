@@ -14,7 +14,8 @@ Every UAV is an agent flying to its incidents over an obstacle field (see
     aec = fleet_v0.env(n_uavs=4)         # the AEC form (PettingZoo's conversion)
 
 The AEC form has no out-of-bounds wrapper: the env itself raises ``ValueError`` /
-``TypeError`` for a bad action (DESIGN section 6) instead of clipping or asserting.
+``TypeError`` for a bad action (``docs/DESIGN.md``, "Bad input") instead of clipping or
+asserting.
 """
 
 from __future__ import annotations

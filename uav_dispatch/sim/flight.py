@@ -6,10 +6,11 @@ per cell side (int64), so every geometric test here is exact integer arithmetic,
 planner's visibility kernel: no rounding can turn a segment that touches an obstacle corner
 into one that misses it (a diagonal move along ``y = x`` through a corner is common).
 
-The rule is the planner's (DESIGN section 1): a closed segment is *blocked* when it meets a
-closed obstacle square, touching an edge or a corner included; squares outside the field count
-as obstacles, so touching the border blocks too. A UAV therefore always lies strictly inside the
-free region, and the cell containing it is free and sees it.
+The rule is the planner's (``docs/DESIGN.md``, "The cost model"): a closed segment is
+*blocked* when it meets a closed obstacle square, touching an edge or a corner included;
+squares outside the field count as obstacles, so touching the border blocks too. A UAV
+therefore always lies strictly inside the free region, and the cell containing it is free and
+sees it.
 
 Kernels are plain numba functions on arrays. The geometric ones (blocking, entry distance,
 patch) have slow pure-Python twins here (``*_reference``) that the tests compare them with.

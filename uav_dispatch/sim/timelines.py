@@ -9,8 +9,8 @@ fly back towards base); the simulator reads two numbers per UAV at each decision
 - an idle UAV becomes free at its current cell, now (``ready_time == t``);
 - a UAV flying back to base (``after_service="return"``) can be interrupted: it becomes free
   at the next waypoint cell of its return path, when it reaches it. Paths run from cell centre
-  to cell centre, so this is exact within the cost model (DESIGN section 1): the UAV never
-  turns between waypoints.
+  to cell centre, so this is exact within the cost model (``docs/DESIGN.md``, "The cost
+  model"): the UAV never turns between waypoints.
 
 Positions are interpolated along the planner's paths (:meth:`UavTimelines.position_at`), for the
 renderer and the fleet environment; the hot path (:meth:`ready_state`, :meth:`assign`) only

@@ -1,7 +1,7 @@
 """Benchmark of the fleet env: parallel steps per second (a script, not a test).
 
 Measured as Gymnasium's ``benchmark_step`` does (a timed loop of ``step`` calls for a target
-duration, resetting at episode end) on the issue's scenario: 10 UAVs on the seed paper's 60x60
+duration, resetting at episode end) on the reference scenario: 10 UAVs on the seed paper's 60x60
 field (``fleet/paper_60x60``). One warm-up runs first, so numba compilation and
 the one-off Floyd-Warshall table are excluded (its time is printed apart). Rows:
 
@@ -36,7 +36,7 @@ from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import OracleFlightPolicy
 from uav_dispatch.tools.machine import machine_info, machine_markdown
 
-#: Issue 4's target: parallel-env steps per second with random actions, 10 UAVs on 60x60.
+#: Target: parallel-env steps per second with random actions, 10 UAVs on 60x60.
 STEP_TARGET = 5_000
 
 

@@ -1,4 +1,4 @@
-"""Planner benchmark (issue 2, item 5): this project's kernels against scipy and the paper's loop.
+"""Planner benchmark: this project's kernels against scipy and the paper's loop.
 
 One run, on the paper's fields (``Field.random(s, s, 100, seed)``; 20 obstacles on 10x10),
 times:
@@ -316,7 +316,8 @@ def _time_target(row: Row | None, limit: float, show_field: bool = False) -> tup
 
 
 def evaluate_targets(rows: Sequence[Row], big: dict | None) -> list[tuple[str, str, str]]:
-    """``(target, measured, PASS/FAIL/not run)`` for each target of issue 2."""
+    """``(target, measured, PASS/FAIL/not run)`` for each planner target (``docs/DESIGN.md``,
+    "Targets")."""
     # The dispatch query is a gather over the UAVs: any field measures it (--quick: 40x40).
     dispatch = next((r for r in rows if r.key.startswith("dispatch/")), None)
     big_result = None

@@ -1,4 +1,4 @@
-"""The timing study of issue 6: the paper's scenarios 2-4 (Figures 6-8) reproduced and fitted.
+"""The timing study: the paper's scenarios 2-4 (Figures 6-8) reproduced and fitted.
 
 For each scenario it writes into the output folder (atomically):
 
