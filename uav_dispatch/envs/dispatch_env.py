@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from numbers import Integral
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import logger, spaces
+from gymnasium import spaces
 
+from uav_dispatch.envs.base import UavEnvBase
 from uav_dispatch.envs.config import DispatchConfig
-from uav_dispatch.envs.rendering import check_render_args
 from uav_dispatch.sim import kernels
 from uav_dispatch.sim.checks import check_keys
 from uav_dispatch.sim.simulator import DispatchSimulator
@@ -26,7 +26,7 @@ IMAGE_CHANNELS = ("obstacles", "uavs", "incident")
 UNREACHABLE = -1.0
 
 
-class DispatchEnv(gym.Env):
+class DispatchEnv(UavEnvBase, gym.Env):
     """Multi-UAV dispatch over an obstacle field with the exact Floyd-Warshall oracle.
 
     ## Description
@@ -102,7 +102,7 @@ class DispatchEnv(gym.Env):
     * v0: Initial version.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    CONFIG = DispatchConfig
 
     def __init__(
         self,
@@ -112,10 +112,7 @@ class DispatchEnv(gym.Env):
         render_size: tuple[int, int] = (512, 512),
         **kwargs: Any,
     ) -> None:
-        self.render_mode, self.render_size = check_render_args(
-            render_mode, render_size, self.metadata["render_modes"]
-        )
-        self.config = _make_config(config, kwargs)
+        self.config: DispatchConfig = self._setup(render_mode, render_size, config, kwargs)
         self.sim = DispatchSimulator(self.config.field, self.config.uavs, self.config.incidents)
         k = self.config.n_uavs
         self._n_uav_features = 6 if self.config.oracle_features else 5
@@ -130,16 +127,6 @@ class DispatchEnv(gym.Env):
         self._started = False
 
     # ------------------------------------------------------------------ public state
-    @property
-    def field(self):
-        """The current episode's field (``None`` before the first reset of a regenerated one)."""
-        return self.sim.field
-
-    @property
-    def oracle(self):
-        """The current field's :class:`~uav_dispatch.planner.Oracle`."""
-        return None if self.sim.routes is None else self.sim.routes.oracle
-
     def action_masks(self) -> np.ndarray:
         """The current ``info["action_mask"]`` (for sb3-contrib's ``MaskablePPO``)."""
         return self._mask.copy()
@@ -271,40 +258,17 @@ class DispatchEnv(gym.Env):
         }
 
     # ------------------------------------------------------------------ rendering
-    def render(self) -> np.ndarray | None:
-        """An RGB frame (``rgb_array``), or show it in a window (``human``)."""
-        # Lazy: matplotlib takes a second to import and most envs never render.
-        from uav_dispatch.render import render_frame, show_frame
+    def _is_started(self) -> bool:
+        return self._started
 
-        if self.render_mode is None:
-            logger.warn("DispatchEnv.render() called without a render_mode; returning None")
-            return None
-        if not self._started:
-            raise RuntimeError("DispatchEnv.render() called before reset()")
-
+    def _frame_data(self) -> dict[str, Any]:
         sim, t = self.sim, self.sim.time
-        frame = render_frame(
-            sim.field,
-            bases=sim.timelines.bases.tolist(),
-            uav_positions=sim.timelines.positions_at(t),
-            paths=[sim.timelines.flight_path_xy(k, t) for k in range(sim.timelines.n_uavs)],
-            incidents=sim.pending_incidents(t),
-            target=sim.incident if sim.incident >= 0 else None,
-            time=t,
-            title=f"incident {sim.index}/{len(sim.stream)}",
-            size_px=self.render_size,
-        )
-        if self.render_mode == "human":
-            show_frame(frame)
-            return None
-        return frame
-
-
-def _make_config(config: DispatchConfig | Mapping[str, Any] | None, kwargs: dict) -> DispatchConfig:
-    if config is None:
-        return DispatchConfig.from_dict(kwargs)
-    if isinstance(config, DispatchConfig):
-        return DispatchConfig.from_dict(config.to_dict(), **kwargs) if kwargs else config
-    if isinstance(config, Mapping):
-        return DispatchConfig.from_dict(config, **kwargs)
-    raise TypeError(f"config must be a DispatchConfig or a dict, got {type(config).__name__}")
+        return {
+            "bases": sim.timelines.bases.tolist(),
+            "uav_positions": sim.timelines.positions_at(t),
+            "paths": [sim.timelines.flight_path_xy(k, t) for k in range(sim.timelines.n_uavs)],
+            "incidents": sim.pending_incidents(t),
+            "target": sim.incident if sim.incident >= 0 else None,
+            "time": t,
+            "title": f"incident {sim.index}/{len(sim.stream)}",
+        }

@@ -96,19 +96,6 @@ class FleetEnvConfig(FlightConfig):
             checks.check_real(getattr(self, name), name, 0.0)
 
 
-def make_fleet_config(
-    config: FleetEnvConfig | Mapping[str, Any] | None, kwargs: Mapping[str, Any]
-) -> FleetEnvConfig:
-    """A config from a config object or dict, with keyword overrides."""
-    if config is None:
-        return FleetEnvConfig.from_dict(kwargs)
-    if isinstance(config, FleetEnvConfig):
-        return FleetEnvConfig.from_dict(config.to_dict(), **kwargs) if kwargs else config
-    if isinstance(config, Mapping):
-        return FleetEnvConfig.from_dict(config, **kwargs)
-    raise TypeError(f"config must be a FleetEnvConfig or a dict, got {type(config).__name__}")
-
-
 def check_fleet_kwargs(kwargs: Mapping[str, Any], where: str) -> None:
     """Check the fleet env's keyword arguments by building a :class:`FleetEnvConfig`; errors
     name ``where`` (a file) and the key."""

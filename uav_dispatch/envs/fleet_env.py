@@ -7,12 +7,12 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium import logger, spaces
+from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from uav_dispatch.envs.fleet_config import FleetEnvConfig, make_fleet_config
-from uav_dispatch.envs.rendering import check_render_args
+from uav_dispatch.envs.base import UavEnvBase
+from uav_dispatch.envs.fleet_config import FleetEnvConfig
 from uav_dispatch.planner.rule import soonest
 from uav_dispatch.sim import flight
 from uav_dispatch.sim.flight_state import FlightState
@@ -40,7 +40,7 @@ class OracleRule:
         return 0 if chosen is None else chosen
 
 
-class FleetEnv(ParallelEnv):
+class FleetEnv(UavEnvBase, ParallelEnv):
     """Multi-UAV flight over an obstacle field: each UAV is an agent flying to its incidents.
 
     ## Description
@@ -132,6 +132,7 @@ class FleetEnv(ParallelEnv):
     * v0: Initial version.
     """
 
+    CONFIG = FleetEnvConfig
     metadata: ClassVar[dict[str, Any]] = {
         "name": "uav_dispatch_fleet_v0",
         "render_modes": ["human", "rgb_array"],
@@ -148,10 +149,7 @@ class FleetEnv(ParallelEnv):
         render_size: tuple[int, int] = (512, 512),
         **kwargs: Any,
     ) -> None:
-        self.render_mode, self.render_size = check_render_args(
-            render_mode, render_size, self.metadata["render_modes"]
-        )
-        self.config = make_fleet_config(config, kwargs)
+        self.config: FleetEnvConfig = self._setup(render_mode, render_size, config, kwargs)
         self.dispatcher = OracleRule() if dispatcher is None else dispatcher
         if not (hasattr(self.dispatcher, "act") or callable(self.dispatcher)):
             raise TypeError(
@@ -173,16 +171,6 @@ class FleetEnv(ParallelEnv):
         self._obs: np.ndarray | None = None
 
     # ------------------------------------------------------------------ public state
-    @property
-    def field(self):
-        """The current episode's field (``None`` before the first reset of a regenerated one)."""
-        return self.sim.field
-
-    @property
-    def oracle(self):
-        """The current field's :class:`~uav_dispatch.planner.Oracle`."""
-        return self.sim.oracle
-
     @property
     def np_random(self) -> np.random.Generator:
         """The env's generator (seeded by ``reset(seed=...)``)."""
@@ -340,32 +328,19 @@ class FleetEnv(ParallelEnv):
         return int(choice)
 
     # ------------------------------------------------------------------ rendering
-    def render(self) -> np.ndarray | None:
-        """An RGB frame (``rgb_array``), or show it in a window (``human``)."""
-        # Lazy: matplotlib takes a second to import and most envs never render.
-        from uav_dispatch.render import render_frame, show_frame
+    def _is_started(self) -> bool:
+        return self._obs is not None
 
-        if self.render_mode is None:
-            logger.warn("FleetEnv.render() called without a render_mode; returning None")
-            return None
-        if self._obs is None:
-            raise RuntimeError("FleetEnv.render() called before reset()")
-
+    def _frame_data(self) -> dict[str, Any]:
         sim = self.sim
-        frame = render_frame(
-            sim.field,
-            bases=sim.bases.tolist(),
-            uav_positions=sim.positions,
-            paths=sim.planned_paths(),
-            incidents=sim.open_incidents(),
-            time=sim.time,
-            title=f"served {sim.n_served}/{sim.n_incidents}",
-            size_px=self.render_size,
-        )
-        if self.render_mode == "human":
-            show_frame(frame)
-            return None
-        return frame
+        return {
+            "bases": sim.bases.tolist(),
+            "uav_positions": sim.positions,
+            "paths": sim.planned_paths(),
+            "incidents": sim.open_incidents(),
+            "time": sim.time,
+            "title": f"served {sim.n_served}/{sim.n_incidents}",
+        }
 
     def close(self) -> None:
         """Nothing to release (the shared window stays open for other envs)."""

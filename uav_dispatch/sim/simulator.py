@@ -29,6 +29,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from uav_dispatch.planner import Oracle
 from uav_dispatch.sim import kernels
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
@@ -213,6 +214,11 @@ class DispatchSimulator:
         }
 
     # ------------------------------------------------------------------ pickling
+    @property
+    def oracle(self) -> Oracle | None:
+        """The current field's oracle (``None`` before the first field)."""
+        return None if self.routes is None else self.routes.oracle
+
     def __getstate__(self) -> dict[str, Any]:
         # The oracle's tables are rebuilt (or found in the cache) on unpickling.
         state = self.__dict__.copy()

@@ -35,11 +35,12 @@ from typing import Any
 
 import yaml
 
-from uav_dispatch.envs.config import DispatchConfig
-from uav_dispatch.envs.fleet_config import FleetEnvConfig
-from uav_dispatch.envs.registry import ENV_IDS, PARALLEL_ENVS, registered_kwargs
+from uav_dispatch.envs.config import check_dispatch_kwargs
+from uav_dispatch.envs.fleet_config import check_fleet_kwargs
+from uav_dispatch.envs.registry import ENV_IDS, PARALLEL_ENVS
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.learned import ALGOS, algo_class
+from uav_dispatch.sim import checks
 from uav_dispatch.sim.scenario_files import resolve_scenario
 
 #: Keys of a block that configure the run rather than the algorithm, with their defaults.
@@ -231,13 +232,11 @@ def _scenario(merged: Mapping[str, Any], path: Path) -> tuple[str, str | None, d
 
 
 def _check_env_kwargs(env_id: str, kwargs: Mapping[str, Any], path: Path) -> None:
-    try:
-        if env_id in PARALLEL_ENVS:
-            FleetEnvConfig.from_dict(dict(kwargs))
-        else:
-            DispatchConfig.from_dict({**registered_kwargs(env_id), **kwargs})
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{path}: env_kwargs: {error}") from None
+    where = f"{path}: env_kwargs"
+    if env_id in PARALLEL_ENVS:
+        check_fleet_kwargs(kwargs, where)
+    else:
+        check_dispatch_kwargs(env_id, kwargs, where)
 
 
 def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
@@ -279,10 +278,10 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
 
 
 def _check_int(value: Any, name: str, minimum: int, path: Path) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{path}: {name} must be an integer, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{path}: {name} must be >= {minimum}, got {value}")
+    try:
+        checks.check_int(value, name, minimum)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{path}: {error}") from None
 
 
 def check_hyperparams(algo: str, hyperparams: Mapping[str, Any], where: str) -> None:
