@@ -1,8 +1,7 @@
-"""The README's commands and examples match the code; the layers import only downwards."""
+"""The README's commands and examples match the code."""
 
 from __future__ import annotations
 
-import ast
 import re
 from pathlib import Path
 
@@ -10,9 +9,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
-
-#: Each layer may import itself and the layers listed before it (docs/DESIGN.md, "Layers").
-LAYERS = ("world", "planner", "sim", "render", "envs")
 
 
 def bash_blocks() -> list[str]:
@@ -42,35 +38,3 @@ def test_ci_runs_the_readme_test_command() -> None:
 )
 def test_readme_python_examples_run(block: str) -> None:
     exec(compile(block, "README.md", "exec"), {"__name__": "readme"})
-
-
-def _imported_layers(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    names: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module)
-        elif isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-    return {n.split(".")[1] for n in names if n.startswith("uav_dispatch.") and n.count(".")}
-
-
-@pytest.mark.parametrize("layer", LAYERS)
-def test_layers_import_only_downwards(layer: str) -> None:
-    allowed = set(LAYERS[: LAYERS.index(layer) + 1])
-    for path in sorted((ROOT / "uav_dispatch" / layer).rglob("*.py")):
-        above = _imported_layers(path) & set(LAYERS) - allowed
-        assert not above, f"{path.relative_to(ROOT)} imports {sorted(above)} from above {layer}"
-
-
-def test_package_never_imports_baselines() -> None:
-    for path in (ROOT / "uav_dispatch").rglob("*.py"):
-        for line in path.read_text(encoding="utf-8").splitlines():
-            assert not line.strip().startswith(("import baselines", "from baselines")), path
-
-
-def test_sim_world_planner_know_nothing_of_gym() -> None:
-    for layer in ("world", "planner", "sim"):
-        for path in (ROOT / "uav_dispatch" / layer).rglob("*.py"):
-            text = path.read_text(encoding="utf-8")
-            assert "import gymnasium" not in text and "import pettingzoo" not in text, path

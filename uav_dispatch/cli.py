@@ -12,6 +12,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+import uav_dispatch
+
 #: Subcommand name -> (module, one-line help).
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": (
@@ -82,9 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser([chosen] if chosen else None)
         args = parser.parse_args(args_list)
         if args.version:
-            from uav_dispatch import __version__
-
-            print(__version__)
+            print(uav_dispatch.__version__)
             return 0
         if args.command is None:
             parser.print_help()

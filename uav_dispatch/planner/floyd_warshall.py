@@ -12,7 +12,7 @@ The kernel is the blocked three-phase form of Venkataraman et al. For each block
    value serves two relaxations, in column chunks that keep the row panel in L2.
 
 Each row is handled by one thread in a fixed order, so the parallel kernel gives bit-identical
-results to a serial run. The project's performance notes (PERF-NOTES.md) hold the measurements
+results to a serial run. ``docs/DESIGN.md`` ("Kernels") holds the measurements
 behind these choices: 1-D row views with loops from 0, private copies of the row panel, and no
 slice assignment in parallel code.
 
@@ -272,7 +272,7 @@ def _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk):
 
 def _fw_blocked_impl(D, N, tile, chunk):
     # Parallel code: explicit loops only. A slice assignment here was fused with the following
-    # prange loop by numba and gave wrong distances (PERF-NOTES).
+    # prange loop by numba and gave wrong distances (measured; see ``docs/DESIGN.md``).
     n = D.shape[0]
     B = min(tile, n)
     P = np.empty((B, B), D.dtype)

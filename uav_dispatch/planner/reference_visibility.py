@@ -1,6 +1,6 @@
 """Slow, obviously correct twins of the visibility and single-target kernels (for tests).
 
-Nothing here is fast or compiled: each function follows the definition in DESIGN section 1
+Nothing here is fast or compiled: each function follows the cost model of docs/DESIGN.md
 as literally as possible, in exact rational arithmetic, so the numba kernels can be checked
 against it.
 """

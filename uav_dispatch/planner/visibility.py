@@ -1,4 +1,4 @@
-"""Exact visibility between cell centres and the weight matrix ``W`` of DESIGN section 1.
+"""Exact visibility between cell centres and the weight matrix ``W`` of the cost model.
 
 Two free cells see each other when the closed segment between their centres meets no closed
 obstacle square. The test is done in exact integer arithmetic: coordinates are doubled so that
@@ -202,7 +202,7 @@ def free_visibility_graph(field: Field, dtype: object = np.float32) -> np.ndarra
 
 
 def visibility_graph(field: Field) -> np.ndarray:
-    """The weight matrix ``W`` of the field over all cells (DESIGN section 1).
+    """The weight matrix ``W`` of the field over all cells (the cost model of ``docs/DESIGN.md``).
 
     ``W[i, i] = 0``; ``W[i, j]`` is the Euclidean distance between the centres of cells ``i``
     and ``j`` when both are free and see each other, ``inf`` otherwise (obstacle cells have no

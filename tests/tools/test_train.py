@@ -23,7 +23,7 @@ from uav_dispatch.policies.dispatch import make_policy
 from uav_dispatch.tools.training.command import train
 from uav_dispatch.tools.training.config import load_train_config
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TINY = SCENARIOS_DIR / "tiny.yaml"
 PAPER = SCENARIOS_DIR / "paper_10x10.yaml"
 FLEET_TINY = SCENARIOS_DIR / "fleet" / "tiny.yaml"

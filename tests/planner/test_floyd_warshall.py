@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from paper_figure3 import paper_matrix
 from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
 
+from tests.paper import PAPER_W
+from tests.strategies import graphs, make_graph
 from uav_dispatch.planner.floyd_warshall import (
     TILE,
     _fw_blocked,
@@ -29,57 +30,8 @@ from uav_dispatch.planner.reference import (
     path_from_intermediates,
 )
 
-# The paper's Figure 3 (4x4 field, obstacles in its grids 2, 7, 8, 10), 0-based, with the
-# missing entry of its printed row 14 restored (inf at column 11; the matrix is symmetric).
-PAPER_W = paper_matrix()
 #: The same kernel source compiled without parallel=True (and without a cache).
 SERIAL_KERNEL = numba.njit(_fw_blocked_impl)
-# Sizes around the tile edges, where blocked kernels go wrong.
-EDGE_SIZES = (1, 2, 3, TILE - 1, TILE, TILE + 1, 2 * TILE + 3)
-
-
-# --------------------------------------------------------------------------- graph generator
-def make_graph(
-    seed: int,
-    n: int,
-    *,
-    density: float = 0.3,
-    integer: bool = False,
-    symmetric: bool = False,
-    isolated: float = 0.0,
-    parts: int = 1,
-    zero_weights: bool = False,
-) -> np.ndarray:
-    """A random weight matrix: inf pattern, optional ties, directedness, isolated vertices and
-    disconnected parts (vertices are dealt into ``parts`` groups with no edges between)."""
-    rng = np.random.default_rng(seed)
-    low = 0 if zero_weights else 1
-    W = rng.integers(low, 4, (n, n)).astype(float) if integer else rng.uniform(0.5, 10, (n, n))
-    W[rng.random((n, n)) >= density] = np.inf
-    group = rng.integers(0, parts, n)
-    W[group[:, None] != group[None, :]] = np.inf
-    if symmetric:
-        W = np.minimum(W, W.T)
-    drop = rng.random(n) < isolated
-    W[drop, :] = np.inf
-    W[:, drop] = np.inf
-    np.fill_diagonal(W, 0.0)
-    return W
-
-
-@st.composite
-def graphs(draw, max_n: int = 2 * TILE + 3, **fixed):
-    n = draw(st.one_of(st.sampled_from(EDGE_SIZES), st.integers(1, 40)))
-    n = min(n, max_n)
-    kw = {
-        "density": draw(st.sampled_from([0.02, 0.1, 0.3, 1.0])),
-        "integer": draw(st.booleans()),
-        "symmetric": draw(st.booleans()),
-        "isolated": draw(st.sampled_from([0.0, 0.0, 0.2, 0.6])),
-        "parts": draw(st.sampled_from([1, 1, 2, 3])),
-    }
-    kw.update(fixed)
-    return make_graph(draw(st.integers(0, 2**32 - 1)), n, **kw)
 
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

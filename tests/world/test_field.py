@@ -16,6 +16,7 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from tests.strategies import obstacle_grids
 from uav_dispatch.world import (
     GENERATORS,
     Field,
@@ -32,15 +33,9 @@ SEEDS = range(30)
 
 
 # ---------------------------------------------------------------------- helpers
-@st.composite
-def small_grids(draw: st.DrawFn, max_side: int = 8) -> np.ndarray:
+def small_grids(max_side: int = 8) -> st.SearchStrategy[np.ndarray]:
     """A boolean obstacle grid with at least one free cell."""
-    height = draw(st.integers(1, max_side))
-    width = draw(st.integers(1, max_side))
-    cells = draw(st.lists(st.booleans(), min_size=height * width, max_size=height * width))
-    grid = np.array(cells, dtype=np.bool_).reshape(height, width)
-    grid.flat[draw(st.integers(0, height * width - 1))] = False
-    return grid
+    return obstacle_grids(max_side)
 
 
 def canonical(labels: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
 
+from tests.strategies import density_fields
 from uav_dispatch import Field, Oracle
 from uav_dispatch.planner import dense_dijkstra, free_visibility_graph
 from uav_dispatch.planner.reference_visibility import (
@@ -31,18 +32,6 @@ def reference_distances(field: Field) -> np.ndarray:
     return scipy_floyd_warshall(visibility_graph_reference(field), directed=False)
 
 
-@st.composite
-def fields(draw: st.DrawFn, max_side: int = 7) -> Field:
-    height = draw(st.integers(1, max_side))
-    width = draw(st.integers(2, max_side))
-    n = height * width
-    density = draw(st.sampled_from([0.0, 0.1, 0.25, 0.4]))
-    seed = draw(st.integers(0, 2**16))
-    grid = np.random.default_rng(seed).random((height, width)) < density
-    grid.flat[draw(st.integers(0, n - 1))] = False
-    return Field(grid)
-
-
 def check_path(field: Field, oracle: Oracle, source: int, target: int, expected: float) -> None:
     path = oracle.path(source, target)
     if math.isinf(expected):
@@ -55,7 +44,7 @@ def check_path(field: Field, oracle: Oracle, source: int, target: int, expected:
 
 
 @settings(max_examples=40, deadline=None)
-@given(fields(), st.sampled_from(ENGINES))
+@given(density_fields(), st.sampled_from(ENGINES))
 def test_distances_and_paths_match_scipy_over_the_slow_twin(field: Field, engine: str) -> None:
     expected = reference_distances(field)
     oracle = Oracle(field, engine=engine)

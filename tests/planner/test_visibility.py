@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
-from paper_figure3 import INF, PAPER_FIELD, R5, paper_matrix
 
+from tests.paper import INF, PAPER_FIELD, R5, paper_matrix
+from tests.strategies import fields
 from uav_dispatch.planner import cells_see, free_visibility_graph, visibility_graph
 from uav_dispatch.planner.reference_visibility import (
     cells_see_reference,
@@ -64,17 +64,6 @@ def test_segment_grazing_a_corner_is_blocked() -> None:
     # ... and an obstacle one cell further off misses it.
     field = Field.from_ascii("....\n....\n..@.")
     assert cells_see(field, field.cell_index(0, 0), field.cell_index(1, 3))
-
-
-@st.composite
-def fields(draw: st.DrawFn, max_side: int = 7) -> Field:
-    height = draw(st.integers(1, max_side))
-    width = draw(st.integers(1, max_side))
-    n = height * width
-    cells = draw(st.lists(st.booleans(), min_size=n, max_size=n))
-    grid = np.array(cells, dtype=bool).reshape(height, width)
-    grid.flat[draw(st.integers(0, n - 1))] = False
-    return Field(grid)
 
 
 @settings(max_examples=60, deadline=None)

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.strategies import obstacle_grids
 from uav_dispatch import Field, Oracle
 from uav_dispatch.planner import cells_see
 from uav_dispatch.sim import flight
@@ -19,12 +20,9 @@ L = LATTICE
 HALF = L // 2
 
 
-@st.composite
-def grids(draw: st.DrawFn, max_side: int = 6) -> np.ndarray:
-    height = draw(st.integers(1, max_side))
-    width = draw(st.integers(1, max_side))
-    cells = draw(st.lists(st.booleans(), min_size=height * width, max_size=height * width))
-    return np.array(cells, dtype=bool).reshape(height, width)
+def grids(max_side: int = 6) -> st.SearchStrategy[np.ndarray]:
+    """Obstacle grids, possibly without a free cell (the flight kernels must cope)."""
+    return obstacle_grids(max_side, with_free_cell=False)
 
 
 def lattice_coordinate(side: int) -> st.SearchStrategy[int]:

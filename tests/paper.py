@@ -45,3 +45,8 @@ def paper_matrix() -> np.ndarray:
     assert len(rows[13]) == 15  # the printed typo, repaired here
     rows[13].insert(10, INF)
     return np.array(rows, dtype=float)
+
+
+#: The paper's Figure 3 (4x4 field, obstacles in its grids 2, 7, 8, 10), 0-based, with the
+#: missing entry of its printed row 14 restored (inf at column 11; the matrix is symmetric).
+PAPER_W = paper_matrix()

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_floyd_warshall import PAPER_W, graphs, make_graph
 
+from tests.paper import PAPER_W
+from tests.strategies import graphs, make_graph
 from uav_dispatch.planner.floyd_warshall import floyd_warshall
 from uav_dispatch.planner.paths import path_from_distances, reconstruct_path
 from uav_dispatch.planner.reference import floyd_warshall_reference
