@@ -102,5 +102,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def run_or_exit(argv: Sequence[str]) -> None:
+    """Run one command for a script (``baselines/``): echo it, and end the process with its
+    exit code when it fails."""
+    print("$ uav-dispatch " + " ".join(argv), flush=True)
+    code = main(argv)
+    if code:
+        sys.exit(code)
+
+
 if __name__ == "__main__":
     sys.exit(main())

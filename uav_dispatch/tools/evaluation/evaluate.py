@@ -38,6 +38,7 @@ from uav_dispatch.envs.registry import registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
+from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
@@ -412,7 +413,11 @@ def format_table(result: Evaluation) -> str:
 # ---------------------------------------------------------------------------- command line
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the evaluate options to its subcommand parser."""
-    parser.add_argument("--config", required=True, help="scenario YAML (configs/<name>.yaml)")
+    parser.add_argument(
+        "--config",
+        required=True,
+        help="a shipped scenario (paper_60x60, hotspots, ...) or a scenario YAML file",
+    )
     parser.add_argument(
         "--policies",
         default=DEFAULT_POLICIES,
@@ -462,9 +467,7 @@ def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict
 
 def run(args: argparse.Namespace) -> int:
     """Check every input, run the evaluation, print the table and write the files."""
-    config = Path(args.config)
-    if not config.is_file():
-        raise FileNotFoundError(f"config file {str(config)!r} not found")
+    config = resolve_scenario(args.config)
     episodes = _check_count(args.episodes, "--episodes", 1)
     seed = _check_count(args.seed, "--seed", 0)
     policies = _resolve_policies(args.policies)
@@ -474,7 +477,6 @@ def run(args: argparse.Namespace) -> int:
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
-
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
     progress = not args.no_progress and sys.stderr.isatty()
     result = evaluate(env_id, env_kwargs, policies, episodes, seed, progress=progress)
