@@ -25,10 +25,15 @@ def test_readme_starts_with_exactly_two_setup_commands() -> None:
 
 
 def test_ci_runs_the_readme_test_command() -> None:
+    # CI runs the same command, with lint and the type check between install and tests.
     setup = README.split("## Set-up", 1)[1]
     test_command = re.findall(r"```bash\n(.*?)```", setup, flags=re.S)[1].strip()
+    install, tests = test_command.rsplit(" && ", 1)
     ci_lines = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
-    assert test_command in ci_lines
+    assert install in ci_lines and tests in ci_lines
+    assert ci_lines.index(install) < ci_lines.index(".venv/bin/ruff check .")
+    assert ci_lines.index(".venv/bin/mypy") < ci_lines.index(tests)
+    assert ".venv/bin/python -m pytest -q -m slow" in ci_lines
 
 
 @pytest.mark.parametrize(

@@ -153,15 +153,12 @@ def test_cli_works_beside_another_projects_baselines_package(tmp_path: Path) -> 
     (foreign / "__init__.py").write_text("raise ImportError('the other baselines')\n")
     (foreign / "cli.py").write_text("raise ImportError('the other baselines.cli')\n")
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    for argv in (["-m", "uav_dispatch", "--help"], ["-m", "uav_dispatch", "--version"]):
-        done = subprocess.run(
-            [sys.executable, *argv], cwd=tmp_path, env=env, capture_output=True, text=True
-        )
-        assert done.returncode == 0, done.stderr
-    assert "usage: uav-dispatch" in subprocess.run(
+    done = subprocess.run(
         [sys.executable, "-m", "uav_dispatch", "--help"],
         cwd=tmp_path, env=env, capture_output=True, text=True,
-    ).stdout  # fmt: skip
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "usage: uav-dispatch" in done.stdout and "evaluate-fleet" in done.stdout
 
 
 def test_importing_the_world_compiles_nothing() -> None:

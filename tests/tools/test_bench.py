@@ -42,6 +42,7 @@ def planner(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # a benchmark smoke run
 def test_quick_planner_bench_has_the_expected_rows(planner, capsys):
     result = json.loads(planner.read_text())
     keys = {row["key"] for row in result["rows"]}
@@ -64,6 +65,7 @@ def test_quick_planner_bench_has_the_expected_rows(planner, capsys):
     _no_temporaries(planner.parent)
 
 
+@pytest.mark.slow  # a benchmark smoke run
 def test_planner_markdown_is_a_table_with_targets_and_machine(planner):
     from uav_dispatch.tools.benchmarks.planner import planner_markdown
 
@@ -85,6 +87,7 @@ def quick_study(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # a benchmark smoke run
 def test_quick_study_writes_csv_png_fits_and_summary(quick_study):
     names = {p.name for p in quick_study.iterdir()}
     for name in SCENARIOS:
@@ -103,6 +106,7 @@ def test_quick_study_writes_csv_png_fits_and_summary(quick_study):
     _no_temporaries(quick_study)
 
 
+@pytest.mark.slow  # a benchmark smoke run
 def test_quick_study_summary_compares_with_the_paper(quick_study):
     text = (quick_study / "summary.md").read_text()
     for needle in (
@@ -119,6 +123,7 @@ def test_quick_study_summary_compares_with_the_paper(quick_study):
         assert needle in text, needle
 
 
+@pytest.mark.slow  # a benchmark smoke run
 def test_quick_study_extrapolates_the_python_loop_beyond_its_budget(quick_study):
     with open(quick_study / "scenario3.csv", newline="") as handle:
         rows = [r for r in csv.DictReader(handle) if r["engine"] == "python"]

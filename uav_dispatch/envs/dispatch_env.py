@@ -103,6 +103,8 @@ class DispatchEnv(UavEnvBase, gym.Env):
     """
 
     CONFIG = DispatchConfig
+    # Narrower than gym.Env's ``Space``: the action checks and messages use ``.n``.
+    action_space: spaces.Discrete
 
     def __init__(
         self,

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
-from typing import Any, ClassVar
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from gymnasium import spaces
@@ -19,6 +19,14 @@ from uav_dispatch.sim.flight_state import FlightState
 
 #: Relative ETA tolerance of the default dispatcher before it knows the oracle (float32 tables).
 DEFAULT_TIE_RTOL = 1e-5
+
+
+class Dispatcher(Protocol):
+    """A dispatcher object: ``act(obs, info)`` gives the UAV (checked by the env)."""
+
+    def act(self, obs: Any, info: Mapping[str, Any]) -> object:
+        """The UAV to send to ``info["incident"]``."""
+        ...
 
 
 class OracleRule:
@@ -150,7 +158,10 @@ class FleetEnv(UavEnvBase, ParallelEnv):
         **kwargs: Any,
     ) -> None:
         self.config: FleetEnvConfig = self._setup(render_mode, render_size, config, kwargs)
-        self.dispatcher = OracleRule() if dispatcher is None else dispatcher
+        # Returns are typed object: _dispatch checks whatever a user's dispatcher gives back.
+        self.dispatcher: Dispatcher | Callable[[Mapping[str, Any]], object] = (
+            OracleRule() if dispatcher is None else dispatcher
+        )
         if not (hasattr(self.dispatcher, "act") or callable(self.dispatcher)):
             raise TypeError(
                 "dispatcher must have an act(obs, info) method or be a callable info -> int, "
@@ -266,6 +277,8 @@ class FleetEnv(UavEnvBase, ParallelEnv):
 
     def _obs_dict(self) -> dict[str, np.ndarray]:
         obs = self._obs
+        if obs is None:
+            raise RuntimeError("FleetEnv has no observation before reset(); call reset() first")
         return {agent: obs[i] for i, agent in enumerate(self.possible_agents)}
 
     # ------------------------------------------------------------------ actions

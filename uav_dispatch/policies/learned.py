@@ -24,13 +24,17 @@ import json
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
 
 from uav_dispatch.policies.dispatch import DispatchPolicy, register_policy
 from uav_dispatch.policies.flight import FlightPolicy
+
+if TYPE_CHECKING:
+    # Only for the annotation: SB3 (and torch) are imported on first use, not with this module.
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 #: Algorithm name -> (module, class). DQN needs ``Discrete`` actions; MaskablePPO the mask.
 ALGOS: dict[str, tuple[str, str]] = {
@@ -47,7 +51,7 @@ _POLICY_MODULES: tuple[tuple[str, str | None, str], ...] = (
 )
 
 
-def algo_class(name: str) -> type:
+def algo_class(name: str) -> type[BaseAlgorithm]:
     """The SB3 class of an algorithm name (``ValueError`` listing the known names)."""
     if name not in ALGOS:
         raise ValueError(f"unknown algorithm {name!r}; known algorithms: {', '.join(ALGOS)}")

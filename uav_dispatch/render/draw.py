@@ -11,7 +11,7 @@ environments, so they serve env frames, the demo and publication figures alike.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.collections import LineCollection, PathCollection
@@ -25,6 +25,8 @@ from uav_dispatch.world import Field
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.typing import ColorType
+    from numpy.typing import ArrayLike
 
     from uav_dispatch.planner import Dispatch, Oracle
 
@@ -127,7 +129,7 @@ def draw_paths(
     linewidth: float = 2.0,
     alpha: float = 0.9,
     zorder: float = 3,
-    **kwargs: object,
+    **kwargs: Any,
 ) -> LineCollection:
     """Draw paths as polylines through cell centres (``None`` entries are skipped).
 
@@ -173,42 +175,48 @@ def draw_points(
     ax: Axes,
     xy: np.ndarray,
     *,
-    color: object = style.SOURCE_COLOR,
+    color: ArrayLike | Sequence[ColorType] | ColorType | None = style.SOURCE_COLOR,
     marker: str = "o",
     size: float = 60.0,
     zorder: float = 5,
-    **kwargs: object,
+    # Any, not object: matplotlib's stubs give each keyword its own type.
+    **kwargs: Any,
 ) -> PathCollection:
     """Scatter markers at ``(x, y)`` points in cell units (``size`` in points squared)."""
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     return ax.scatter(xy[:, 0], xy[:, 1], s=size, c=color, marker=marker, zorder=zorder, **kwargs)
 
 
-def draw_bases(ax: Axes, field: Field, cells: object, **kwargs: object) -> PathCollection:
+def draw_bases(ax: Axes, field: Field, cells: object, **kwargs: Any) -> PathCollection:
     """Bases (where UAVs are housed): green squares at cell centres."""
-    options = {"marker": "s", "color": "none", "edgecolors": style.SOURCE_COLOR, "zorder": 4}
+    options: dict[str, Any] = {
+        "marker": "s",
+        "color": "none",
+        "edgecolors": style.SOURCE_COLOR,
+        "zorder": 4,
+    }
     options.update({"linewidths": 1.5, **kwargs})
     return draw_points(ax, cells_xy(field, cells, "bases"), **options)
 
 
 def draw_uavs(
-    ax: Axes, positions: object, *, colors: Sequence[str] | None = None, **kwargs: object
+    ax: Axes, positions: object, *, colors: Sequence[str] | None = None, **kwargs: Any
 ) -> PathCollection:
     """UAVs at continuous ``(x, y)`` positions: dots in each UAV's colour."""
     xy = np.asarray([] if positions is None else positions, dtype=np.float64).reshape(-1, 2)
     if colors is None:
         colors = [style.uav_color(k) for k in range(len(xy))]
-    options = {"edgecolors": "black", "linewidths": 0.8, "zorder": 6, **kwargs}
+    options: dict[str, Any] = {"edgecolors": "black", "linewidths": 0.8, "zorder": 6, **kwargs}
     return draw_points(ax, xy, color=list(colors) or "none", **options)
 
 
-def draw_incidents(ax: Axes, field: Field, cells: object, **kwargs: object) -> PathCollection:
+def draw_incidents(ax: Axes, field: Field, cells: object, **kwargs: Any) -> PathCollection:
     """Pending incidents: light red dots at cell centres."""
     options = {"color": style.INCIDENT_COLOR, "edgecolors": style.TARGET_COLOR, **kwargs}
     return draw_points(ax, cells_xy(field, cells, "incidents"), **options)
 
 
-def draw_target(ax: Axes, field: Field, cell: int | None, **kwargs: object) -> PathCollection:
+def draw_target(ax: Axes, field: Field, cell: int | None, **kwargs: Any) -> PathCollection:
     """The destination (incident being dispatched): the paper's red dot."""
     cells = [] if cell is None else [cell]
     options = {"color": style.TARGET_COLOR, "edgecolors": "black", "zorder": 7, **kwargs}
@@ -266,7 +274,7 @@ def plot_dispatch(
     others = [None if k == dispatch.uav else p for k, p in enumerate(paths)]
     draw_paths(ax, field, others, colors=style.OTHER_PATH_COLOR, linewidth=1.2, alpha=0.8)
     if dispatch.uav is not None:
-        chosen = [None] * len(cells)
+        chosen: list[PathLike | None] = [None] * len(cells)
         chosen[dispatch.uav] = paths[dispatch.uav]
         draw_paths(ax, field, chosen, colors=style.CHOSEN_COLOR, linewidth=3.0, zorder=3.5)
     _draw_sources(ax, cells_xy(field, cells, "uav_cells"), reachable, labels)
@@ -290,7 +298,7 @@ def _draw_sources(ax: Axes, xy: np.ndarray, reachable: np.ndarray, labels: bool 
 def _dispatch_legend(ax: Axes, unreachable: bool) -> None:
     from matplotlib.lines import Line2D
 
-    dot = {"linestyle": "none", "markeredgecolor": "black", "markersize": 8}
+    dot: dict[str, Any] = {"linestyle": "none", "markeredgecolor": "black", "markersize": 8}
     handles = [
         Line2D([], [], marker="o", color=style.SOURCE_COLOR, label="UAV (source)", **dot),
         Line2D([], [], marker="o", color=style.TARGET_COLOR, label="target", **dot),
@@ -298,7 +306,7 @@ def _dispatch_legend(ax: Axes, unreachable: bool) -> None:
         Line2D([], [], color=style.OTHER_PATH_COLOR, linewidth=1.2, label="other paths"),
     ]
     if unreachable:
-        cross = {"linestyle": "none", "markersize": 8}
+        cross: dict[str, Any] = {"linestyle": "none", "markersize": 8}
         handles.append(
             Line2D([], [], marker="x", color=style.UNREACHABLE_COLOR, label="unreachable", **cross)
         )

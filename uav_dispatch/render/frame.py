@@ -11,17 +11,22 @@ from __future__ import annotations
 
 import logging
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any, SupportsInt, cast
 
 import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection
+from matplotlib.collections import LineCollection, PathCollection
 from matplotlib.figure import Figure
 
 from uav_dispatch.render import style
 from uav_dispatch.render.draw import PathLike, cells_xy, draw_field, path_xy
 from uav_dispatch.world import Field
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.image import AxesImage
 
 logger = logging.getLogger(__name__)
 
@@ -47,7 +52,8 @@ NON_INTERACTIVE_BACKENDS = frozenset(
 def check_size_px(size_px: object) -> tuple[int, int]:
     """Validate a frame size ``(width, height)`` in pixels (each 16..8192)."""
     try:
-        width, height = (int(v) for v in size_px)  # type: ignore[union-attr]
+        # Any object may come in: a non-iterable or a bad item raises and is reported below.
+        width, height = (int(v) for v in cast("Iterable[SupportsInt]", size_px))
     except (TypeError, ValueError):
         message = f"size_px must be a pair (width, height) of ints, got {size_px!r}"
         raise TypeError(message) from None
@@ -122,7 +128,7 @@ class FrameRenderer:
         self._uavs = _scatter(ax, dot**2, edgecolors="black", linewidths=0.8, zorder=6)
         y_text = 1 - (HEADER_PX / 2) / self.size_px[1]
         self._header = header
-        text = {"va": "center", "fontsize": 9, "animated": True}
+        text: dict[str, Any] = {"va": "center", "fontsize": 9, "animated": True}
         self._title = self.figure.text(0.01, y_text, "", **text)
         self._time = self.figure.text(0.99, y_text, "", ha="right", **text)
 
@@ -151,7 +157,7 @@ class FrameRenderer:
         xy = np.asarray([] if uav_positions is None else uav_positions, dtype=np.float64)
         xy = xy.reshape(-1, 2)
         self._uavs.set_offsets(xy)
-        self._uavs.set_facecolors([style.uav_color(k) for k in range(len(xy))] or "none")
+        self._uavs.set_facecolor([style.uav_color(k) for k in range(len(xy))] or "none")
         self._title.set_text("" if title is None else str(title))
         self._time.set_text("" if time is None else f"t = {float(time):.2f}")
         self.canvas.restore_region(self._background)
@@ -175,7 +181,7 @@ class FrameRenderer:
         self._paths.set_colors(colors or "none")
 
 
-def _scatter(ax, size: float, **kwargs: object):
+def _scatter(ax: Axes, size: float, **kwargs: Any) -> PathCollection:
     # Animated artists are skipped by canvas.draw(), so the cached background stays empty.
     return ax.scatter([], [], s=size, animated=True, **kwargs)
 
@@ -254,8 +260,8 @@ class HumanRenderer:
     def __init__(self, fps: float | None = None, title: str = "uav-dispatch") -> None:
         self.fps = fps
         self.title = title
-        self._figure = None
-        self._image = None
+        self._figure: Figure | None = None
+        self._image: AxesImage | None = None
 
     def show(self, frame: np.ndarray) -> bool:
         """Display an RGB frame; returns whether a window showed it."""
@@ -273,6 +279,8 @@ class HumanRenderer:
             self._image = ax.imshow(frame)
             plt.show(block=False)
         else:
+            # The branch above sets the image with the figure, and close() clears both.
+            assert self._image is not None
             self._image.set_data(frame)
         self._figure.canvas.draw_idle()
         plt.pause(1.0 / self.fps if self.fps else 1e-3)

@@ -13,7 +13,7 @@ import functools
 import inspect
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
@@ -38,6 +38,10 @@ class ConfigMixin:
 
     #: Name used in error messages (``field``, ``incidents``...).
     OWNER: ClassVar[str] = "config"
+
+    if TYPE_CHECKING:
+        # Every subclass is a dataclass: this lets ``dataclasses.fields`` accept ``cls``/``self``.
+        __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any] | None = None, **overrides: Any) -> Any:
@@ -205,7 +209,7 @@ class UavConfig(ConfigMixin):
         if isinstance(self.speeds, (list, tuple, np.ndarray)):
             if len(self.speeds) != k:
                 raise ValueError(f"speeds has {len(self.speeds)} entries for n_uavs={k}")
-            speeds = tuple(
+            speeds: float | tuple[float, ...] = tuple(
                 checks.check_real(s, f"speeds[{i}]", 0.0, strict=True)
                 for i, s in enumerate(self.speeds)
             )

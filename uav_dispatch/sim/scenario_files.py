@@ -59,7 +59,7 @@ def resolve_scenario(spec: str | os.PathLike[str]) -> Path:
     if not os.path.isabs(name) and ".." not in Path(name).parts and shipped.is_file():
         return shipped
     raise FileNotFoundError(
-        f"scenario {str(spec)!r} is neither a file nor a shipped scenario "
+        f"scenario {str(spec)!r} not found: neither a file nor a shipped scenario "
         f"({', '.join(scenario_names())})"
     )
 

@@ -113,17 +113,19 @@ class DispatchSimulator:
         field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
         if self.field_config.regenerate:
             self._use_field(self.field_config.build(field_rng))
+        # A fixed field is used in __init__, a regenerated one just above: all three are set.
+        assert self.field is not None and self.routes is not None and self._sampler is not None
         bases = self.uav_config.draw_bases(self.field, base_rng)
         self.timelines = UavTimelines(
             self.routes, bases, self.speeds, self.uav_config.after_service
         )
-        self.stream = self._sampler.draw(incident_rng)
-        n = len(self.stream)
+        self.stream = stream = self._sampler.draw(incident_rng)
+        n = len(stream)
         self.index = 0
         self.assigned_to = np.full(n, -1, dtype=np.int64)
         self.response_times = np.full(n, np.inf)
         self.distances = np.full(n, np.inf)
-        self._prepare(float(self.stream.times[0]), int(self.stream.cells[0]))
+        self._prepare(float(stream.times[0]), int(stream.cells[0]))
 
     @property
     def done(self) -> bool:
@@ -132,6 +134,8 @@ class DispatchSimulator:
 
     def _prepare(self, t: float, target: int) -> None:
         """Compute the pending decision at time ``t`` for an incident at ``target`` (-1: none)."""
+        # Only reset() and decide() prepare decisions, after reset() has set both.
+        assert self.timelines is not None and self.routes is not None
         self.time = t
         self.incident = target
         self.uav_cells, self.ready_times = self.timelines.ready_state(t)
@@ -146,7 +150,8 @@ class DispatchSimulator:
 
     def decide(self, k: int) -> Outcome:
         """Give the pending incident to UAV ``k`` (a valid index) and advance to the next one."""
-        if self.stream is None:
+        # reset() sets both together; testing both tells the type checker.
+        if self.stream is None or self.timelines is None:
             raise RuntimeError("call reset() before decide()")
         if self.done:
             raise RuntimeError("the episode is over: every incident has been decided; reset()")
@@ -181,6 +186,8 @@ class DispatchSimulator:
 
     def pending_incidents(self, t: float | None = None) -> list[int]:
         """Cells of the decided, served incidents whose UAV has not arrived by ``t``."""
+        if self.stream is None:
+            raise RuntimeError("call reset() before pending_incidents()")
         t = self.time if t is None else t
         decided = slice(0, self.index)
         arrival = self.stream.times[decided] + self.response_times[decided]
@@ -189,6 +196,8 @@ class DispatchSimulator:
 
     def metrics(self) -> dict[str, Any]:
         """Episode metrics so far (served incidents' response times, counts, distances)."""
+        if self.timelines is None:
+            raise RuntimeError("call reset() before metrics()")
         decided = self.response_times[: self.index]
         served = decided[np.isfinite(decided)]
         flown = self.distances[: self.index][np.isfinite(decided)]
@@ -234,6 +243,9 @@ class DispatchSimulator:
             self.routes = routes_for(self.field, self.field_config.engine)
         self.timelines = None
         if timeline_state is not None:
-            self.timelines = UavTimelines.__new__(UavTimelines)
-            self.timelines.__dict__.update(timeline_state)
-            self.timelines.routes = self.routes
+            # Timelines exist only after reset(), which set the field: routes were rebuilt above.
+            assert self.routes is not None
+            timelines = UavTimelines.__new__(UavTimelines)
+            timelines.__dict__.update(timeline_state)
+            timelines.routes = self.routes
+            self.timelines = timelines

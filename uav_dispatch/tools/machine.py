@@ -94,12 +94,13 @@ def _numpy_blas() -> str:
 
 
 def _numba_threads() -> dict[str, object]:
+    # numba.config sets its options at import time, unseen by the type checker.
     try:
-        layer = numba.threading_layer()
+        layer: str = numba.threading_layer()
     except ValueError:  # no parallel kernel has run yet in this process
-        layer = "not yet chosen (" + str(numba.config.THREADING_LAYER) + ")"
+        layer = "not yet chosen (" + str(numba.config.THREADING_LAYER) + ")"  # type: ignore[attr-defined]
     return {
-        "numba_num_threads": int(numba.config.NUMBA_NUM_THREADS),
+        "numba_num_threads": int(numba.config.NUMBA_NUM_THREADS),  # type: ignore[attr-defined]
         "numba_threads_in_use": int(numba.get_num_threads()),
         "numba_threading_layer": layer,
     }

@@ -114,8 +114,8 @@ def run_all(config: str, duration: float) -> list[tuple[str, float, str]]:
 
 def run_env_bench(config: str, duration: float) -> None:
     """Print hardware, versions and the measurements (``uav-dispatch bench env``)."""
-    for key, value in hardware().items():
-        print(f"{key:>13}: {value}")
+    for key, text in hardware().items():
+        print(f"{key:>13}: {text}")
     print("note: timings on a shared machine vary; compare numbers from one run")
     for name, value, verdict in run_all(config, duration):
         print(f"{value:12,.3f}  {name}  ({verdict})")

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -104,7 +104,9 @@ def bench(kwargs: dict[str, Any], duration: float, seed: int) -> list[tuple[str,
         results.append((name, *timed(step, duration)))
     env = fleet_v0.parallel_env(**kwargs)
     policy = OracleFlightPolicy()
-    state = {"obs": None, "infos": None}
+    obs, infos = env.reset(seed=seed)
+    # The latest observations and infos, shared with oracle_step (which replaces them).
+    state: dict[str, Mapping[str, Any]] = {"obs": obs, "infos": infos}
 
     def oracle_step() -> None:
         if not env.agents:
@@ -112,7 +114,6 @@ def bench(kwargs: dict[str, Any], duration: float, seed: int) -> list[tuple[str,
             policy.reset(env)
         state["obs"], _, _, _, state["infos"] = env.step(policy.act(state["obs"], state["infos"]))
 
-    state["obs"], state["infos"] = env.reset(seed=seed)
     policy.reset(env)
     timed(oracle_step, min(0.5, duration))
     results.append(("oracle flight", *timed(oracle_step, duration)))

@@ -14,15 +14,17 @@ import functools
 import os
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numba
-import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from uav_dispatch import fleet_v0
 from uav_dispatch.tools.training.config import TrainSpec
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
 
 #: Offset of the evaluation envs' seeds from the training seed (disjoint episodes).
 EVAL_SEED_OFFSET = 10_000
@@ -39,7 +41,8 @@ def limit_threads(threads: int) -> Iterator[None]:
 
     saved = torch.get_num_threads(), numba.get_num_threads()
     torch.set_num_threads(threads)
-    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    # numba.config sets its options at import time, unseen by the type checker.
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     try:
         yield
     finally:
@@ -173,12 +176,14 @@ class SeededVecEnv(VecEnvWrapper):
         self._next_seed = seed
         return [seed] * self.num_envs
 
-    def reset(self) -> np.ndarray:
+    def reset(self) -> VecEnvObs:
         """Reset every copy (seeded when a seed is pending)."""
         if self._next_seed is None:
             return self.venv.reset()
         seed, self._next_seed = self._next_seed, None
-        observations, self.venv.reset_infos = self.venv.venv.reset(seed=seed)
+        # self.venv is SuperSuit's SB3 wrapper, typed as SB3's VecEnv; its own vector env,
+        # whose reset takes a seed, is its (untyped) ``venv``.
+        observations, self.venv.reset_infos = self.venv.venv.reset(seed=seed)  # type: ignore[attr-defined]
         return observations
 
     def step_wait(self) -> Any:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uav_dispatch.policies.dispatch import DispatchPolicy
 from uav_dispatch.policies.learned import SB3Policy
 from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet, evaluate_fleet, format_fleet_table
@@ -180,7 +181,7 @@ def compare_run(
         )
         return summary, format_fleet_table(summary)
 
-    policies = [*DISPATCH_BASELINES, SB3Policy(model)]
+    policies: list[str | DispatchPolicy] = [*DISPATCH_BASELINES, SB3Policy(model)]
     result = evaluate(spec.env_id, spec.env_kwargs, policies, episodes, seed)
     write_outputs(result, out, {"model": str(model), "scenario": spec.scenario})
     return result.summary(), format_table(result)

@@ -31,9 +31,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import yaml
+from gymnasium import spaces
 
 from uav_dispatch.envs.scenarios import load_scenario
-from uav_dispatch.policies.dispatch import OraclePolicy, make_policy
+from uav_dispatch.policies.dispatch import DispatchPolicy, OraclePolicy, make_policy
 from uav_dispatch.policies.learned import SB3Policy
 from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet
@@ -132,11 +133,14 @@ def evaluate_group(
         policies = ["oracle_flight", "straight_line", *(f"sb3:{m}" for m in models)]
         summary, decisions = compare_fleet(kwargs, policies, episodes, seed, folder), None
     else:
-        policies = [*DISPATCH_BASELINES, *(SB3Policy(m) for m in models)]
-        result = evaluate(env_id, kwargs, policies, episodes, seed)
+        candidates: list[str | DispatchPolicy] = [
+            *DISPATCH_BASELINES,
+            *(SB3Policy(m) for m in models),
+        ]
+        result = evaluate(env_id, kwargs, candidates, episodes, seed)
         write_outputs(result, folder, {"scenario": spec.scenario, "models": models})
         summary = result.summary()
-        decisions = decision_stats(env_id, kwargs, ["oracle", *policies[-len(models):]],
+        decisions = decision_stats(env_id, kwargs, ["oracle", *candidates[-len(models):]],
                                    min(episodes, 20), seed)  # fmt: skip
         write_json(folder / "decisions.json", decisions)
     curves = plot_curves(
@@ -180,6 +184,8 @@ def decision_stats(
     for policy in [make_policy(p) if isinstance(p, str) else p for p in policies]:
         decisions = _decisions(env, policy, episodes, seed)
         agree, extra, chosen, far = (np.array(column) for column in zip(*decisions, strict=True))
+        if not isinstance(env.action_space, spaces.Discrete):
+            raise TypeError(f"{env_id} is not a dispatch env: its actions are not Discrete")
         uavs = range(env.action_space.n)
         rows.append({
             "policy": policy.name, "decisions": int(agree.size),

@@ -12,7 +12,7 @@ import io
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import yaml
 
@@ -21,6 +21,10 @@ from uav_dispatch.tools.machine import machine_info
 from uav_dispatch.tools.training.config import TrainSpec, algo_class, build_hyperparams
 from uav_dispatch.tools.training.envs import make_eval_env, make_train_env
 from uav_dispatch.tools.training.report import compare_run, oracle_reference, write_learning_curve
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,14 +129,15 @@ def _model(spec: TrainSpec, env: Any, run_dir: Path, resume: Resume | None) -> A
         )
     model = cls.load(resume.path, env=env, device="cpu", tensorboard_log=tb)
     if resume.replay_buffer is not None:
-        model.load_replay_buffer(resume.replay_buffer)
+        # CheckpointCallback saves a replay buffer only for DQN, an off-policy algorithm.
+        cast("OffPolicyAlgorithm", model).load_replay_buffer(resume.replay_buffer)
     return model
 
 
-def _callbacks(spec: TrainSpec, run_dir: Path, eval_env: Any, n_slots: int) -> list:
+def _callbacks(spec: TrainSpec, run_dir: Path, eval_env: Any, n_slots: int) -> list[BaseCallback]:
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
-    callbacks = []
+    callbacks: list[BaseCallback] = []
     if spec.save_freq:
         callbacks.append(
             CheckpointCallback(

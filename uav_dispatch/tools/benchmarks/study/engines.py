@@ -27,6 +27,7 @@ from uav_dispatch.planner import free_visibility_graph
 from uav_dispatch.planner.reference import floyd_warshall_python
 from uav_dispatch.tools.benchmarks.study.scenarios import Case, Point, make_case
 from uav_dispatch.tools.machine import PeakMemory
+from uav_dispatch.world import Field
 
 __all__ = [
     "ENGINES",
@@ -182,7 +183,7 @@ def time_calls(module: object, name: str) -> Iterator[list[float]]:
         setattr(module, name, original)
 
 
-def prepare_stages(field: object) -> tuple[object, float, float, PeakMemory]:
+def prepare_stages(field: Field) -> tuple[Oracle, float, float, PeakMemory]:
     """``Oracle(field, engine="floyd_warshall").prepare()``, timed by stage.
 
     Returns ``(oracle, prepare_s, visibility_s, memory)``: the whole ``prepare`` call, the
@@ -194,13 +195,13 @@ def prepare_stages(field: object) -> tuple[object, float, float, PeakMemory]:
     """
     with time_calls(oracle_module, "free_visibility_graph") as builds, PeakMemory() as memory:
         start = time.perf_counter()
-        oracle = Oracle(field, engine="floyd_warshall").prepare()  # type: ignore[arg-type]
+        oracle = Oracle(field, engine="floyd_warshall").prepare()
         prepare = time.perf_counter() - start
     if len(builds) == 1:
         return oracle, prepare, builds[0], memory
 
     start = time.perf_counter()
-    free_visibility_graph(field)  # type: ignore[arg-type]
+    free_visibility_graph(field)
     return oracle, prepare, min(time.perf_counter() - start, prepare), memory
 
 
@@ -214,12 +215,12 @@ def _fw_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
     start = time.perf_counter()
     oracle, prepare, visibility, memory = prepare_stages(case.field)
     prepared = time.perf_counter()
-    decision = oracle.dispatch(case.sources, case.target)  # type: ignore[attr-defined]
+    decision = oracle.dispatch(case.sources, case.target)
     done = time.perf_counter()
     queries = [done - prepared]
     for _ in range(DISPATCH_CALLS - 1):
         begin = time.perf_counter()
-        oracle.dispatch(case.sources, case.target)  # type: ignore[attr-defined]
+        oracle.dispatch(case.sources, case.target)
         queries.append(time.perf_counter() - begin)
     mem = (memory.peak, memory.increase)
     answer = (decision.eta, decision.uav)

@@ -208,7 +208,8 @@ class Study:
         for point in scenario("scenario2").points:
             scale = _scale_of(lead, rows, MIN_INFORMATIVE_S)
             n_free = point.n_cells - point.n_obstacles
-            predicted = 0.0 if scale is None else scale * n_free ** ENGINES[lead].power
+            power = ENGINES[lead].power  # not None whenever scale is not None
+            predicted = 0.0 if scale is None or power is None else scale * n_free**power
             over_n = budget.max_n is not None and n_free > budget.max_n
             if over_n or predicted > CALIBRATION_RUN_S or spent + predicted > CALIBRATION_TOTAL_S:
                 break
