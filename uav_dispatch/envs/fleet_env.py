@@ -230,7 +230,7 @@ class FleetEnv(UavEnvBase, ParallelEnv):
         self.agents = self.possible_agents[:]
         if hasattr(self.dispatcher, "reset"):
             self.dispatcher.reset(self, dispatcher_seed)
-        self._obs = self.sim.observe(self._n_features)
+        self._obs = self._observe()
         if self.render_mode == "human":
             self.render()
         return self._obs_dict(), {agent: {} for agent in self.agents}
@@ -245,7 +245,7 @@ class FleetEnv(UavEnvBase, ParallelEnv):
         phi_before = sim.phi.copy()
         motion = sim.move(self._parse_actions(actions))
         sim.handle_events(self._dispatch)
-        self._obs = sim.observe(self._n_features)
+        self._obs = self._observe()
         terminated = sim.finished
         truncated = sim.steps >= self.config.max_cycles
         phi_after = np.zeros_like(phi_before) if terminated else sim.phi
@@ -274,6 +274,10 @@ class FleetEnv(UavEnvBase, ParallelEnv):
             dict.fromkeys(agents, truncated),
             infos,
         )
+
+    def _observe(self) -> np.ndarray:
+        cfg = self.config
+        return self.sim.observe(self._n_features, cfg.patch_size, cfg.n_neighbors)
 
     def _obs_dict(self) -> dict[str, np.ndarray]:
         obs = self._obs

@@ -164,14 +164,14 @@ class FlightState:
             self._dispatch(self.next_incident, dispatch)
             self.next_incident += 1
 
-    def observe(self, n_features: int) -> np.ndarray:
-        """A new ``(K, n_features)`` float32 observation array; updates :attr:`phi`."""
-        cfg = self.config
+    def observe(self, n_features: int, patch_size: int, n_neighbors: int) -> np.ndarray:
+        """A new ``(K, n_features)`` float32 observation array (an egocentric obstacle patch of
+        ``patch_size`` cells a side, the ``n_neighbors`` nearest UAVs); updates :attr:`phi`."""
         obs = np.empty((self.uavs.n_uavs, n_features), dtype=np.float32)
         flight.observe(
             self.grid, self.pos, self.motion, self.speed_feature, self.targets, self.seeking,
-            self.serving, self.dist, self.hops, self.waypoint, self.replan, cfg.patch_size,
-            cfg.n_neighbors, cfg.arrival_radius, obs, self.phi,
+            self.serving, self.dist, self.hops, self.waypoint, self.replan, patch_size,
+            n_neighbors, self.config.arrival_radius, obs, self.phi,
         )  # fmt: skip
         if self._leg_new.any():
             self.leg_plan[self._leg_new] = self.phi[self._leg_new]
