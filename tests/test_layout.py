@@ -172,3 +172,22 @@ def test_the_version_is_written_once() -> None:
 
     assert 'dynamic = ["version"]' in (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     assert re.fullmatch(r"\d+\.\d+\.\d+", uav_dispatch.__version__)
+
+
+@pytest.mark.slow  # builds the wheel
+def test_the_wheel_holds_uav_dispatch_only_with_its_maps_and_scenarios(tmp_path: Path) -> None:
+    import zipfile
+
+    done = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+         "-w", str(tmp_path), str(ROOT)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    (wheel,) = tmp_path.glob("uav_dispatch-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {n.split("/")[0] for n in names} == {"uav_dispatch", wheel.name.split("-py3")[0]
+                                                + ".dist-info"}  # fmt: skip
+    shipped = {Path(n).name for n in names}
+    assert {"Berlin_1_256.map", "README.md", "hotspots.yaml", "py.typed"} <= shipped
+    assert sum(n.startswith("uav_dispatch/scenarios/fleet/") for n in names) >= 4
