@@ -1,21 +1,34 @@
 """The oracle: exact distances, shortest paths and the paper's dispatch rule for one field.
 
 ``Oracle(field)`` answers ``distance``, ``path`` and ``dispatch`` exactly under the cost model of
-DESIGN section 1. It picks one of two engines and computes lazily, on the first query:
+:mod:`uav_dispatch.planner.visibility`. It picks one of three engines and computes lazily, on the
+first query:
 
 - ``"floyd_warshall"``: one all-pairs run over the free cells (the paper's planner, blocked
   and parallel); afterwards every query is a table look-up (a dispatch to 1,000 UAVs is a
   gather of 1,000 entries).
 - ``"dijkstra"``: one dense Dijkstra per distinct target over the stored visibility graph,
   with an LRU cache of the per-target results; no all-pairs table.
+- ``"visibility_search"``: no ``n_free x n_free`` array at all. Preparation stores what every
+  free cell sees as runs of columns per row (O(n_free) entries per row of the grid, about
+  50 MB on a 256x256 city map); a dispatch is one A* from the target to the K UAV cells over
+  the implicit visibility graph, and the per-target tree (``distances_to``, ``next_hops``) one
+  Dijkstra, LRU-cached (see :mod:`uav_dispatch.planner.visibility_search` and
+  ``docs/exact-engine.md``).
 
 ``"auto"`` takes Floyd-Warshall while the all-pairs table is small (at most
-:data:`AUTO_FLOYD_WARSHALL_MAX_FREE` free cells: 4,096 cells = 64 MB of float32) and the
-single-target engine above that.
+:data:`AUTO_FLOYD_WARSHALL_MAX_FREE` free cells) and ``"visibility_search"`` above that.
+
+:meth:`Oracle.save` / :meth:`Oracle.load` keep the prepared state in an ``.npz`` file tied to
+the field's grid and to :data:`SAVE_FORMAT_VERSION`.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
+import zipfile
 from collections import OrderedDict
 from dataclasses import dataclass
 from numbers import Integral
@@ -27,13 +40,24 @@ from uav_dispatch.planner.dijkstra import dense_dijkstra
 from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
 from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
+from uav_dispatch.planner.visibility_search import (
+    RUN_BYTES,
+    VisibilityTable,
+    build_runs,
+    count_runs,
+    search,
+)
 from uav_dispatch.world import Field
 
-Engine = Literal["auto", "floyd_warshall", "dijkstra"]
-ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra")
+Engine = Literal["auto", "floyd_warshall", "dijkstra", "visibility_search"]
+ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra", "visibility_search")
+#: Version of the :meth:`Oracle.save` file layout; files of another version are refused.
+SAVE_FORMAT_VERSION = 1
+#: Grid sides the visibility-search engine can index (its runs are int16).
+MAX_SEARCH_SIDE = 32767
 
 #: ``"auto"`` uses Floyd-Warshall up to this many free cells, the single-target engine above.
-AUTO_FLOYD_WARSHALL_MAX_FREE = 4096
+AUTO_FLOYD_WARSHALL_MAX_FREE = 1024
 #: Default cap on the engine's tables (``max_table_bytes``): an all-pairs table or a dense
 #: weight matrix beyond this raises a clear error instead of exhausting memory.
 DEFAULT_MAX_TABLE_BYTES = 8 * 1024**3
@@ -68,15 +92,17 @@ class Oracle:
 
     Args:
         field: The obstacle field.
-        engine: ``"auto"`` (default), ``"floyd_warshall"`` or ``"dijkstra"`` (see the module
-            docstring).
-        dtype: ``float32`` (default) or ``float64`` for the stored weights and distances.
-        cache_size: Number of per-target results the single-target engine keeps.
-        max_table_bytes: Refuse fields whose tables would exceed this many bytes (the
-            all-pairs distances and successors, or the dense weight matrix): both engines
-            store an ``n_free x n_free`` table, so a 256x256 city map (about 48,000 free
-            cells) needs about 14 GB with Floyd-Warshall and 9 GB with the single-target
-            engine.
+        engine: ``"auto"`` (default), ``"floyd_warshall"``, ``"dijkstra"`` or
+            ``"visibility_search"`` (see the module docstring).
+        dtype: ``float32`` (default) or ``float64`` for the stored weights and distances of the
+            two table engines (``"visibility_search"`` always works in float64). It also sets
+            :attr:`tie_rtol`, the same for every engine.
+        cache_size: Number of per-target results the single-target engines keep.
+        max_table_bytes: Refuse fields whose tables would exceed this many bytes: the
+            all-pairs distances and successors, the dense weight matrix, or the visibility
+            runs. The two table engines store an ``n_free x n_free`` table, so a 256x256 city
+            map (about 48,000 free cells) needs about 14 GB with Floyd-Warshall and 9 GB with
+            the dense Dijkstra; ``"visibility_search"`` needs about 50 MB there.
 
     Raises:
         ValueError: A bad argument, or a field too large for ``max_table_bytes``.
@@ -112,22 +138,23 @@ class Oracle:
             raise ValueError(f"dtype must be float32 or float64, got {resolved}")
         if isinstance(cache_size, bool) or not isinstance(cache_size, Integral) or cache_size < 1:
             raise ValueError(f"cache_size must be a positive integer, got {cache_size!r}")
+        if isinstance(max_table_bytes, bool) or not isinstance(max_table_bytes, Integral):
+            raise TypeError(f"max_table_bytes must be an integer, got {max_table_bytes!r}")
         self.field = field
         self.dtype = resolved
         self.tie_rtol = TIE_RTOL[resolved]
         self.cache_size = int(cache_size)
+        self.max_table_bytes = int(max_table_bytes)
         if engine == "auto":
             small = field.n_free <= AUTO_FLOYD_WARSHALL_MAX_FREE
-            engine = "floyd_warshall" if small else "dijkstra"
-        self.engine: str = engine
-        needed = self.table_bytes()
-        if needed > max_table_bytes:
+            engine = "floyd_warshall" if small else "visibility_search"
+        if engine == "visibility_search" and max(field.shape) > MAX_SEARCH_SIDE:
             raise ValueError(
-                f"field {field.height}x{field.width} has {field.n_free} free cells: the "
-                f"{engine} engine's tables need {needed / 1024**3:.1f} GiB, above "
-                f"max_table_bytes={max_table_bytes / 1024**3:.1f} GiB (both exact engines "
-                "store an n_free x n_free table; use a smaller field or raise the cap)"
+                f"field {field.height}x{field.width}: the visibility_search engine indexes "
+                f"sides up to {MAX_SEARCH_SIDE}"
             )
+        self.engine: str = engine
+        self._check_cap(self.table_bytes(), "an estimated")
         # Cell index -> row of the compact free-cell tables (-1 on obstacles).
         self._compact = np.full(field.n_cells, -1, dtype=np.int64)
         self._compact[field.free_cells] = np.arange(field.n_free)
@@ -135,15 +162,46 @@ class Oracle:
         self._weights: np.ndarray | None = None
         self._dist: np.ndarray | None = None
         self._next: np.ndarray | None = None
+        self._table: VisibilityTable | None = None
+        # The last K-goal search of the visibility engine: (target, goal rows, parents).
+        self._last_goals: tuple[int, frozenset[int], np.ndarray] | None = None
         self._by_target: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
     def __repr__(self) -> str:
         state = "ready" if self.is_prepared else "lazy"
         return f"Oracle({self.field!r}, engine={self.engine!r}, {state})"
 
+    def _check_cap(self, needed: int, kind: str) -> None:
+        if needed <= self.max_table_bytes:
+            return
+        field = self.field
+        what = (
+            "visibility runs (O(n_free) per grid row)"
+            if self.engine == "visibility_search"
+            else "n_free x n_free table"
+        )
+        raise ValueError(
+            f"field {field.height}x{field.width} has {field.n_free} free cells: the "
+            f"{self.engine} engine's {what} needs {kind} {needed / 1024**3:.3f} GiB, above "
+            f"max_table_bytes={self.max_table_bytes / 1024**3:.3f} GiB (use a smaller field, "
+            "another engine or raise the cap)"
+        )
+
     def table_bytes(self) -> int:
-        """Bytes of the engine's tables: distances (+ successors) or the weight matrix."""
+        """Bytes of the engine's tables: distances (+ successors), the weight matrix, or the
+        visibility runs.
+
+        For ``"visibility_search"`` before preparation this is an estimate of
+        ``RUN_BYTES * n_free * (height + width)`` runs plus the O(n) indexing (the runs are
+        counted exactly, and checked against the cap again, before they are allocated);
+        afterwards it is the exact size.
+        """
         m = self.field.n_free
+        if self.engine == "visibility_search":
+            if getattr(self, "_table", None) is not None:
+                return self._table.nbytes  # type: ignore[union-attr]
+            height, width = self.field.shape
+            return _index_bytes(self.field) + RUN_BYTES * m * (height + width)
         per_entry = self.dtype.itemsize
         if self.engine == "floyd_warshall":
             per_entry += 2 if m <= 32767 else 4
@@ -152,7 +210,9 @@ class Oracle:
     # ------------------------------------------------------------------ preparation
     @property
     def is_prepared(self) -> bool:
-        """Whether the engine's tables (all pairs, or the weight matrix) exist already."""
+        """Whether the engine's tables (all pairs, weight matrix or runs) exist already."""
+        if self.engine == "visibility_search":
+            return self._table is not None
         table = self._dist if self.engine == "floyd_warshall" else self._weights
         return table is not None
 
@@ -160,9 +220,21 @@ class Oracle:
         """Compute the engine's tables now instead of on the first query; returns ``self``."""
         if self.engine == "floyd_warshall":
             self._all_pairs()
-        else:
+        elif self.engine == "dijkstra":
             self._weight_matrix()
+        else:
+            self._visibility_table()
         return self
+
+    def _visibility_table(self) -> VisibilityTable:
+        if self._table is None:
+            grid = self.field.obstacles
+            free = self.field.free_cells
+            counts = count_runs(grid, free)
+            self._check_cap(_index_bytes(self.field) + RUN_BYTES * int(counts.sum()), "exactly")
+            offsets, runs = build_runs(grid, free, counts)
+            self._table = VisibilityTable(grid, offsets, runs)
+        return self._table
 
     def _weight_matrix(self) -> np.ndarray:
         if self._weights is None:
@@ -182,12 +254,17 @@ class Oracle:
         return self._dist, self._next  # type: ignore[return-value]
 
     def _to_target(self, target: int) -> tuple[np.ndarray, np.ndarray]:
-        """Dijkstra engine: compact distances to ``target`` and next hops, LRU-cached."""
+        """Single-target engines: compact distances to ``target`` and next hops, LRU-cached."""
         hit = self._by_target.get(target)
         if hit is not None:
             self._by_target.move_to_end(target)
             return hit
-        result = dense_dijkstra(self._weight_matrix(), int(self._compact[target]))
+        row = int(self._compact[target])
+        if self.engine == "dijkstra":
+            result = dense_dijkstra(self._weight_matrix(), row)
+        else:
+            dist, parent, _ = search(self._visibility_table(), row)
+            result = (dist, parent)
         for array in result:
             array.setflags(write=False)
         self._by_target[target] = result
@@ -195,12 +272,163 @@ class Oracle:
             self._by_target.popitem(last=False)
         return result
 
+    def _goal_search(self, rows: np.ndarray, target: int) -> np.ndarray:
+        """Visibility engine: exact float64 distances from compact ``rows`` to ``target``.
+
+        Rows in another component are ``inf`` without searching; the others are the goals of
+        one A* from the target. Its parents are kept for :meth:`path` on the same target.
+        """
+        labels = self.field.components[self.field.free_cells]
+        root = int(self._compact[target])
+        reachable = labels[rows] == labels[root]
+        out = np.full(rows.shape[0], np.inf)
+        if reachable.any():
+            goals = rows[reachable]
+            dist, parent, _ = search(self._visibility_table(), root, goals)
+            out[reachable] = dist[goals]
+            self._last_goals = (target, frozenset(int(g) for g in goals), parent)
+        return out
+
+    # ------------------------------------------------------------------ save / load
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the prepared state (preparing it first) to an ``.npz`` file, atomically.
+
+        The file holds the engine's tables, the field's grid, a hash of the grid and
+        :data:`SAVE_FORMAT_VERSION`; it is written to a temporary file in the same folder and
+        moved into place with ``os.replace``, so a reader never sees half a file.
+        """
+        target = os.fspath(path)
+        self.prepare()
+        arrays = {name: np.ascontiguousarray(a) for name, a in self._state_arrays().items()}
+        meta = {
+            "format_version": np.int64(SAVE_FORMAT_VERSION),
+            "engine": np.str_(self.engine),
+            "dtype": np.str_(self.dtype.name),
+            "field_hash": np.str_(field_hash(self.field)),
+            "state_hash": np.str_(_arrays_hash(arrays)),
+            "obstacles": np.asarray(self.field.obstacles),
+            "name": np.str_(self.field.name),
+        }
+        folder = os.path.dirname(os.path.abspath(target))
+        fd, tmp = tempfile.mkstemp(prefix=".oracle-", suffix=".npz.tmp", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez(handle, **meta, **arrays)
+            os.replace(tmp, target)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        field: Field | None = None,
+        cache_size: int = 1024,
+        max_table_bytes: int = DEFAULT_MAX_TABLE_BYTES,
+    ) -> Oracle:
+        """Read an oracle written by :meth:`save`; no preparation work is redone.
+
+        Args:
+            path: The ``.npz`` file.
+            field: When given, the file must belong to this field (same grid).
+            cache_size: As for :class:`Oracle`.
+            max_table_bytes: As for :class:`Oracle`.
+
+        Raises:
+            ValueError: The file is not an oracle file, is corrupt, has another format
+                version, or belongs to another field.
+        """
+        name = os.fspath(path)
+        try:
+            with np.load(name, allow_pickle=False) as data:
+                content = {key: data[key] for key in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as error:
+            raise ValueError(f"{name} is not a readable oracle file: {error}") from error
+        version = content.get("format_version")
+        if version is None or int(version) != SAVE_FORMAT_VERSION:
+            raise ValueError(
+                f"{name} has oracle format version {version}, expected {SAVE_FORMAT_VERSION}"
+            )
+        try:
+            stored = Field(np.asarray(content["obstacles"], dtype=bool), str(content["name"]))
+            engine, dtype = str(content["engine"]), str(content["dtype"])
+            hashes = str(content["field_hash"]), str(content["state_hash"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValueError(f"{name} is a corrupt oracle file: {error}") from error
+        if hashes[0] != field_hash(stored):
+            raise ValueError(f"{name} is corrupt: its grid does not match its field hash")
+        if field is not None and field_hash(field) != hashes[0]:
+            raise ValueError(
+                f"{name} belongs to another field (hash {hashes[0][:12]}), not to {field!r}"
+            )
+        arrays = {k: v for k, v in content.items() if k in _STATE_KEYS.get(engine, ())}
+        if engine not in _STATE_KEYS or set(arrays) != set(_STATE_KEYS[engine]):
+            raise ValueError(f"{name} is corrupt: engine {engine!r} with arrays {sorted(arrays)}")
+        if _arrays_hash(arrays) != hashes[1]:
+            raise ValueError(f"{name} is corrupt: its tables do not match their hash")
+        oracle = cls(
+            field if field is not None else stored,
+            engine=engine,  # type: ignore[arg-type]
+            dtype=dtype,
+            cache_size=cache_size,
+            max_table_bytes=max_table_bytes,
+        )
+        oracle._restore(arrays, name)
+        return oracle
+
+    def _state_arrays(self) -> dict[str, np.ndarray]:
+        if self.engine == "floyd_warshall":
+            dist, nxt = self._all_pairs()
+            return {"dist": dist, "next": nxt}
+        if self.engine == "dijkstra":
+            return {"weights": self._weight_matrix()}
+        table = self._visibility_table()
+        return {"offsets": table.offsets, "runs": table.runs}
+
+    def _restore(self, arrays: dict[str, np.ndarray], name: str) -> None:
+        m = self.field.n_free
+        if self.engine == "visibility_search":
+            offsets, runs = arrays["offsets"], arrays["runs"]
+            ok = offsets.shape == (m + 1,) and runs.ndim == 2 and runs.shape[1] == 3
+            if not ok or runs.dtype != np.int16 or int(offsets[-1]) != runs.shape[0]:
+                raise ValueError(f"{name} is corrupt: visibility runs of the wrong shape")
+            self._check_cap(_index_bytes(self.field) + runs.nbytes, "exactly")
+            self._table = VisibilityTable(self.field.obstacles, offsets, runs)
+            return
+        key = "dist" if self.engine == "floyd_warshall" else "weights"
+        if arrays[key].shape != (m, m) or arrays[key].dtype != self.dtype:
+            raise ValueError(f"{name} is corrupt: a table of the wrong shape or dtype")
+        if self.engine == "floyd_warshall":
+            if arrays["next"].shape != (m, m):
+                raise ValueError(f"{name} is corrupt: successors of the wrong shape")
+            self._dist, self._next = arrays["dist"], arrays["next"]
+            self._dist.setflags(write=False)
+        else:
+            self._weights = arrays["weights"]
+
     # ------------------------------------------------------------------ queries
     def distance(self, source: int, target: int) -> float:
         """Length of a shortest obstacle-free path between two free cells (``inf`` if none)."""
         source = self.field.check_free(source, "source")
         target = self.field.check_free(target, "target")
         return float(self._compact_distances(np.array([source]), target)[0])
+
+    def distances_from(self, cells: object, target: int) -> np.ndarray:
+        """Exact distances from each of K free cells to ``target``: float64 ``(K,)``.
+
+        Every engine answers it without a full single-target tree where it can: a gather of
+        the all-pairs table, the cached per-target row, or one A* toward the K cells.
+        ``inf`` marks cells that cannot reach the target.
+
+        Raises:
+            TypeError: Non-integer cells.
+            ValueError: Empty or non-1-D ``cells``, a cell outside the grid or on an obstacle.
+        """
+        rows = _check_cells(self.field, cells, "cells")
+        target = self.field.check_free(target, "target")
+        return self._compact_distances(rows, target)
 
     @property
     def free_index(self) -> np.ndarray:
@@ -214,8 +442,9 @@ class Oracle:
         """Distance from every free cell (in ``field.free_cells`` order) to ``target``.
 
         A read-only view of the engine's table, no copy (Floyd-Warshall: one row of the
-        symmetric all-pairs table; single-target engine: the cached result), so it is the
-        fastest way to many distances to one target. Values have the table's dtype.
+        symmetric all-pairs table; single-target engines: the cached result), so it is the
+        fastest way to many distances to one target. Values have the table's dtype (float64
+        for the single-target engines).
         """
         target = self.field.check_free(target, "target")
         if self.engine == "floyd_warshall":
@@ -251,7 +480,10 @@ class Oracle:
         and on cells that cannot reach it."""
         target = self.field.check_free(target, "target")
         out = np.full(self.field.n_cells, np.inf)
-        out[self.field.free_cells] = self._compact_distances(self.field.free_cells, target)
+        if self.engine == "visibility_search":
+            out[self.field.free_cells] = self._to_target(target)[0]
+        else:
+            out[self.field.free_cells] = self._compact_distances(self.field.free_cells, target)
         return out
 
     def path(self, source: int, target: int) -> list[int] | None:
@@ -270,12 +502,31 @@ class Oracle:
             _, nxt = self._all_pairs()
             hops = _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
         else:
-            _, parent = self._to_target(target)
+            parent = self._parents_for(a, target)
             hops = _walk(lambda u: int(parent[u]), a, b, parent.shape[0])
         if hops is None:
             return None
         free = self.field.free_cells
         return [int(free[h]) for h in hops]
+
+    def _parents_for(self, row: int, target: int) -> np.ndarray:
+        """Single-target engines: a parent array whose walk from ``row`` is a shortest path.
+
+        The cached tree when there is one (so :meth:`next_hops` and :meth:`path` agree), else
+        the visibility engine's last K-goal search when ``row`` was one of its goals (the path
+        of a dispatch), else one A* toward ``row`` alone.
+        """
+        if self.engine == "dijkstra" or target in self._by_target:
+            return self._to_target(target)[1]
+        if not self._last_search_covers(row, target):
+            self._goal_search(np.array([row]), target)
+            if not self._last_search_covers(row, target):  # another component: no search
+                return np.full(self.field.n_free, -1, dtype=np.int32)
+        return self._last_goals[2]  # type: ignore[index]
+
+    def _last_search_covers(self, row: int, target: int) -> bool:
+        last = self._last_goals
+        return last is not None and last[0] == target and row in last[1]
 
     def _compact_distances(self, sources: np.ndarray, target: int) -> np.ndarray:
         """float64 distances from validated source cells to a validated target cell."""
@@ -284,6 +535,8 @@ class Oracle:
             dist, _ = self._all_pairs()
             # A row, not a column: contiguous, and equal by symmetry.
             return dist[self._compact[target], rows].astype(np.float64)
+        if self.engine == "visibility_search" and target not in self._by_target:
+            return self._goal_search(rows, target)
         dist, _ = self._to_target(target)
         return dist[rows]
 
@@ -336,20 +589,7 @@ def check_fleet(
         ValueError: Empty or non-1-D input, a cell outside the grid or on an obstacle,
             mismatched lengths, a non-positive or non-finite speed, a non-finite ready time.
     """
-    cells = np.asarray(uav_cells)
-    if cells.ndim != 1 or cells.size == 0:
-        raise ValueError(f"uav_cells must be a non-empty 1-D sequence, got shape {cells.shape}")
-    if cells.dtype == np.bool_ or not np.issubdtype(cells.dtype, np.integer):
-        raise TypeError(f"uav_cells must hold integer cell indices, got dtype {cells.dtype}")
-    cells = cells.astype(np.int64, copy=False)
-    outside = (cells < 0) | (cells >= field.n_cells)
-    if outside.any():
-        k = int(np.flatnonzero(outside)[0])
-        field.check_in_grid(int(cells[k]), f"uav_cells[{k}]")
-    blocked = field.obstacles.ravel()[cells]
-    if blocked.any():
-        k = int(np.flatnonzero(blocked)[0])
-        field.check_free(int(cells[k]), f"uav_cells[{k}]")
+    cells = _check_cells(field, uav_cells, "uav_cells")
     speed = _per_uav(speeds, 1.0, cells.size, "speeds")
     if not (np.isfinite(speed).all() and (speed > 0).all()):
         k = int(np.flatnonzero(~(np.isfinite(speed) & (speed > 0)))[0])
@@ -359,6 +599,54 @@ def check_fleet(
         k = int(np.flatnonzero(~np.isfinite(ready))[0])
         raise ValueError(f"ready_times[{k}]={ready[k]} must be finite")
     return cells, speed, ready
+
+
+def _check_cells(field: Field, values: object, name: str) -> np.ndarray:
+    """Validated free cells as int64 (the errors name ``name`` and the offending entry)."""
+    cells = np.asarray(values)
+    if cells.ndim != 1 or cells.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D sequence, got shape {cells.shape}")
+    if cells.dtype == np.bool_ or not np.issubdtype(cells.dtype, np.integer):
+        raise TypeError(f"{name} must hold integer cell indices, got dtype {cells.dtype}")
+    cells = cells.astype(np.int64, copy=False)
+    outside = (cells < 0) | (cells >= field.n_cells)
+    if outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        field.check_in_grid(int(cells[k]), f"{name}[{k}]")
+    blocked = field.obstacles.ravel()[cells]
+    if blocked.any():
+        k = int(np.flatnonzero(blocked)[0])
+        field.check_free(int(cells[k]), f"{name}[{k}]")
+    return cells
+
+
+def field_hash(field: Field) -> str:
+    """SHA-256 of a field's grid (shape and obstacle bytes): the key of saved oracle files."""
+    digest = hashlib.sha256()
+    digest.update(np.asarray(field.shape, dtype=np.int64).tobytes())
+    digest.update(np.ascontiguousarray(field.obstacles, dtype=np.uint8).tobytes())
+    return digest.hexdigest()
+
+
+def _arrays_hash(arrays: dict[str, np.ndarray]) -> str:
+    digest = hashlib.sha256()
+    for key in sorted(arrays):
+        array = np.ascontiguousarray(arrays[key])
+        digest.update(f"{key}:{array.dtype.str}:{array.shape}".encode())
+        digest.update(array.data)
+    return digest.hexdigest()
+
+
+def _index_bytes(field: Field) -> int:
+    """The visibility engine's O(n) arrays: free-cell indexing, run offsets and one query."""
+    return 4 * field.n_cells + (8 + 8 + 8 + 40) * field.n_free
+
+
+_STATE_KEYS: dict[str, tuple[str, ...]] = {
+    "floyd_warshall": ("dist", "next"),
+    "dijkstra": ("weights",),
+    "visibility_search": ("offsets", "runs"),
+}
 
 
 def _per_uav(values: object, default: float, k: int, name: str) -> np.ndarray:
