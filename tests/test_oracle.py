@@ -89,7 +89,7 @@ def test_engines_agree_on_larger_fields(seed: int) -> None:
 
 def test_path_properties_on_the_paper_field() -> None:
     field = Field.random(60, 60, 100, seed=0)
-    oracle = Oracle(field).prepare()
+    oracle = Oracle(field, engine="floyd_warshall").prepare()
     assert oracle.engine == "floyd_warshall" and oracle.is_prepared
     rng = np.random.default_rng(1)
     cells = rng.choice(field.free_cells, size=(40, 3))
@@ -244,8 +244,8 @@ def test_lazy_preparation_and_pickle() -> None:
 
 
 def test_auto_engine_choice() -> None:
-    assert Oracle(Field.random(60, 60, 100, seed=0)).engine == "floyd_warshall"
-    assert Oracle(Field.random(70, 70, 100, seed=0)).engine == "dijkstra"
+    assert Oracle(Field.random(30, 30, 100, seed=0)).engine == "floyd_warshall"
+    assert Oracle(Field.random(60, 60, 100, seed=0)).engine == "visibility_search"
 
 
 # ---------------------------------------------------------------------- bad input
@@ -340,4 +340,4 @@ def test_too_large_a_field_is_refused_before_any_work() -> None:
     field = Field.random(100, 100, 0, seed=0)
     assert Oracle(field, engine="floyd_warshall").table_bytes() == 10_000**2 * 6
     with pytest.raises(ValueError, match=r"10000 free cells.*max_table_bytes"):
-        Oracle(field, max_table_bytes=10**8)
+        Oracle(field, engine="floyd_warshall", max_table_bytes=10**8)

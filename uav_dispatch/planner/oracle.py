@@ -182,8 +182,8 @@ class Oracle:
         )
         raise ValueError(
             f"field {field.height}x{field.width} has {field.n_free} free cells: the "
-            f"{self.engine} engine's {what} needs {kind} {needed / 1024**3:.3f} GiB, above "
-            f"max_table_bytes={self.max_table_bytes / 1024**3:.3f} GiB (use a smaller field, "
+            f"{self.engine} engine's {what} needs {kind} {needed / 1024**2:,.1f} MiB, above "
+            f"max_table_bytes={self.max_table_bytes / 1024**2:,.1f} MiB (use a smaller field, "
             "another engine or raise the cap)"
         )
 
@@ -191,10 +191,11 @@ class Oracle:
         """Bytes of the engine's tables: distances (+ successors), the weight matrix, or the
         visibility runs.
 
-        For ``"visibility_search"`` before preparation this is an estimate of
-        ``RUN_BYTES * n_free * (height + width)`` runs plus the O(n) indexing (the runs are
-        counted exactly, and checked against the cap again, before they are allocated);
-        afterwards it is the exact size.
+        For ``"visibility_search"`` before preparation this is an estimate: the O(n) indexing
+        plus ``height + width`` runs of ``RUN_BYTES`` per free cell (city maps need fewer,
+        sparse random fields up to a few times more). Preparation counts the runs exactly and
+        checks that figure against the cap again before it allocates them; afterwards this
+        is the exact size.
         """
         m = self.field.n_free
         if self.engine == "visibility_search":
