@@ -20,6 +20,7 @@ from uav_dispatch.planner.visibility_search import (
     VisibilityTable,
     build_runs,
     build_runs_reference,
+    choose_landmarks,
     search,
     search_reference,
 )
@@ -186,7 +187,7 @@ def test_sweep_and_runs_on_adversarial_fields(field: Field) -> None:
 
 @settings(max_examples=25, deadline=None)
 @given(fields(max_side=6))
-def test_runs_and_search_match_the_fraction_twin(field: Field) -> None:
+def test_runs_search_and_landmarks_match_the_fraction_twin(field: Field) -> None:
     free = [int(c) for c in field.free_cells]
 
     def sees(a: int, b: int) -> bool:
@@ -197,6 +198,11 @@ def test_runs_and_search_match_the_fraction_twin(field: Field) -> None:
     np.testing.assert_array_equal(offsets, ref_offsets)
     np.testing.assert_array_equal(runs, ref_runs)
     table = VisibilityTable(field.obstacles, offsets, runs)
+    landmarks = choose_landmarks(table, 2, field.components[field.free_cells])
+    for k in range(2):  # each column is the exact tree of some cell of the largest component
+        root = int(np.argmin(landmarks[:, k]))
+        expected, _ = search_reference(sees, free, field.width, root)
+        np.testing.assert_allclose(landmarks[:, k], expected, rtol=RTOL)
     for root in range(0, len(free), max(1, len(free) // 4)):
         expected, _ = search_reference(sees, free, field.width, root)
         for prune in (True, False):
@@ -206,11 +212,13 @@ def test_runs_and_search_match_the_fraction_twin(field: Field) -> None:
             assert ((parent >= 0) == np.isfinite(dist)).all()
 
 
-def test_goal_search_is_exact_and_settles_every_goal() -> None:
+@pytest.mark.parametrize("n_landmarks", [0, 1, 6])
+def test_goal_search_is_exact_and_settles_every_goal(n_landmarks: int) -> None:
     field = make_field("clustered", height=30, width=34, n_obstacles=160, seed=3)
     table = VisibilityTable(field.obstacles)
     labels = field.components[field.free_cells]
-    rng = np.random.default_rng(0)
+    table.landmarks = choose_landmarks(table, n_landmarks, labels)
+    rng = np.random.default_rng(n_landmarks)
     for root in rng.choice(field.n_free, size=8, replace=False):
         full, _, n_all = search(table, int(root))
         same = np.flatnonzero(labels == labels[root])

@@ -44,6 +44,7 @@ from uav_dispatch.planner.visibility_search import (
     RUN_BYTES,
     VisibilityTable,
     build_runs,
+    choose_landmarks,
     count_runs,
     search,
 )
@@ -55,6 +56,9 @@ ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra", "visibility_se
 SAVE_FORMAT_VERSION = 1
 #: Grid sides the visibility-search engine can index (its runs are int16).
 MAX_SEARCH_SIDE = 32767
+#: Landmarks of the visibility-search engine (one exact tree each at preparation, 8 bytes
+#: per free cell each): they tighten the A* bounds of a dispatch.
+N_LANDMARKS = 16
 
 #: ``"auto"`` uses Floyd-Warshall up to this many free cells, the single-target engine above.
 AUTO_FLOYD_WARSHALL_MAX_FREE = 1024
@@ -234,7 +238,10 @@ class Oracle:
             counts = count_runs(grid, free)
             self._check_cap(_index_bytes(self.field) + RUN_BYTES * int(counts.sum()), "exactly")
             offsets, runs = build_runs(grid, free, counts)
-            self._table = VisibilityTable(grid, offsets, runs)
+            table = VisibilityTable(grid, offsets, runs)
+            labels = self.field.components[free]
+            table.landmarks = choose_landmarks(table, min(N_LANDMARKS, free.size), labels)
+            self._table = table
         return self._table
 
     def _weight_matrix(self) -> np.ndarray:
@@ -386,17 +393,18 @@ class Oracle:
         if self.engine == "dijkstra":
             return {"weights": self._weight_matrix()}
         table = self._visibility_table()
-        return {"offsets": table.offsets, "runs": table.runs}
+        return {"offsets": table.offsets, "runs": table.runs, "landmarks": table.landmarks}
 
     def _restore(self, arrays: dict[str, np.ndarray], name: str) -> None:
         m = self.field.n_free
         if self.engine == "visibility_search":
-            offsets, runs = arrays["offsets"], arrays["runs"]
+            offsets, runs, marks = arrays["offsets"], arrays["runs"], arrays["landmarks"]
             ok = offsets.shape == (m + 1,) and runs.ndim == 2 and runs.shape[1] == 3
+            ok = ok and marks.ndim == 2 and marks.shape[0] == m and marks.dtype == np.float64
             if not ok or runs.dtype != np.int16 or int(offsets[-1]) != runs.shape[0]:
                 raise ValueError(f"{name} is corrupt: visibility runs of the wrong shape")
             self._check_cap(_index_bytes(self.field) + runs.nbytes, "exactly")
-            self._table = VisibilityTable(self.field.obstacles, offsets, runs)
+            self._table = VisibilityTable(self.field.obstacles, offsets, runs, marks)
             return
         key = "dist" if self.engine == "floyd_warshall" else "weights"
         if arrays[key].shape != (m, m) or arrays[key].dtype != self.dtype:
@@ -639,14 +647,15 @@ def _arrays_hash(arrays: dict[str, np.ndarray]) -> str:
 
 
 def _index_bytes(field: Field) -> int:
-    """The visibility engine's O(n) arrays: free-cell indexing, run offsets and one query."""
-    return 4 * field.n_cells + (8 + 8 + 8 + 40) * field.n_free
+    """The visibility engine's O(n) arrays: free-cell indexing, run offsets, landmark
+    distances and one query's work arrays."""
+    return 4 * field.n_cells + (8 + 8 + 8 * N_LANDMARKS + 40) * field.n_free
 
 
 _STATE_KEYS: dict[str, tuple[str, ...]] = {
     "floyd_warshall": ("dist", "next"),
     "dijkstra": ("weights",),
-    "visibility_search": ("offsets", "runs"),
+    "visibility_search": ("offsets", "runs", "landmarks"),
 }
 
 

@@ -227,6 +227,54 @@ def _focus(
 
 
 @nb.njit(cache=True)
+def _estimate(
+    r: int, c: int, w: int, hr: int, hc: int, goal: int, landmarks: np.ndarray
+) -> float:  # pragma: no cover - compiled
+    """Lower bound on the distance from free index ``w`` (cell ``(r, c)``) to ``goal``.
+
+    The straight line, or the landmark bound ``|d(L, w) - d(L, goal)|`` where larger (the
+    triangle inequality in the visibility graph's metric); a landmark in another component
+    (``inf``) says nothing. Shrunk by a relative 1e-12 so rounding never overestimates.
+    """
+    h = math.sqrt(float((r - hr) ** 2 + (c - hc) ** 2))
+    for k in range(landmarks.shape[1]):
+        a = landmarks[goal, k]
+        b = landmarks[w, k]
+        if a != np.inf and b != np.inf:
+            h = max(h, abs(a - b) * (1.0 - 1e-12))
+    return h
+
+
+@nb.njit(cache=True)
+def _pop(key: np.ndarray, node: np.ndarray, pos: np.ndarray, size: int) -> int:  # pragma: no cover
+    """Remove the heap's minimum (the caller reads ``node[0]`` first); returns the new size."""
+    v = node[0]
+    size -= 1
+    pos[v] = -2
+    if size > 0:
+        key[0], node[0] = key[size], node[size]
+        pos[node[0]] = 0
+        _sift_down(key, node, pos, 0, size)
+    return size
+
+
+@nb.njit(cache=True)
+def _queue(
+    key: np.ndarray, node: np.ndarray, pos: np.ndarray, size: int, w: int, k: float
+) -> int:  # pragma: no cover - compiled
+    """Insert ``w`` with key ``k`` or lower its key; returns the new size."""
+    if pos[w] < 0:
+        key[size], node[size] = k, w
+        pos[w] = size
+        size += 1
+        _sift_up(key, node, pos, size - 1)
+    else:
+        key[pos[w]] = k
+        _sift_up(key, node, pos, pos[w])
+    return size
+
+
+@nb.njit(cache=True)
 def _search(
     width: int,
     compact: np.ndarray,
@@ -237,77 +285,68 @@ def _search(
     root: int,
     goals: np.ndarray,
     prune: bool,
+    landmarks: np.ndarray,
     dist: np.ndarray,
     parent: np.ndarray,
 ) -> int:  # pragma: no cover - compiled
     """Best-first search from ``root`` (free indices throughout); returns the expansions.
 
-    ``dist`` (inf) and ``parent`` (-1) arrive reset and leave with exact distances of every
+    ``dist`` (inf) and ``parent`` (-1) arrive reset and leave with the exact distance of every
     settled vertex and its parent (``root`` at the root). With ``goals`` the search is A*
-    toward the goals not yet settled and stops when all are; without, it settles the whole
-    component. ``prune`` relaxes only the cells the parent does not see.
+    toward one open goal at a time (the focus: the open goal nearest to the root in a straight
+    line) and stops when all goals are settled; without, it settles the whole component.
+    ``prune`` relaxes only the cells the parent does not see.
+
+    One loop, no helper calls inside it: this is the hot path. ``tent`` holds tentative
+    distances and turns negative when a cell is settled, so one comparison rejects both
+    settled cells and non-improvements; the free cells of a run have consecutive free
+    indices, so only a run's first cell is looked up.
     """
     m = rows.shape[0]
     key = np.empty(m, dtype=np.float64)
     node = np.empty(m, dtype=np.int32)
     pos = np.full(m, -1, dtype=np.int32)  # -1 never queued, -2 settled
-    goal_r = rows[goals]
-    goal_c = cols[goals]
-    open_goal = np.ones(goals.shape[0], dtype=np.bool_)
-    is_goal = np.full(m, -1, dtype=np.int32)
-    for j in range(goals.shape[0]):
-        if is_goal[goals[j]] >= 0 or goals[j] == root:
-            open_goal[j] = False  # a duplicate, or the root itself (distance 0)
-        else:
-            is_goal[goals[j]] = j
-    remaining = open_goal.sum()
-    focus = _focus(rows[root], cols[root], goal_r, goal_c, open_goal)
-    # The heuristic is the straight line to one open goal, the focus (0 without goals).
-    hr = goal_r[focus] if focus >= 0 else 0
-    hc = goal_c[focus] if focus >= 0 else 0
-    hw = 1.0 if focus >= 0 else 0.0
-    if goals.shape[0] > 0 and remaining == 0:
-        dist[root] = 0.0
-        parent[root] = root
-        return 0
+    tent = np.full(m, np.inf)
+    n_goals = goals.shape[0]
+    goal_r, goal_c = rows[goals], cols[goals]
+    open_goal, is_goal = _goal_flags(goals, root, m)
+    # The heuristic of a cell toward the focus, computed once per focus (``h_focus``).
+    h_value = np.zeros(m)
+    h_focus = np.full(m, -1, dtype=np.int32)
     dist[root] = 0.0
     parent[root] = root
-    key[0] = 0.0
-    node[0] = root
-    pos[root] = 0
-    size = 1
-    expanded = 0
+    if n_goals > 0 and open_goal.sum() == 0:
+        return 0
+    focus = _focus(rows[root], cols[root], goal_r, goal_c, open_goal)
+    gr = goal_r[focus] if focus >= 0 else 0
+    gc = goal_c[focus] if focus >= 0 else 0
+    goal = goals[focus] if focus >= 0 else 0
+    tent[root] = 0.0
+    key[0], node[0], pos[root] = 0.0, root, 0
+    size, expanded = 1, 0
     while size > 0:
         v = node[0]
-        size -= 1
-        pos[v] = -2
-        if size > 0:
-            key[0], node[0] = key[size], node[size]
-            pos[node[0]] = 0
-            _sift_down(key, node, pos, 0, size)
+        size = _pop(key, node, pos, size)
         expanded += 1
+        dv = tent[v]
+        dist[v] = dv
+        tent[v] = -1.0
         j = is_goal[v]
         if j >= 0 and open_goal[j]:
-            # Every copy of this goal is settled: retarget the heuristic on the others.
-            for q in range(goals.shape[0]):
-                if goals[q] == v:
-                    open_goal[q] = False
-            remaining = open_goal.sum()
-            if remaining == 0:
+            open_goal[j] = False
+            if open_goal.sum() == 0:
                 break
             focus = _focus(rows[root], cols[root], goal_r, goal_c, open_goal)
-            hr, hc = goal_r[focus], goal_c[focus]
-            for i in range(size):
-                u = node[i]
-                key[i] = dist[u] + math.sqrt(float((rows[u] - hr) ** 2 + (cols[u] - hc) ** 2))
-            for i in range(size // 2 - 1, -1, -1):
-                _sift_down(key, node, pos, i, size)
-        p = parent[v]
-        p_at = offsets[p] if prune and p != v else 0
-        p_end = offsets[p + 1] if prune and p != v else 0
-        rv, cv, dv = rows[v], cols[v], dist[v]
+            gr, gc, goal = goal_r[focus], goal_c[focus], goals[focus]
+            _rekey(key, node, pos, size, tent, rows, cols, goal, focus, landmarks, h_value, h_focus)
+        rv, cv = rows[v], cols[v]
+        p = parent[v] if prune and parent[v] != v else -1
+        p_at = offsets[p] if p >= 0 else 0
+        p_end = offsets[p + 1] if p >= 0 else 0
         for i in range(offsets[v], offsets[v + 1]):
             r, a, b = runs[i, 0], runs[i, 1], runs[i, 2]
+            w_a = compact[r * width + a] - a
+            dr2 = float((r - rv) ** 2)
             # Skip the parent's runs that end before this one starts.
             while p_at < p_end and (
                 runs[p_at, 0] < r or (runs[p_at, 0] == r and runs[p_at, 2] < a)
@@ -318,25 +357,16 @@ def _search(
                 stop = b
                 if p_at < p_end and runs[p_at, 0] == r and runs[p_at, 1] <= b:
                     stop = runs[p_at, 1] - 1
-                base = r * width
-                dr2 = float((r - rv) ** 2)
                 for cc in range(c, stop + 1):
-                    w = compact[base + cc]
-                    if pos[w] == -2:
-                        continue
+                    w = w_a + cc
                     nd = dv + math.sqrt(dr2 + float((cc - cv) ** 2))
-                    if nd < dist[w]:
-                        dist[w] = nd
+                    if nd < tent[w]:
+                        tent[w] = nd
                         parent[w] = v
-                        k = nd + hw * math.sqrt(float((r - hr) ** 2 + (cc - hc) ** 2))
-                        if pos[w] < 0:
-                            key[size], node[size] = k, w
-                            pos[w] = size
-                            size += 1
-                            _sift_up(key, node, pos, size - 1)
-                        else:
-                            key[pos[w]] = k
-                            _sift_up(key, node, pos, pos[w])
+                        if focus >= 0 and h_focus[w] != focus:
+                            h_value[w] = _estimate(r, cc, w, gr, gc, goal, landmarks)
+                            h_focus[w] = focus
+                        size = _queue(key, node, pos, size, w, nd + h_value[w])
                 if stop == b:
                     break
                 # Jump over the parent's run; keep it if it reaches into the next run of v.
@@ -346,8 +376,41 @@ def _search(
     return expanded
 
 
+@nb.njit(cache=True)
+def _goal_flags(goals: np.ndarray, root: int, m: int):  # pragma: no cover - compiled
+    """``open_goal`` per goal entry (duplicates and the root are closed from the start) and
+    ``is_goal`` per free index (the entry of its first copy, or -1)."""
+    open_goal = np.ones(goals.shape[0], dtype=np.bool_)
+    is_goal = np.full(m, -1, dtype=np.int32)
+    for j in range(goals.shape[0]):
+        if is_goal[goals[j]] >= 0 or goals[j] == root:
+            open_goal[j] = False
+        else:
+            is_goal[goals[j]] = j
+    return open_goal, is_goal
+
+
+@nb.njit(cache=True)
+def _rekey(
+    key, node, pos, size, tent, rows, cols, goal, focus, landmarks, h_value, h_focus
+) -> None:  # pragma: no cover - compiled
+    """New keys ``g + h`` for every queued cell after the focus changed, and a re-heapify."""
+    gr, gc = rows[goal], cols[goal]
+    for i in range(size):
+        u = node[i]
+        h_value[u] = _estimate(rows[u], cols[u], u, gr, gc, goal, landmarks)
+        h_focus[u] = focus
+        key[i] = tent[u] + h_value[u]
+    for i in range(size // 2 - 1, -1, -1):
+        _sift_down(key, node, pos, i, size)
+
+
 def search(
-    table: VisibilityTable, root: int, goals: np.ndarray | None = None, prune: bool = True
+    table: VisibilityTable,
+    root: int,
+    goals: np.ndarray | None = None,
+    prune: bool = True,
+    landmarks: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Exact distances from ``root`` (a free index) over the table's visibility graph.
 
@@ -357,6 +420,8 @@ def search(
         goals: Free indices to reach (A*); ``None`` settles the whole component (Dijkstra).
             Goals must lie in the root's component, or the search settles all of it first.
         prune: Relax only the cells the parent does not see (exact; see the module docstring).
+        landmarks: Tighten the A* heuristic with the table's landmark distances (they also
+            give the first upper bounds of the goals' distances).
 
     Returns:
         ``(dist, parent, expanded)``: float64 distances (``inf`` where not settled or not
@@ -377,9 +442,11 @@ def search(
         int(root),
         goal_array,
         bool(prune),
+        table.landmarks if landmarks else np.empty((m, 0)),
         dist,
         parent,
     )
+    parent[np.isinf(dist)] = -1  # reached but not settled: not a shortest-path parent
     return dist, parent, int(expanded)
 
 
@@ -421,6 +488,7 @@ class VisibilityTable:
         obstacles: ``(height, width)`` bool grid (sides at most 32,767).
         offsets: From :func:`build_runs`, or ``None`` to build them now.
         runs: From :func:`build_runs` (together with ``offsets``).
+        landmarks: From :func:`choose_landmarks`; ``None`` for none (straight-line bounds).
     """
 
     def __init__(
@@ -428,6 +496,7 @@ class VisibilityTable:
         obstacles: np.ndarray,
         offsets: np.ndarray | None = None,
         runs: np.ndarray | None = None,
+        landmarks: np.ndarray | None = None,
     ) -> None:
         grid = np.asarray(obstacles, dtype=bool)
         self.height, self.width = grid.shape
@@ -440,9 +509,36 @@ class VisibilityTable:
             offsets, runs = build_runs(grid, free)
         self.offsets = offsets
         self.runs = runs
+        if landmarks is None:
+            landmarks = np.empty((free.size, 0))
+        self.landmarks = np.ascontiguousarray(landmarks, dtype=np.float64)
 
     @property
     def nbytes(self) -> int:
         """Bytes held by the table."""
-        arrays = (self.rows, self.cols, self.compact, self.offsets, self.runs)
+        arrays = (self.rows, self.cols, self.compact, self.offsets, self.runs, self.landmarks)
         return int(sum(a.nbytes for a in arrays))
+
+
+def choose_landmarks(table: VisibilityTable, count: int, labels: np.ndarray) -> np.ndarray:
+    """Exact distances from ``count`` landmarks to every free cell: float64 ``(m, count)``.
+
+    Farthest-point selection in the largest component (``labels``: component of every free
+    index): each landmark is the cell farthest in the graph from those chosen so far, the
+    first one the cell farthest from the component's first cell. Cells in other components
+    get ``inf``, which :func:`search` reads as "no bound".
+    """
+    m = table.rows.shape[0]
+    out = np.full((m, count), np.inf)
+    if count == 0 or m == 0:
+        return out
+    values, sizes = np.unique(labels, return_counts=True)
+    root = int(np.flatnonzero(labels == values[np.argmax(sizes)])[0])
+    reach, _, _ = search(table, root, landmarks=False)
+    nearest = np.where(np.isfinite(reach), reach, -1.0)
+    for k in range(count):
+        chosen = int(np.argmax(nearest))
+        dist, _, _ = search(table, chosen, landmarks=False)
+        out[:, k] = dist
+        nearest = np.minimum(nearest, np.where(np.isfinite(dist), dist, -1.0))
+    return out
