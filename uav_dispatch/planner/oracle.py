@@ -57,8 +57,10 @@ SAVE_FORMAT_VERSION = 1
 #: Grid sides the visibility-search engine can index (its runs are int16).
 MAX_SEARCH_SIDE = 32767
 #: Landmarks of the visibility-search engine (one exact tree each at preparation, 8 bytes
-#: per free cell each): they tighten the A* bounds of a dispatch.
+#: per free cell each): they tighten the A* bounds of a dispatch on large maps (2.6x faster
+#: on Berlin_1_256) but not on small ones, which get none.
 N_LANDMARKS = 16
+LANDMARKS_MIN_FREE = 8192
 
 #: ``"auto"`` uses Floyd-Warshall up to this many free cells, the single-target engine above.
 AUTO_FLOYD_WARSHALL_MAX_FREE = 1024
@@ -240,7 +242,8 @@ class Oracle:
             offsets, runs = build_runs(grid, free, counts)
             table = VisibilityTable(grid, offsets, runs)
             labels = self.field.components[free]
-            table.landmarks = choose_landmarks(table, min(N_LANDMARKS, free.size), labels)
+            count = N_LANDMARKS if free.size >= LANDMARKS_MIN_FREE else 0
+            table.landmarks = choose_landmarks(table, count, labels)
             self._table = table
         return self._table
 

@@ -520,25 +520,68 @@ class VisibilityTable:
         return int(sum(a.nbytes for a in arrays))
 
 
+@nb.njit(cache=True, parallel=True)
+def _trees(
+    width, compact, rows, cols, offsets, runs, roots: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """Row ``k`` of ``out``: exact distances from free index ``roots[k]`` (one tree per task)."""
+    no_goals = np.empty(0, dtype=np.int64)
+    no_marks = np.empty((rows.shape[0], 0))
+    for k in nb.prange(roots.shape[0]):
+        parent = np.full(rows.shape[0], -1, dtype=np.int32)
+        dist = np.full(rows.shape[0], np.inf)
+        _search(
+            width,
+            compact,
+            rows,
+            cols,
+            offsets,
+            runs,
+            roots[k],
+            no_goals,
+            True,
+            no_marks,
+            dist,
+            parent,
+        )
+        out[k] = dist
+
+
 def choose_landmarks(table: VisibilityTable, count: int, labels: np.ndarray) -> np.ndarray:
     """Exact distances from ``count`` landmarks to every free cell: float64 ``(m, count)``.
 
-    Farthest-point selection in the largest component (``labels``: component of every free
-    index): each landmark is the cell farthest in the graph from those chosen so far, the
-    first one the cell farthest from the component's first cell. Cells in other components
-    get ``inf``, which :func:`search` reads as "no bound".
+    The landmarks are spread over the largest component (``labels``: the component of every
+    free index) by farthest-point selection in straight-line distance, which needs no search;
+    their trees then run in parallel. Cells in other components get ``inf``, which
+    :func:`search` reads as "no bound".
     """
     m = table.rows.shape[0]
-    out = np.full((m, count), np.inf)
     if count == 0 or m == 0:
-        return out
+        return np.full((m, count), np.inf)
     values, sizes = np.unique(labels, return_counts=True)
-    root = int(np.flatnonzero(labels == values[np.argmax(sizes)])[0])
-    reach, _, _ = search(table, root, landmarks=False)
-    nearest = np.where(np.isfinite(reach), reach, -1.0)
-    for k in range(count):
-        chosen = int(np.argmax(nearest))
-        dist, _, _ = search(table, chosen, landmarks=False)
-        out[:, k] = dist
-        nearest = np.minimum(nearest, np.where(np.isfinite(dist), dist, -1.0))
-    return out
+    members = np.flatnonzero(labels == values[np.argmax(sizes)])
+    points = np.stack([table.rows[members], table.cols[members]], axis=1).astype(np.float64)
+    chosen = [int(np.argmax(((points - points.mean(axis=0)) ** 2).sum(axis=1)))]
+    nearest = ((points - points[chosen[0]]) ** 2).sum(axis=1)
+    for _ in range(1, min(count, members.size)):
+        chosen.append(int(np.argmax(nearest)))
+        nearest = np.minimum(nearest, ((points - points[chosen[-1]]) ** 2).sum(axis=1))
+    roots = members[np.array(chosen)].astype(np.int64)
+    out = np.empty((roots.size, m))
+    if m < PARALLEL_MIN_FREE:
+        for k, root in enumerate(roots):
+            out[k] = search(table, int(root), landmarks=False)[0]
+    else:
+        _trees(
+            table.width,
+            table.compact,
+            table.rows,
+            table.cols,
+            table.offsets,
+            table.runs,
+            roots,
+            out,
+        )
+    marks = np.full((m, count), np.inf)
+    marks[:, : roots.size] = out.T
+    return marks
