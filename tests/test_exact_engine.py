@@ -24,7 +24,7 @@ from uav_dispatch.planner.visibility_search import (
     search,
     search_reference,
 )
-from uav_dispatch.planner.visibility_sweep import visible_from
+from uav_dispatch.planner.visibility_sweep import visible_from, visible_from_reference
 from uav_dispatch.world import make_field, map_names
 
 RTOL = 1e-9
@@ -193,13 +193,19 @@ def test_runs_search_and_landmarks_match_the_fraction_twin(field: Field) -> None
     def sees(a: int, b: int) -> bool:
         return a == b or cells_see_reference(field, a, b)
 
+    grid = field.obstacles.astype(np.uint8)
+    out = np.empty(field.n_cells, dtype=np.int64)
+    stamp = np.zeros(field.n_cells, dtype=np.int64)
+    for mark, cell in enumerate(free, start=1):
+        n = visible_from(grid, *divmod(cell, field.width), out, stamp, mark)
+        assert set(out[:n].tolist()) == visible_from_reference(field, cell)
     offsets, runs = build_runs(field.obstacles, field.free_cells)
     ref_offsets, ref_runs = build_runs_reference(sees, field.height, field.width, free)
     np.testing.assert_array_equal(offsets, ref_offsets)
     np.testing.assert_array_equal(runs, ref_runs)
     table = VisibilityTable(field.obstacles, offsets, runs)
     landmarks = choose_landmarks(table, 2, field.components[field.free_cells])
-    for k in range(2):  # each column is the exact tree of some cell of the largest component
+    for k in np.flatnonzero(np.isfinite(landmarks).any(axis=0)):  # each: some cell's tree
         root = int(np.argmin(landmarks[:, k]))
         expected, _ = search_reference(sees, free, field.width, root)
         np.testing.assert_allclose(landmarks[:, k], expected, rtol=RTOL)

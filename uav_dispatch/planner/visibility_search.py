@@ -6,9 +6,10 @@ of :mod:`uav_dispatch.planner.visibility_sweep`): about 160 runs per cell, 6 byt
 the 256x256 city maps. Queries are a best-first search from the target over that graph
 (:func:`search`):
 
-- with goals, A* toward the goals not yet reached, keyed by ``g + min |w - goal|`` (a
-  consistent heuristic; the keys are recomputed whenever a goal is reached), stopping when
-  every goal is settled: exact distances from K cells to one target and their paths;
+- with goals, A* toward one open goal at a time (the focus), keyed by ``g + h`` where ``h`` is
+  the larger of the straight line and the landmark bound ``|d(L, w) - d(L, goal)|`` (both
+  consistent; the keys are recomputed when the focus changes), stopping when every goal is
+  settled: exact distances from K cells to one target and their paths;
 - without goals, plain Dijkstra to the whole component: the single-target tree.
 
 Expanding ``v`` reached from parent ``p`` relaxes only the cells ``v`` sees and ``p`` does not

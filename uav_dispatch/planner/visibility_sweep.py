@@ -27,6 +27,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from uav_dispatch.planner.reference_visibility import cells_see_reference
+from uav_dispatch.world import Field
+
 # One open slope interval: numerator and denominator of its low and high end and whether each
 # end is included. Stored as rows of an int64 array.
 _LN, _LD, _LC, _HN, _HD, _HC = range(6)
@@ -201,3 +204,8 @@ def visible_from(
         swap, sm, sn = _OCTANTS[o, 0], _OCTANTS[o, 1], _OCTANTS[o, 2]
         n = _octant(obstacles, r0, c0, swap, sm, sn, out, n, stamp, mark)
     return n
+
+
+def visible_from_reference(field: Field, cell: int) -> set[int]:
+    """Twin of :func:`visible_from`: the free cells ``cell`` sees, pair by pair in Fractions."""
+    return {int(b) for b in field.free_cells if b == cell or cells_see_reference(field, cell, b)}
