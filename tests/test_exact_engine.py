@@ -343,6 +343,9 @@ def test_tie_rule_and_unreachable_uavs() -> None:
     assert d.path == [right, target]
     assert oracle.dispatch([walled], target).uav is None
     assert math.isinf(oracle.distances_from([walled], target)[0])
+    assert oracle.path(walled, target) is None and oracle.path(walled, walled) == [walled]
+    assert oracle.distance(target, target) == 0.0
+    assert oracle.dispatch([target, right], target).path == [target]
 
 
 def test_next_hops_reproduce_paths_and_match_the_tree() -> None:

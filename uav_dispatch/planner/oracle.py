@@ -169,6 +169,7 @@ class Oracle:
         self._dist: np.ndarray | None = None
         self._next: np.ndarray | None = None
         self._table: VisibilityTable | None = None
+        self._labels: np.ndarray | None = None  # component of every free index, lazily
         # The last K-goal search of the visibility engine: (target, goal rows, parents).
         self._last_goals: tuple[int, frozenset[int], np.ndarray] | None = None
         self._by_target: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -289,7 +290,9 @@ class Oracle:
         Rows in another component are ``inf`` without searching; the others are the goals of
         one A* from the target. Its parents are kept for :meth:`path` on the same target.
         """
-        labels = self.field.components[self.field.free_cells]
+        if self._labels is None:
+            self._labels = np.ascontiguousarray(self.field.components[self.field.free_cells])
+        labels = self._labels
         root = int(self._compact[target])
         reachable = labels[rows] == labels[root]
         out = np.full(rows.shape[0], np.inf)
