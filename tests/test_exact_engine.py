@@ -454,3 +454,20 @@ def test_distances_lie_between_the_line_and_the_grid_path(name: str) -> None:
         d = oracle.dispatch(cells, target)
         if d.uav is not None:
             check_path(field, oracle, int(cells[d.uav]), target, float(got[d.uav]))
+
+
+@pytest.mark.slow
+def test_landmark_astar_matches_the_trees_on_a_large_field() -> None:
+    field = Field.random(100, 100, 1400, seed=11)  # above LANDMARKS_MIN_FREE free cells
+    oracle = Oracle(field, engine="visibility_search").prepare()
+    assert oracle._table is not None and oracle._table.landmarks.shape[1] == 16
+    tree = Oracle(field, engine="visibility_search", cache_size=64)
+    tree._table = oracle._table
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        target = int(rng.choice(field.free_cells))
+        cells = rng.choice(field.free_cells, size=10)
+        expected = tree.free_distances_to(target)[tree.free_index[cells]]
+        np.testing.assert_allclose(oracle.distances_from(cells, target), expected, rtol=RTOL)
+        d = oracle.dispatch(cells, target)
+        check_path(field, oracle, int(cells[d.uav]), target, float(expected[d.uav]))
