@@ -471,3 +471,25 @@ def test_landmark_astar_matches_the_trees_on_a_large_field() -> None:
         np.testing.assert_allclose(oracle.distances_from(cells, target), expected, rtol=RTOL)
         d = oracle.dispatch(cells, target)
         check_path(field, oracle, int(cells[d.uav]), target, float(expected[d.uav]))
+    # The parallel landmark trees equal the serial search from the same roots.
+    marks = oracle._table.landmarks
+    for k in (0, 15):
+        root = int(np.argmin(marks[:, k]))
+        np.testing.assert_array_equal(marks[:, k], search(oracle._table, root, landmarks=False)[0])
+
+
+def test_kernel_wrappers_refuse_bad_input() -> None:
+    field = Field.from_ascii("..@\n...\n@..")
+    table = VisibilityTable(field.obstacles)
+    with pytest.raises(ValueError, match="root must be a free index"):
+        search(table, 7)
+    with pytest.raises(ValueError, match="goals must be free indices"):
+        search(table, 0, np.array([0, 9]))
+    with pytest.raises(TypeError, match="goals must be a 1-D integer"):
+        search(table, 0, np.array([0.5]))
+    with pytest.raises(TypeError, match="table must be"):
+        search("table", 0)
+    with pytest.raises(ValueError, match="cells must be free cells"):
+        build_runs(field.obstacles, np.array([2]))
+    with pytest.raises(TypeError, match="obstacles must be a 2-D bool"):
+        build_runs(np.zeros((3, 3)), np.array([0]))

@@ -9,7 +9,6 @@ from uav_dispatch.planner.oracle import Dispatch, Oracle, check_fleet, field_has
 from uav_dispatch.planner.paths import path_from_distances, reconstruct_path
 from uav_dispatch.planner.visibility import cells_see, free_visibility_graph, visibility_graph
 from uav_dispatch.planner.visibility_search import VisibilityTable, build_runs
-from uav_dispatch.planner.visibility_sweep import visible_from
 
 __all__ = [
     "Dispatch",
@@ -25,5 +24,4 @@ __all__ = [
     "path_from_distances",
     "reconstruct_path",
     "visibility_graph",
-    "visible_from",
 ]

@@ -116,6 +116,22 @@ def _runs_parallel(
         _runs_chunk(obstacles, cells, lo, hi, counts, dest, offsets)
 
 
+def _check_grid_and_cells(obstacles: object, cells: object) -> tuple[np.ndarray, np.ndarray]:
+    """The grid as uint8 and the cells as int64, or a clear error before any kernel runs."""
+    grid = np.asarray(obstacles)
+    if grid.ndim != 2 or grid.dtype != np.bool_:
+        raise TypeError(f"obstacles must be a 2-D bool array, got {grid.dtype} {grid.shape}")
+    if max(grid.shape) > 32767:
+        raise ValueError(f"obstacles of shape {grid.shape}: sides up to 32,767 (int16 runs)")
+    flat = np.asarray(cells)
+    if flat.ndim != 1 or not np.issubdtype(flat.dtype, np.integer) or flat.dtype == np.bool_:
+        raise TypeError(f"cells must be a 1-D integer array, got {flat.dtype} {flat.shape}")
+    flat = flat.astype(np.int64)
+    if flat.size and (flat.min() < 0 or flat.max() >= grid.size or grid.ravel()[flat].any()):
+        raise ValueError("cells must be free cells of the grid (0 <= cell < height * width)")
+    return np.ascontiguousarray(grid, dtype=np.uint8), flat
+
+
 def _runs_pass(obstacles: np.ndarray, cells: np.ndarray, dest: np.ndarray, offsets: np.ndarray):
     counts = np.zeros(cells.shape[0], dtype=np.int64)
     if cells.shape[0] < PARALLEL_MIN_FREE:
@@ -127,9 +143,9 @@ def _runs_pass(obstacles: np.ndarray, cells: np.ndarray, dest: np.ndarray, offse
 
 def count_runs(obstacles: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Number of visibility runs of every cell in ``cells`` (int64); allocates only O(n)."""
-    grid = np.ascontiguousarray(obstacles, dtype=np.uint8)
+    grid, cells = _check_grid_and_cells(obstacles, cells)
     empty = np.empty((0, 3), dtype=np.int16)
-    return _runs_pass(grid, np.asarray(cells, dtype=np.int64), empty, np.empty(0, np.int64))
+    return _runs_pass(grid, cells, empty, np.empty(0, np.int64))
 
 
 def build_runs(
@@ -147,10 +163,12 @@ def build_runs(
         ``cells[k]`` sees exactly the cells ``(row, first..last)`` of the rows
         ``runs[offsets[k]:offsets[k + 1]]``, itself included, sorted by row then column.
     """
-    grid = np.ascontiguousarray(obstacles, dtype=np.uint8)
-    cells = np.asarray(cells, dtype=np.int64)
+    grid, cells = _check_grid_and_cells(obstacles, cells)
     if counts is None:
-        counts = count_runs(grid, cells)
+        counts = _runs_pass(grid, cells, np.empty((0, 3), np.int16), np.empty(0, np.int64))
+    counts = np.asarray(counts, dtype=np.int64)
+    if counts.shape != cells.shape or (counts < 0).any():
+        raise ValueError(f"counts must be count_runs(obstacles, cells), got shape {counts.shape}")
     offsets = np.zeros(cells.shape[0] + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     runs = np.empty((int(offsets[-1]), 3), dtype=np.int16)
@@ -429,10 +447,21 @@ def search(
         reached), int32 parents (the next vertex towards ``root``; ``root`` at the root, ``-1``
         where not reached) and the number of settled vertices.
     """
+    if not isinstance(table, VisibilityTable):
+        raise TypeError(f"table must be a VisibilityTable, got {type(table).__name__}")
     m = table.rows.shape[0]
+    if isinstance(root, bool) or not isinstance(root, (int, np.integer)) or not 0 <= root < m:
+        raise ValueError(f"root must be a free index in 0..{m - 1}, got {root!r}")
+    goal_array = np.empty(0, np.int64) if goals is None else np.asarray(goals)
+    if goal_array.ndim != 1 or (
+        goal_array.size and not np.issubdtype(goal_array.dtype, np.integer)
+    ):
+        raise TypeError(f"goals must be a 1-D integer array, got {goal_array.dtype}")
+    goal_array = goal_array.astype(np.int64)
+    if goal_array.size and (goal_array.min() < 0 or goal_array.max() >= m):
+        raise ValueError(f"goals must be free indices in 0..{m - 1}")
     dist = np.full(m, np.inf)
     parent = np.full(m, -1, dtype=np.int32)
-    goal_array = np.empty(0, np.int64) if goals is None else np.asarray(goals, dtype=np.int64)
     expanded = _search(
         table.width,
         table.compact,
