@@ -34,12 +34,17 @@ def fields(max_side: int = 7) -> st.SearchStrategy[Field]:
 
 
 @st.composite
-def density_fields(draw: st.DrawFn, max_side: int = 7, min_width: int = 2) -> Field:
-    """Fields with an obstacle density of 0, 10, 25 or 40 %: sparse fields have long
-    visibility lines and many ties, dense ones many unreachable pairs."""
+def density_fields(
+    draw: st.DrawFn,
+    max_side: int = 7,
+    min_width: int = 2,
+    densities: tuple[float, ...] = (0.0, 0.1, 0.25, 0.4),
+) -> Field:
+    """Fields with one of the obstacle ``densities``: sparse fields have long visibility lines
+    and many ties, dense ones many unreachable pairs."""
     height = draw(st.integers(1, max_side))
     width = draw(st.integers(min_width, max_side))
-    density = draw(st.sampled_from([0.0, 0.1, 0.25, 0.4]))
+    density = draw(st.sampled_from(densities))
     seed = draw(st.integers(0, 2**16))
     grid = np.random.default_rng(seed).random((height, width)) < density
     grid.flat[draw(st.integers(0, height * width - 1))] = False

@@ -38,6 +38,7 @@ import numpy as np
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
 from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
+from uav_dispatch.planner.rule import soonest
 from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
 from uav_dispatch.planner.visibility_search import (
@@ -580,12 +581,9 @@ class Oracle:
         target = self.field.check_free(target, "target")
         etas = ready + self._compact_distances(cells, target) / speed
         etas.setflags(write=False)
-        best = int(np.argmin(etas))
-        if not np.isfinite(etas[best]):
+        chosen = soonest(etas, self.tie_rtol)
+        if chosen is None:
             return Dispatch(uav=None, eta=float("inf"), path=None, etas=etas)
-        # First index within rounding of the minimum: the paper's lowest-index tie rule.
-        limit = etas[best] + self.tie_rtol * max(1.0, abs(float(etas[best])))
-        chosen = int(np.flatnonzero(etas <= limit)[0])
         return Dispatch(
             uav=chosen,
             eta=float(etas[chosen]),

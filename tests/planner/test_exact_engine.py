@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.strategies import density_fields
 from uav_dispatch import Field, Oracle
 from uav_dispatch.planner.reference_visibility import cells_see_reference
 from uav_dispatch.planner.visibility import _cells_see, _prefix_tables
@@ -43,15 +44,12 @@ COUNTEREXAMPLE = """
 """
 
 
-@st.composite
-def fields(draw: st.DrawFn, max_side: int = 12) -> Field:
-    height = draw(st.integers(1, max_side))
-    width = draw(st.integers(2, max_side))
-    density = draw(st.sampled_from([0.0, 0.1, 0.25, 0.4, 0.55]))
-    seed = draw(st.integers(0, 2**16))
-    grid = np.random.default_rng(seed).random((height, width)) < density
-    grid.flat[draw(st.integers(0, height * width - 1))] = False
-    return Field(grid)
+#: Densities up to 55 %: dense fields make many small shadows and unreachable pairs.
+DENSITIES = (0.0, 0.1, 0.25, 0.4, 0.55)
+
+
+def fields(max_side: int = 12) -> st.SearchStrategy[Field]:
+    return density_fields(max_side=max_side, densities=DENSITIES)
 
 
 def adversarial_fields() -> list[Field]:
