@@ -16,6 +16,7 @@ from gymnasium.utils.env_checker import check_env
 import uav_dispatch
 from uav_dispatch import Field
 from uav_dispatch.envs import ENV_IDS, ENV_SPECS, DispatchConfig, DispatchEnv, load_scenario
+from uav_dispatch.envs.registry import CITY_IDS, SCENARIO_IDS
 from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
 
 CONFIGS_DIR = SCENARIOS_DIR
@@ -43,12 +44,14 @@ METRIC_KEYS = {
 HAS_RENDER = importlib.util.find_spec("uav_dispatch.render") is not None
 
 
+def _env_id_params() -> list:
+    """Every registered id (each shipped scenario has one); the city maps in the slow tier."""
+    slow = pytest.mark.slow  # seconds to prepare each city map's oracle
+    return [pytest.param(i, id=i, marks=[slow] if i in CITY_IDS else []) for i in ENV_IDS]
+
+
 def _make_cases() -> list:
-    cases = [pytest.param(env_id, {}, id=env_id) for env_id in ENV_IDS]
-    for path in CONFIGS:
-        env_id, kwargs = load_scenario(path)
-        cases.append(pytest.param(env_id, kwargs, id=path.stem))
-    return cases
+    return [pytest.param(*p.values, {}, id=p.id, marks=p.marks) for p in _env_id_params()]
 
 
 def _oracle(info: dict) -> int:
@@ -123,6 +126,16 @@ def test_registry_table_matches_gymnasium_and_env_modules():
     assert gym_classes == {spec["entry_point"] for spec in ENV_SPECS}
 
 
+def test_every_shipped_dispatch_scenario_is_registered_with_its_kwargs():
+    assert sorted(SCENARIO_IDS) == sorted(p.stem for p in CONFIGS)
+    for name, env_id in SCENARIO_IDS.items():
+        file_id, kwargs = load_scenario(name)
+        spec = gym.spec(env_id)
+        assert file_id == "uav_dispatch/Dispatch-v0" and spec.kwargs == kwargs
+        # One step per incident: the time limit never cuts the scenario's stream short.
+        assert spec.max_episode_steps >= kwargs["incidents"]["n_incidents"]
+
+
 # ---------------------------------------------------------------------- determinism
 def _assert_same_trace(a: list, b: list) -> None:
     assert len(a) == len(b)
@@ -134,7 +147,7 @@ def _assert_same_trace(a: list, b: list) -> None:
             np.testing.assert_equal(info_a[key], info_b[key])
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("env_id", _env_id_params())
 def test_same_seed_same_trajectory_different_seed_differs(env_id: str):
     runs = []
     for seed in (7, 7, 8):

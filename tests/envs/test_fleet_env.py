@@ -25,6 +25,7 @@ from uav_dispatch.policies.flight import (
     StraightLineFlightPolicy,
     run_episode,
 )
+from uav_dispatch.sim import flight
 from uav_dispatch.sim.flight import LATTICE, segment_blocked_reference
 from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
 
@@ -499,3 +500,18 @@ def test_ppo_trains_through_supersuit_vector_envs() -> None:
     action, _ = model.predict(vec.reset(), deterministic=True)
     assert action.shape == (4, 2) and np.isfinite(action).all()
     vec.close()
+
+
+@pytest.mark.slow  # prepares the oracle of a 256x256 map
+@pytest.mark.parametrize("name", ["fleet/berlin", "fleet/paris", "fleet/den520d"])
+def test_city_map_fleet_scenarios_pass_the_parallel_api_test(name: str) -> None:
+    _, kwargs = load_fleet_scenario(name)
+    env = fleet_v0.parallel_env(**kwargs)
+    parallel_api_test(env, num_cycles=60)
+    # The oracle flight policy flies a whole leg to its first incident without a blocked move.
+    observations, infos = env.reset(seed=0)
+    policy = OracleFlightPolicy()
+    policy.reset(env, 0)
+    for _ in range(400):
+        observations, _, _, _, infos = env.step(policy.act(observations, infos))
+    assert env.unwrapped.sim.totals[:, flight.BLOCKED_MOVES].sum() == 0

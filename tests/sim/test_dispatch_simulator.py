@@ -123,10 +123,10 @@ def test_etas_and_features_kernels_match_numpy():
     cells = rng.integers(0, 30, 5)
     ready = rng.uniform(5, 9, 5)
     speeds = rng.uniform(0.5, 2, 5)
-    distance, etas = kernels.etas_from_row(row, index, cells, ready, speeds)
+    distance = kernels.gather_distances(row, index, cells)
     want = row[index[cells]].astype(np.float64)
     np.testing.assert_array_equal(distance, want)
-    np.testing.assert_array_equal(etas, ready + want / speeds)
+    etas = ready + distance / speeds
     xy = rng.uniform(0, 1, (30, 2))
     t, tau = 6.0, 4.0
     ready[0] = t

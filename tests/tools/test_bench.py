@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from uav_dispatch import Field
 from uav_dispatch.cli import main
 from uav_dispatch.tools.benchmarks.study import engines as study_engines
 from uav_dispatch.tools.benchmarks.study import run as study_run
@@ -183,7 +184,7 @@ def test_runs_beyond_the_budget_are_extrapolated_from_the_engine_fit(monkeypatch
     monkeypatch.setattr(study_run, "budgets_for", lambda *a, **k: tight)
     rows = Study(repeats=2, seed=0, quick=False, progress=False).run("scenario2")
     python = [r for r in rows if r["engine"] == "python"]
-    assert len(python) == 20  # 10 sizes x 2 repeats, measured or extrapolated
+    assert len(python) == 24  # 12 sizes x 2 repeats, measured or extrapolated
     for row in python:
         assert row["extrapolated"] == (row["n_free"] > 800), row
         assert row["seconds"] == pytest.approx(1e-9 * row["n_free"] ** 3, rel=1e-9)
@@ -293,3 +294,18 @@ def test_run_isolated_reports_the_child_peak():
     assert result["cpu"] and result["process_peak_rss_bytes"] > 1_000_000
     with pytest.raises(RuntimeError):
         run_isolated("uav_dispatch.tools.machine:no_such_function", {}, timeout=120)
+
+
+@pytest.mark.slow  # a benchmark smoke run
+def test_quick_city_bench_measures_the_engine_and_its_peers(tmp_path, capsys):
+    out = tmp_path / "city.json"
+    assert main(["bench", "city", "--quick", "--incidents", "20", "--out", str(out)]) == 0
+    results = json.loads(out.read_text())
+    row = results["random-64-64-20"]
+    assert row["n_free"] == Field.from_map("random-64-64-20").n_free
+    assert row["k10"]["calls"] == 20 and row["k10"]["median_ms"] > 0
+    assert row["prepare_s"] > 0 and row["load_s"] > 0 and row["peak_rss_gb"] > 0
+    peers = results["random-64-64-20.peers"]
+    assert peers["scipy"]["max_rel_diff"] < 1e-9  # scipy agrees with the engine
+    assert "| random-64-64-20 |" in capsys.readouterr().out
+    assert not list(tmp_path.glob(".*tmp*"))

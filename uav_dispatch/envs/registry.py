@@ -51,7 +51,16 @@ SCENARIO_IDS: dict[str, str] = {
     "city": "uav_dispatch/Dispatch-City-v0",
     "rooms": "uav_dispatch/Dispatch-Rooms-v0",
     "hotspots": "uav_dispatch/Dispatch-Hotspots-v0",
+    "berlin": "uav_dispatch/Dispatch-Berlin-v0",
+    "paris": "uav_dispatch/Dispatch-Paris-v0",
+    "den520d": "uav_dispatch/Dispatch-Den520d-v0",
 }
+#: Ids on the 256x256 benchmark maps (seconds to prepare their oracle: slow-tier tests).
+CITY_IDS: tuple[str, ...] = (
+    "uav_dispatch/Dispatch-Berlin-v0",
+    "uav_dispatch/Dispatch-Paris-v0",
+    "uav_dispatch/Dispatch-Den520d-v0",
+)
 
 
 def _scenario_spec(name: str, env_id: str) -> dict[str, Any]:

@@ -598,4 +598,7 @@ def floyd_warshall(
             if m:
                 _remap_successors(Nc, idx)
             _expand_inplace(nxt.reshape(-1), n, idx, -1, True)
-    return (dist, nxt) if successors else dist
+    # nxt is None exactly when successors were not asked for.
+    if nxt is None:
+        return dist
+    return dist, nxt

@@ -30,11 +30,13 @@ import os
 import tempfile
 import zipfile
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from numbers import Integral
 from typing import Literal
 
 import numpy as np
+from numpy.typing import DTypeLike
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
 from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
@@ -121,8 +123,8 @@ class Oracle:
         ...     .@@.
         ...     ....''')
         >>> oracle = Oracle(field)
-        >>> round(oracle.distance(4, 7), 4)  # around the wall: up, across, down
-        4.8284
+        >>> oracle.distance(4, 7)  # around the wall: up, across, down (corners block)
+        5.0
         >>> d = oracle.dispatch([0, 11], target=7)
         >>> d.uav, round(d.eta, 4), d.path
         (1, 1.0, [11, 7])
@@ -131,8 +133,8 @@ class Oracle:
     def __init__(
         self,
         field: Field,
-        engine: Engine = "auto",
-        dtype: object = np.float32,
+        engine: Engine | str = "auto",
+        dtype: DTypeLike = np.float32,
         cache_size: int = 1024,
         max_table_bytes: int = DEFAULT_MAX_TABLE_BYTES,
     ) -> None:
@@ -147,11 +149,11 @@ class Oracle:
             raise ValueError(f"cache_size must be a positive integer, got {cache_size!r}")
         if isinstance(max_table_bytes, bool) or not isinstance(max_table_bytes, Integral):
             raise TypeError(f"max_table_bytes must be an integer, got {max_table_bytes!r}")
-        self.field = field
-        self.dtype = resolved
-        self.tie_rtol = TIE_RTOL[resolved]
-        self.cache_size = int(cache_size)
-        self.max_table_bytes = int(max_table_bytes)
+        self.field: Field = field
+        self.dtype: np.dtype = resolved
+        self.tie_rtol: float = TIE_RTOL[resolved]
+        self.cache_size: int = int(cache_size)
+        self.max_table_bytes: int = int(max_table_bytes)
         if engine == "auto":
             small = field.n_free <= AUTO_FLOYD_WARSHALL_MAX_FREE
             engine = "floyd_warshall" if small else "visibility_search"
@@ -161,11 +163,7 @@ class Oracle:
                 f"sides up to {MAX_SEARCH_SIDE}"
             )
         self.engine: str = engine
-        self._check_cap(self.table_bytes(), "an estimated")
-        # Cell index -> row of the compact free-cell tables (-1 on obstacles).
-        self._compact = np.full(field.n_cells, -1, dtype=np.int64)
-        self._compact[field.free_cells] = np.arange(field.n_free)
-        self._compact.setflags(write=False)
+        # The lazy state exists before the cap check, which reads it through table_bytes().
         self._weights: np.ndarray | None = None
         self._dist: np.ndarray | None = None
         self._next: np.ndarray | None = None
@@ -174,6 +172,11 @@ class Oracle:
         # The last K-goal search of the visibility engine: (target, goal rows, parents).
         self._last_goals: tuple[int, frozenset[int], np.ndarray] | None = None
         self._by_target: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._check_cap(self.table_bytes(), "an estimated")
+        # Cell index -> row of the compact free-cell tables (-1 on obstacles).
+        self._compact: np.ndarray = np.full(field.n_cells, -1, dtype=np.int64)
+        self._compact[field.free_cells] = np.arange(field.n_free)
+        self._compact.setflags(write=False)
 
     def __repr__(self) -> str:
         state = "ready" if self.is_prepared else "lazy"
@@ -207,8 +210,8 @@ class Oracle:
         """
         m = self.field.n_free
         if self.engine == "visibility_search":
-            if getattr(self, "_table", None) is not None:
-                return self._table.nbytes  # type: ignore[union-attr]
+            if self._table is not None:
+                return self._table.nbytes
             height, width = self.field.shape
             return _index_bytes(self.field) + RUN_BYTES * m * (height + width)
         per_entry = self.dtype.itemsize
@@ -255,7 +258,8 @@ class Oracle:
         return self._weights
 
     def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
-        if self._dist is None:
+        # This block and _restore set both tables together; testing both narrows them.
+        if self._dist is None or self._next is None:
             # The compact free-cell matrix is valid by construction: run the kernel in place
             # on it (no second m x m copy; at 100x100 that is 400 MB saved).
             dist = free_visibility_graph(self.field, dtype=self.dtype)
@@ -264,7 +268,7 @@ class Oracle:
             # Row t is then also "distances to t" (see planner/symmetry.py).
             self._dist = symmetrize_min(dist)
             self._dist.setflags(write=False)
-        return self._dist, self._next  # type: ignore[return-value]
+        return self._dist, self._next
 
     def _to_target(self, target: int) -> tuple[np.ndarray, np.ndarray]:
         """Single-target engines: compact distances to ``target`` and next hops, LRU-cached."""
@@ -328,7 +332,9 @@ class Oracle:
         fd, tmp = tempfile.mkstemp(prefix=".oracle-", suffix=".npz.tmp", dir=folder)
         try:
             with os.fdopen(fd, "wb") as handle:
-                np.savez(handle, **meta, **arrays)
+                # Explicit, so that no table key can be taken for the keyword; nothing saved
+                # is an object array, and load() refuses pickles anyway.
+                np.savez(handle, allow_pickle=False, **meta, **arrays)
             os.replace(tmp, target)
         except BaseException:
             if os.path.exists(tmp):
@@ -385,7 +391,7 @@ class Oracle:
             raise ValueError(f"{name} is corrupt: its tables do not match their hash")
         oracle = cls(
             field if field is not None else stored,
-            engine=engine,  # type: ignore[arg-type]
+            engine=engine,
             dtype=dtype,
             cache_size=cache_size,
             max_table_bytes=max_table_bytes,
@@ -534,15 +540,21 @@ class Oracle:
         """
         if self.engine == "dijkstra" or target in self._by_target:
             return self._to_target(target)[1]
-        if not self._last_search_covers(row, target):
+        parents = self._last_search_parents(row, target)
+        if parents is None:
             self._goal_search(np.array([row]), target)
-            if not self._last_search_covers(row, target):  # another component: no search
+            parents = self._last_search_parents(row, target)
+            if parents is None:  # another component: no search
                 return np.full(self.field.n_free, -1, dtype=np.int32)
-        return self._last_goals[2]  # type: ignore[index]
+        return parents
 
-    def _last_search_covers(self, row: int, target: int) -> bool:
+    def _last_search_parents(self, row: int, target: int) -> np.ndarray | None:
+        """The parents of the last K-goal search when it was toward ``target`` and reached
+        ``row`` as a goal, else ``None``."""
         last = self._last_goals
-        return last is not None and last[0] == target and row in last[1]
+        if last is None or last[0] != target or row not in last[1]:
+            return None
+        return last[2]
 
     def _compact_distances(self, sources: np.ndarray, target: int) -> np.ndarray:
         """float64 distances from validated source cells to a validated target cell."""
@@ -674,14 +686,14 @@ def _per_uav(values: object, default: float, k: int, name: str) -> np.ndarray:
     return array.astype(np.float64, copy=False)
 
 
-def _walk(step: object, a: int, b: int, n: int) -> list[int] | None:
+def _walk(step: Callable[[int], int], a: int, b: int, n: int) -> list[int] | None:
     """Follow next-hop pointers from ``a`` to ``b``; ``None`` when ``b`` is unreachable."""
     path = [a]
     node = a
     for _ in range(n):
         if node == b:
             return path
-        node = step(node)  # type: ignore[operator]
+        node = step(node)
         if node < 0:
             return None
         path.append(node)

@@ -26,9 +26,10 @@ __all__ = ["path_from_distances", "reconstruct_path"]
 def _check_vertex(v: object, n: int, name: str) -> int:
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, Integral):
         raise TypeError(f"{name} must be an integer vertex index, got {type(v).__name__} {v!r}")
-    if not 0 <= v < n:
+    index = int(v)
+    if not 0 <= index < n:
         raise ValueError(f"{name} = {v} is out of range for {n} vertices")
-    return int(v)
+    return index
 
 
 def reconstruct_path(nxt: np.ndarray, i: int, j: int) -> list[int] | None:

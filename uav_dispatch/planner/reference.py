@@ -70,4 +70,8 @@ def path_from_intermediates(
     k = P[i][j]
     if k < 0:
         return [i] if i == j else [i, j]
-    return path_from_intermediates(P, D, i, k)[:-1] + path_from_intermediates(P, D, k, j)
+    head = path_from_intermediates(P, D, i, k)
+    tail = path_from_intermediates(P, D, k, j)
+    # P[i][j] = k was set only when D[i][k] + D[k][j] was finite, and distances only shrink.
+    assert head is not None and tail is not None, "P names a pivot with no path through it"
+    return head[:-1] + tail

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from numpy.typing import DTypeLike
 
 from uav_dispatch.world import Field
 
@@ -148,19 +149,32 @@ def _visibility_kernel(
             _fill_row(tables, labels, rows, cols, out, out_index, m - 1 - p)
 
 
-def _prefix_tables(obstacles: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Obstacle counts: per column and per row (1-D prefix), and 2-D prefix in both orders."""
+def _prefix_tables(
+    obstacles: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Obstacle counts: per column and per row (1-D prefix), and 2-D prefix in both orders.
+
+    Returns:
+        ``(by_col, by_row, box_cr, box_rc)`` int32, the first four arguments of
+        :func:`_cells_see`.
+    """
     grid = obstacles.astype(np.int32)
-    tables = []
-    for lines in (np.ascontiguousarray(grid.T), grid):
-        prefix = np.zeros((lines.shape[0], lines.shape[1] + 1), dtype=np.int32)
-        prefix[:, 1:] = np.cumsum(lines, axis=1)
-        tables.append(prefix)
-    for lines in (np.ascontiguousarray(grid.T), grid):
-        box = np.zeros((lines.shape[0] + 1, lines.shape[1] + 1), dtype=np.int32)
-        box[1:, 1:] = lines.cumsum(axis=0).cumsum(axis=1)
-        tables.append(box)
-    return tuple(tables)
+    columns = np.ascontiguousarray(grid.T)
+    return _line_prefix(columns), _line_prefix(grid), _box_prefix(columns), _box_prefix(grid)
+
+
+def _line_prefix(lines: np.ndarray) -> np.ndarray:
+    """``prefix[a, b]``: obstacles in line ``a`` with index below ``b``."""
+    prefix = np.zeros((lines.shape[0], lines.shape[1] + 1), dtype=np.int32)
+    prefix[:, 1:] = np.cumsum(lines, axis=1)
+    return prefix
+
+
+def _box_prefix(lines: np.ndarray) -> np.ndarray:
+    """``box[a, b]``: obstacles with line index below ``a`` and index below ``b``."""
+    box = np.zeros((lines.shape[0] + 1, lines.shape[1] + 1), dtype=np.int32)
+    box[1:, 1:] = lines.cumsum(axis=0).cumsum(axis=1)
+    return box
 
 
 def _check_field(field: object) -> Field:
@@ -169,14 +183,14 @@ def _check_field(field: object) -> Field:
     return field
 
 
-def _check_dtype(dtype: object) -> np.dtype:
+def _check_dtype(dtype: DTypeLike) -> np.dtype:
     resolved = np.dtype(dtype)
     if resolved not in (np.dtype(np.float32), np.dtype(np.float64)):
         raise ValueError(f"dtype must be float32 or float64, got {resolved}")
     return resolved
 
 
-def free_visibility_graph(field: Field, dtype: object = np.float32) -> np.ndarray:
+def free_visibility_graph(field: Field, dtype: DTypeLike = np.float32) -> np.ndarray:
     """The weight matrix restricted to free cells, in ``field.free_cells`` order.
 
     This is what the planner works on internally: obstacle cells have no edges, so leaving them

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Callable
 
 import numba as nb
 import numpy as np
@@ -177,7 +178,7 @@ def build_runs(
 
 
 def build_runs_reference(
-    sees: object, height: int, width: int, cells: list[int]
+    sees: Callable[[int, int], bool], height: int, width: int, cells: list[int]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Twin of :func:`build_runs` from a pairwise predicate ``sees(a, b)`` (cell indices)."""
     offsets = [0]
@@ -481,7 +482,7 @@ def search(
 
 
 def search_reference(
-    sees: object, cells: list[int], width: int, root: int
+    sees: Callable[[int, int], bool], cells: list[int], width: int, root: int
 ) -> tuple[list[float], list[int]]:
     """Twin of :func:`search`: textbook heap Dijkstra over the pairs ``sees(a, b)`` accepts.
 

@@ -81,18 +81,12 @@ def ready_state(
 
 
 @numba.njit(cache=True)
-def etas_from_row(
-    row: np.ndarray, index: np.ndarray, cells: np.ndarray, ready: np.ndarray, speeds: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Distances ``row[index[cells]]`` (as float64) and ETAs ``ready + distance / speeds``."""
-    k_count = cells.size
-    distance = np.empty(k_count, dtype=np.float64)
-    etas = np.empty(k_count, dtype=np.float64)
-    for k in range(k_count):
-        d = np.float64(row[index[cells[k]]])
-        distance[k] = d
-        etas[k] = ready[k] + d / speeds[k]
-    return distance, etas
+def gather_distances(row: np.ndarray, index: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Distances ``row[index[cells]]`` as float64 (one table row, K cells)."""
+    out = np.empty(cells.size, dtype=np.float64)
+    for k in range(cells.size):
+        out[k] = np.float64(row[index[cells[k]]])
+    return out
 
 
 @numba.njit(cache=True)

@@ -14,11 +14,19 @@ from collections import OrderedDict
 import numpy as np
 
 from uav_dispatch.planner import Oracle
+from uav_dispatch.planner.oracle import Engine
 from uav_dispatch.sim import kernels
+from uav_dispatch.sim.config import FieldConfig
 from uav_dispatch.world import Field
 
 #: How many fields keep their oracle alive (an all-pairs table at 60x60 is about 100 MB).
 ORACLE_CACHE_SIZE = 4
+#: A fixed field with at most this many free cells gets Floyd-Warshall under ``engine="auto"``
+#: (64 MB of float32 distances): an episode stream asks for tens of thousands of dispatches
+#: on one field, and a table look-up (microseconds) beats a search (milliseconds) long before
+#: its preparation (seconds) is paid off. Fields drawn anew every episode, and larger ones,
+#: get the oracle's own choice (the exact search above 1,024 free cells).
+FIXED_FIELD_TABLE_MAX_FREE = 4096
 #: Paths (with their cumulative lengths) kept per field.
 PATH_CACHE_SIZE = 32768
 
@@ -26,10 +34,9 @@ PATH_CACHE_SIZE = 32768
 class Routes:
     """Distances to targets and shortest paths with cumulative lengths, cached.
 
-    The hot path needs K distances to one target per decision: one read-only row from
-    :meth:`Oracle.free_distances_to` (a view of the symmetric all-pairs table, or the
-    single-target engine's cached result) indexed by :attr:`Oracle.free_index`, so the ETAs
-    equal ``oracle.distance`` exactly and nothing is copied.
+    The hot path needs K distances to one target per decision (:meth:`distances`): a gather
+    from the all-pairs table, or the oracle's K-goal query, so the ETAs equal
+    ``oracle.distance`` exactly.
 
     Args:
         oracle: The field's oracle.
@@ -56,16 +63,17 @@ class Routes:
         self.oracle.prepare()
         return self
 
-    def target_row(self, target: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(row, index)`` such that ``row[index[cell]]`` is the distance from free cell
-        ``cell`` to free cell ``target`` (``inf``: unreachable)."""
-        return self.oracle.free_distances_to(target), self.oracle.free_index
-
     def distances(self, sources: np.ndarray, target: int) -> np.ndarray:
         """Float64 distances from free cells ``sources`` to free cell ``target`` (``inf``:
-        unreachable): the values of :meth:`Oracle.distance`. No validation (hot path)."""
-        row, index = self.target_row(target)
-        return row[index[sources]].astype(np.float64)
+        unreachable): the values of :meth:`Oracle.distance`.
+
+        With an all-pairs table this is a gather from one read-only row (no validation: the
+        hot path); otherwise one K-goal query, which never builds a full single-target tree.
+        """
+        if self.oracle.engine == "floyd_warshall":
+            row, index = self.oracle.free_distances_to(target), self.oracle.free_index
+            return kernels.gather_distances(row, index, sources)
+        return self.oracle.distances_from(sources, target)
 
     def route(self, source: int, target: int) -> tuple[np.ndarray, np.ndarray] | None:
         """A shortest path and its cumulative lengths, or ``None`` when unreachable.
@@ -97,7 +105,18 @@ class Routes:
         return cells, kernels.path_lengths(cells, self.field.width, total)
 
 
+def engine_for(config: FieldConfig, field: Field) -> Engine:
+    """The oracle engine a simulation of ``field`` uses: ``config.engine``, where ``"auto"``
+    picks Floyd-Warshall for fixed fields of up to :data:`FIXED_FIELD_TABLE_MAX_FREE` free
+    cells and leaves the choice to :class:`~uav_dispatch.planner.Oracle` otherwise."""
+    if config.engine != "auto":
+        return config.engine
+    if not config.regenerate and field.n_free <= FIXED_FIELD_TABLE_MAX_FREE:
+        return "floyd_warshall"
+    return "auto"
+
+
 @functools.lru_cache(maxsize=ORACLE_CACHE_SIZE)
-def routes_for(field: Field, engine: str = "auto") -> Routes:
+def routes_for(field: Field, engine: Engine = "auto") -> Routes:
     """The shared :class:`Routes` of a field (fields compare and hash by their grid)."""
     return Routes(Oracle(field, engine=engine))

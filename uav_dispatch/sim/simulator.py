@@ -30,10 +30,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uav_dispatch.planner import Oracle
-from uav_dispatch.sim import kernels
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
-from uav_dispatch.sim.routes import Routes, routes_for
+from uav_dispatch.sim.routes import Routes, engine_for, routes_for
 from uav_dispatch.sim.timelines import UavTimelines
 from uav_dispatch.world import Field
 
@@ -102,7 +101,7 @@ class DispatchSimulator:
             return
         self.uav_config.check_field(field)
         self.field = field
-        self.routes = routes_for(field, self.field_config.engine)
+        self.routes = routes_for(field, engine_for(self.field_config, field))
         if not self.field_config.regenerate:
             self.routes.prepare()  # once per fixed field (the routes are cached per field)
         self._sampler = IncidentSampler(field, self.incident_config)
@@ -143,10 +142,8 @@ class DispatchSimulator:
             self._dist = np.full(self.timelines.n_uavs, np.inf)
             self.etas = self._dist.copy()
         else:
-            row, index = self.routes.target_row(target)
-            self._dist, self.etas = kernels.etas_from_row(
-                row, index, self.uav_cells, self.ready_times, self.speeds
-            )
+            self._dist = self.routes.distances(self.uav_cells, target)
+            self.etas = self.ready_times + self._dist / self.speeds
 
     def decide(self, k: int) -> Outcome:
         """Give the pending incident to UAV ``k`` (a valid index) and advance to the next one."""
@@ -240,7 +237,7 @@ class DispatchSimulator:
         timeline_state = state.pop("timelines")
         self.__dict__.update(state)
         if self.field is not None:
-            self.routes = routes_for(self.field, self.field_config.engine)
+            self.routes = routes_for(self.field, engine_for(self.field_config, self.field))
         self.timelines = None
         if timeline_state is not None:
             # Timelines exist only after reset(), which set the field: routes were rebuilt above.

@@ -1,4 +1,4 @@
-"""Baselines: policies, training, evaluation and benchmarks built on ``uav_dispatch``.
-
-This is the top layer: it drives the environments and may import anything below it.
+"""Tools: the work behind the ``uav-dispatch`` subcommands (evaluation, training, benchmarks,
+the demo). This is the top layer: it drives environments and policies and may import anything
+below it.
 """

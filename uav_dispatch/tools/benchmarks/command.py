@@ -12,6 +12,9 @@
   second and reset times; see :mod:`uav_dispatch.tools.benchmarks.env`.
 - ``uav-dispatch bench fleet [--config SCENARIO] [--duration S]``: fleet env steps per
   second; see :mod:`uav_dispatch.tools.benchmarks.fleet`.
+- ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
+  oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
+  PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
 
 Bad options are reported in one line before any work (exit code 2).
 """
@@ -21,6 +24,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
 from uav_dispatch.tools.benchmarks.env import run_env_bench
 from uav_dispatch.tools.benchmarks.fleet import run_fleet_bench
 from uav_dispatch.tools.benchmarks.planner import DEFAULT_REPEATS as PLANNER_REPEATS
@@ -38,7 +42,7 @@ from uav_dispatch.tools.benchmarks.study.timing import (
 )
 
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
-WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet")
+WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -47,7 +51,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "what",
         choices=WHAT,
         help="planner: the kernel table; scenarioN / all: the paper's study; full: both; "
-        "env / fleet: environment throughput",
+        "env / fleet: environment throughput; city: the exact oracle on city maps",
+    )
+    parser.add_argument(
+        "--incidents",
+        type=int,
+        default=1000,
+        help="city: dispatch calls per map and K (a new target each)",
     )
     parser.add_argument(
         "--config",
@@ -124,6 +134,14 @@ def run(args: argparse.Namespace) -> int:
         run_env_bench(args.config or "paper_60x60", args.duration)
     elif args.what == "fleet":
         run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed)
+    elif args.what == "city":
+        if args.incidents < 1:
+            raise ValueError(f"--incidents must be a positive integer, got {args.incidents}")
+        out = check_out(args.out)
+        results = run_city_bench(args.quick, args.incidents, args.seed, duration=args.duration)
+        print(city_markdown(results))
+        if out is not None:
+            print(f"wrote {write_city_result(results, out)}")
     elif args.what == "full":
         folder = check_folder(args.out or "results")
         _planner(args, [folder / "planner.md", folder / "planner.json"])

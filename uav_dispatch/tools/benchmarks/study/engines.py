@@ -106,6 +106,23 @@ ENGINES: dict[str, Engine] = {
             "that run end to end: visibility graph, Dijkstra, dispatch answer",
         ),
         Engine(
+            "search",
+            "search",
+            1.5,
+            "field -> dispatch via exact visibility search",
+            "`Oracle(field, engine='visibility_search')` end to end: its preparation (the "
+            "per-cell visibility runs; landmark trees on 8,192+ free cells) and the first "
+            "dispatch (one A* from the target)",
+        ),
+        Engine(
+            "search_dispatch",
+            "search",
+            None,
+            "dispatch query, exact visibility search",
+            "`Oracle.dispatch` on the prepared search engine, a new target each call (median "
+            "of 5 calls): one A* toward the K UAVs plus the chosen UAV's path",
+        ),
+        Engine(
             "scipy",
             "scipy",
             3,
@@ -127,6 +144,7 @@ ENGINES: dict[str, Engine] = {
 GROUPS: dict[str, str] = {
     "fw": "fw_pipeline",
     "dijkstra": "dijkstra_pipeline",
+    "search": "search",
     "scipy": "scipy",
     "python": "python",
 }
@@ -247,6 +265,28 @@ def _dijkstra_group(case: Case, weights: np.ndarray | None) -> list[Measurement]
     ]
 
 
+def _search_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
+    with PeakMemory() as memory:
+        start = time.perf_counter()
+        oracle = Oracle(case.field, engine="visibility_search").prepare()
+        decision = oracle.dispatch(case.sources, case.target)
+        done = time.perf_counter()
+    # Further dispatches to other targets (the first one's search is cached for its target).
+    free = case.field.free_cells
+    others = free[np.linspace(0, free.size - 1, DISPATCH_CALLS + 2).astype(int)[1:-1]]
+    queries = []
+    for target in others.tolist():
+        begin = time.perf_counter()
+        oracle.dispatch(case.sources, target)
+        queries.append(time.perf_counter() - begin)
+    mem = (memory.peak, memory.increase)
+    answer = (decision.eta, decision.uav)
+    return [
+        Measurement("search", done - start, *answer, *mem),
+        Measurement("search_dispatch", float(np.median(queries)), *answer, *mem),
+    ]
+
+
 def _compact(case: Case) -> tuple[np.ndarray, int]:
     index = np.full(case.field.n_cells, -1, dtype=np.int64)
     index[case.field.free_cells] = np.arange(case.field.n_free)
@@ -287,6 +327,7 @@ def _python_group(case: Case, weights: np.ndarray | None) -> list[Measurement]:
 _RUNNERS: dict[str, Callable[[Case, np.ndarray | None], list[Measurement]]] = {
     "fw": _fw_group,
     "dijkstra": _dijkstra_group,
+    "search": _search_group,
     "scipy": _scipy_group,
     "python": _python_group,
 }

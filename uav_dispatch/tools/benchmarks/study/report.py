@@ -34,6 +34,8 @@ STYLE = {
     "dispatch": ("tab:gray", "*"),
     "dijkstra": ("tab:green", "^"),
     "dijkstra_pipeline": ("tab:olive", "v"),
+    "search": ("tab:purple", "X"),
+    "search_dispatch": ("tab:pink", "x"),
     "scipy": ("tab:orange", "D"),
     "python": ("tab:red", "P"),
 }

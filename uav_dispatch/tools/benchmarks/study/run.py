@@ -86,14 +86,18 @@ class Budget:
 # machine: scipy needs ~45 s per 60x60 run and the Python loop ~1.5 s at 20x20 (300 cells).
 _DEFAULT = {
     "scenario2": {
-        "fw": Budget(120, 300),
-        "dijkstra": Budget(30, 20),
+        # max_n: the all-pairs (6 bytes per pair) and dense (4 bytes per pair) tables stay
+        # under about 1 GB; beyond, those engines are extrapolated and marked so.
+        "fw": Budget(120, 300, max_n=13_000),
+        "dijkstra": Budget(30, 20, max_n=16_000),
+        "search": Budget(120, 400),
         "scipy": Budget(60, 90),
         "python": Budget(5, 15),
     },
     "scenario3": {
         "fw": Budget(60, 120),
         "dijkstra": Budget(30, 20),
+        "search": Budget(30, 60),
         "scipy": Budget(60, 90),
         "python": Budget(5, 15),
     },
@@ -103,6 +107,7 @@ _DEFAULT["scenario4"] = _DEFAULT["scenario3"]
 _QUICK = {
     "fw": Budget(10, 20),
     "dijkstra": Budget(5, 5),
+    "search": Budget(5, 10),
     "scipy": Budget(5, 5, max_n=900),
     "python": Budget(2, 3),
 }

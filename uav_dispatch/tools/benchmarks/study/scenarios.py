@@ -1,6 +1,8 @@
 """The paper's timing scenarios 2-4 (section III), point by point, and their fields.
 
-- Scenario 2: square fields 10x10 .. 100x100 in steps of 10, 100 obstacles, 1 source. The
+- Scenario 2: square fields 10x10 .. 100x100 in steps of 10, then 128x128 and 256x256 (the
+  city scale: only the exact search fits there; the table engines are extrapolated from their
+  own fits and marked so), 100 obstacles, 1 source. The
   paper lists 80x80 as "6100" grids: a typo for 6,400 (80 x 80), which is what is run. A 10x10
   field has only 100 cells, so it cannot hold 100 obstacles and a free cell: there the paper's
   own 10x10 setting (scenario 1: 20 obstacles) is used.
@@ -123,7 +125,8 @@ def scenario(name: str, quick: bool = False) -> Scenario:
         ValueError: Unknown name.
     """
     if name == "scenario2":
-        sizes = (10, 20, 30) if quick else tuple(range(10, 101, 10))
+        # 128x128 and 256x256: the city scale, where only the exact search is measured.
+        sizes = (10, 20, 30) if quick else (*range(10, 101, 10), 128, 256)
         points = tuple(Point(s * s, s, paper_obstacles(s), 1) for s in sizes)
         title, x_label, degree = "time vs size of field", "cells in the field (H x W)", 3
     elif name == "scenario3":

@@ -1,0 +1,2 @@
+"""Benchmarks: the planner table, the environments, the city maps and the paper's timing study
+(``uav-dispatch bench``)."""
