@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from uav_dispatch.planner import Oracle
 from uav_dispatch.sim import flight
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.incidents import IncidentSampler
@@ -49,7 +50,7 @@ class FlightState:
         self.step_len = self.speeds * config.dt
         self.speed_feature = self.speeds / self.speeds.max()
         self.field: Field | None = None
-        self.oracle = None
+        self.oracle: Oracle | None = None
         k = self.uavs.n_uavs
         self.pos = np.zeros((k, 2), dtype=np.int64)
         self.goal = np.zeros((k, 2), dtype=np.int64)
@@ -69,6 +70,13 @@ class FlightState:
         self.steps = 0
         if not config.field.regenerate:
             self._use_field(config.field.build())
+
+    @property
+    def _world(self) -> tuple[Field, Oracle]:
+        """The field and its oracle (set together when a field is taken into use)."""
+        if self.field is None or self.oracle is None:
+            raise RuntimeError("the flight state has no field yet: call reset() first")
+        return self.field, self.oracle
 
     def _use_field(self, field: Field) -> None:
         if field is self.field:
@@ -91,7 +99,8 @@ class FlightState:
         dispatcher_seed = int(rng.integers(0, 2**63 - 1))
         if self.config.field.regenerate:
             self._use_field(self.config.field.build(field_rng))
-        self.bases = self.uavs.draw_bases(self.field, base_rng)
+        field, _ = self._world
+        self.bases = self.uavs.draw_bases(field, base_rng)
         self.stream = self._sampler.draw(incident_rng)
         n = len(self.stream)
         self.inc_uav = np.full(n, -1, dtype=np.int64)
@@ -103,7 +112,7 @@ class FlightState:
         k = self.uavs.n_uavs
         self.queues: list[list[int]] = [[] for _ in range(k)]
         self.costs: list[list[float]] = [[] for _ in range(k)]
-        self.pos[:] = flight.cell_centers_lattice(self.bases, self.field.width)
+        self.pos[:] = flight.cell_centers_lattice(self.bases, field.width)
         self.home[:] = self.bases
         for array in (self.seeking, self.serving, self.motion, self.totals, self.leg_plan):
             array[...] = 0
@@ -181,19 +190,20 @@ class FlightState:
     # ------------------------------------------------------------------ targets
     def _set_target(self, k: int, cell: int) -> None:
         self.targets[k] = cell
-        self.goal[k] = flight.cell_centers_lattice(np.array([cell]), self.field.width)[0]
+        field, oracle = self._world
+        self.goal[k] = flight.cell_centers_lattice(np.array([cell]), field.width)[0]
         self.dist[k] = self._column(cell)
         if self.keep_next_hops:
             hops = self._hop_columns.get(cell)
             if hops is None:
-                hops = _remember(self._hop_columns, cell, self.oracle.next_hops(cell))
+                hops = _remember(self._hop_columns, cell, oracle.next_hops(cell))
             self.hops[k] = hops
         self.replan[k] = True
 
     def _column(self, cell: int) -> np.ndarray:
         column = self._columns.get(cell)
         if column is None:
-            column = _remember(self._columns, cell, self.oracle.distances_to(cell))
+            column = _remember(self._columns, cell, self._world[1].distances_to(cell))
         return column
 
     def _start_leg(self, k: int, cell: int) -> None:
@@ -320,11 +330,12 @@ class FlightState:
     def planned_paths(self) -> list[np.ndarray]:
         """Each UAV's remaining oracle route as ``(N, 2)`` points: its position, then the
         planner's path from its entry cell to its target (for rendering)."""
-        centers = flight.cell_centers_lattice(np.arange(self.field.n_cells), self.field.width)
+        field, oracle = self._world
+        centers = flight.cell_centers_lattice(np.arange(field.n_cells), field.width)
         paths = []
         for k in range(self.uavs.n_uavs):
             _, start = flight.entry(self.grid, self.pos[k, 0], self.pos[k, 1], self.dist[k])
-            cells = self.oracle.path(int(start), int(self.targets[k])) if start >= 0 else None
+            cells = oracle.path(int(start), int(self.targets[k])) if start >= 0 else None
             points = [self.pos[k]] + ([] if cells is None else [centers[c] for c in cells])
             paths.append(np.array(points) / flight.LATTICE)
         return paths

@@ -86,6 +86,7 @@ class Routes:
         key = (source, target)
         if key in self._paths:
             return self._paths[key]
+        result: tuple[np.ndarray, np.ndarray] | None
         if source == target:
             result = (np.array([source], dtype=np.int64), np.zeros(1))
         else:
