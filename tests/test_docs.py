@@ -36,10 +36,19 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert ".venv/bin/python -m pytest -q -m slow" in ci_lines
 
 
-@pytest.mark.parametrize(
-    "block",
-    re.findall(r"```python\n(.*?)```", README, flags=re.S),
-    ids=lambda block: block.splitlines()[0][:40],
-)
-def test_readme_python_examples_run(block: str) -> None:
+def python_blocks() -> list:
+    """The README's Python examples; the city-map one (seconds of preparation) is slow."""
+    blocks = re.findall(r"```python\n(.*?)```", README, flags=re.S)
+    slow = pytest.mark.slow
+    return [
+        pytest.param(b, id=b.splitlines()[0][:40], marks=[slow] if "from_map(" in b else [])
+        for b in blocks
+    ]
+
+
+@pytest.mark.parametrize("block", python_blocks())
+def test_readme_python_examples_run(
+    block: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # examples may write files (berlin.npz)
     exec(compile(block, "README.md", "exec"), {"__name__": "readme"})
