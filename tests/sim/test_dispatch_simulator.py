@@ -403,3 +403,33 @@ def test_decision_invariants_hold_on_random_fields(seed, shape, n_uavs, after, r
             assert outcome.response_time == pytest.approx(ready[k] - t + distance[k] / speeds[k])
     metrics = sim.metrics()
     assert metrics["served"] + metrics["dropped"] == 15
+
+
+def test_oracle_cache_folder_prepares_each_field_once(tmp_path, monkeypatch):
+    from uav_dispatch.planner import Oracle
+    from uav_dispatch.sim import routes as routes_module
+    from uav_dispatch.sim.config import FieldConfig
+
+    config = FieldConfig(
+        kind="uniform",
+        params={"height": 40, "width": 40, "n_obstacles": 200},
+        seed=3,
+        regenerate=False,
+        engine="visibility_search",
+        oracle_cache=str(tmp_path / "oracles"),
+    )
+    field = config.build()
+    routes_module.routes_for.cache_clear()
+    first = routes_module.routes_for_config(config, field)
+    (saved,) = (tmp_path / "oracles").glob("*-visibility_search.npz")
+    assert first.oracle.is_prepared
+    # A second process (the per-process cache cleared) loads the file instead of preparing.
+    routes_module.routes_for.cache_clear()
+    monkeypatch.setattr(Oracle, "prepare", lambda self: pytest.fail("prepared again"))
+    second = routes_module.routes_for_config(config, field)
+    cells, target = field.free_cells[:5], int(field.free_cells[-1])
+    np.testing.assert_array_equal(
+        second.distances(cells, target), first.oracle.distances_from(cells, target)
+    )
+    assert saved.stat().st_size > 0 and not list((tmp_path / "oracles").glob(".*tmp*"))
+    routes_module.routes_for.cache_clear()

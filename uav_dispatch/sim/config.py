@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
+from uav_dispatch.planner.oracle import Engine
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.flight import MAX_SIDE
 from uav_dispatch.world import GENERATORS, Field, make_field
@@ -24,7 +25,6 @@ from uav_dispatch.world import GENERATORS, Field, make_field
 FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai", "map"]
 #: Loaded kinds -> the attribute that holds their source.
 LOADED_SOURCES = {"ascii": "ascii", "movingai": "path", "map": "map"}
-Engine = Literal["auto", "floyd_warshall", "dijkstra"]
 AfterService = Literal["return", "stay"]
 ServiceDistribution = Literal["constant", "exponential", "uniform"]
 CellSpec = int | tuple[int, int]
@@ -85,7 +85,12 @@ class FieldConfig(ConfigMixin):
         ascii: The map for ``kind="ascii"`` (``.`` free, ``@``/``#`` obstacle).
         path: The MovingAI ``.map`` file for ``kind="movingai"``.
         map: The name of a shipped map for ``kind="map"`` (for example ``"Berlin_1_256"``).
-        engine: The oracle engine (:class:`uav_dispatch.planner.Oracle`).
+        engine: The oracle engine (:class:`uav_dispatch.planner.Oracle`); ``"auto"`` keeps
+            Floyd-Warshall for fixed fields of up to 4,096 free cells
+            (:func:`uav_dispatch.sim.routes.engine_for`).
+        oracle_cache: A folder where the prepared oracle of each field is saved and loaded
+            again (``Oracle.save`` / ``Oracle.load``, by a hash of the grid), so that parallel
+            env workers and repeated runs prepare a city map once; ``None``: not saved.
     """
 
     OWNER: ClassVar[str] = "field"
@@ -98,6 +103,7 @@ class FieldConfig(ConfigMixin):
     path: str | None = None
     map: str | None = None
     engine: Engine = "auto"
+    oracle_cache: str | None = None
 
     def __post_init__(self) -> None:
         kind = checks.check_literal(self.kind, FieldKind, "field.kind")
@@ -106,6 +112,7 @@ class FieldConfig(ConfigMixin):
         checks.check_optional_str(self.ascii, "field.ascii")
         checks.check_optional_str(self.path, "field.path")
         checks.check_optional_str(self.map, "field.map")
+        checks.check_optional_str(self.oracle_cache, "field.oracle_cache")
         generated = kind in GENERATORS
         params = self.params
         if params is None:

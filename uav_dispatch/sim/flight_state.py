@@ -12,7 +12,7 @@ from uav_dispatch.planner import Oracle
 from uav_dispatch.sim import flight
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.incidents import IncidentSampler
-from uav_dispatch.sim.routes import engine_for, routes_for
+from uav_dispatch.sim.routes import routes_for_config
 from uav_dispatch.sim.simulator import spawn_episode_generators
 from uav_dispatch.world import Field
 
@@ -83,7 +83,7 @@ class FlightState:
             return
         self.uavs.check_field(field)
         self.field = field
-        self.oracle = routes_for(field, engine_for(self.config.field, field)).oracle
+        self.oracle = routes_for_config(self.config.field, field).oracle
         self.grid = field.obstacles.astype(np.uint8)
         k, n = self.uavs.n_uavs, field.n_cells
         self.dist = np.full((k, n), np.inf)
@@ -350,7 +350,7 @@ class FlightState:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         if self.field is not None:
-            self.oracle = routes_for(self.field, engine_for(self.config.field, self.field)).oracle
+            self.oracle = routes_for_config(self.config.field, self.field).oracle
 
 
 def _remember(cache: dict[int, np.ndarray], key: int, value: np.ndarray) -> np.ndarray:

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import functools
 from collections import OrderedDict
+from pathlib import Path
 
 import numpy as np
 
 from uav_dispatch.planner import Oracle
-from uav_dispatch.planner.oracle import Engine
+from uav_dispatch.planner.oracle import Engine, field_hash
 from uav_dispatch.sim import kernels
 from uav_dispatch.sim.config import FieldConfig
 from uav_dispatch.world import Field
@@ -106,6 +107,11 @@ class Routes:
         return cells, kernels.path_lengths(cells, self.field.width, total)
 
 
+def routes_for_config(config: FieldConfig, field: Field) -> Routes:
+    """:func:`routes_for` with the engine and the oracle cache folder of a field config."""
+    return routes_for(field, engine_for(config, field), config.oracle_cache)
+
+
 def engine_for(config: FieldConfig, field: Field) -> Engine:
     """The oracle engine a simulation of ``field`` uses: ``config.engine``, where ``"auto"``
     picks Floyd-Warshall for fixed fields of up to :data:`FIXED_FIELD_TABLE_MAX_FREE` free
@@ -118,6 +124,21 @@ def engine_for(config: FieldConfig, field: Field) -> Engine:
 
 
 @functools.lru_cache(maxsize=ORACLE_CACHE_SIZE)
-def routes_for(field: Field, engine: Engine = "auto") -> Routes:
-    """The shared :class:`Routes` of a field (fields compare and hash by their grid)."""
-    return Routes(Oracle(field, engine=engine))
+def routes_for(field: Field, engine: Engine = "auto", cache_dir: str | None = None) -> Routes:
+    """The shared :class:`Routes` of a field (fields compare and hash by their grid).
+
+    With ``cache_dir`` the prepared oracle is loaded from that folder when a worker or an
+    earlier run saved it there, and prepared and saved otherwise (one file per field and
+    engine, named by a hash of the grid, written atomically): parallel env workers and
+    repeated runs prepare each field once.
+    """
+    oracle = Oracle(field, engine=engine)
+    if cache_dir is None:
+        return Routes(oracle)
+    folder = Path(cache_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{field_hash(field)[:20]}-{oracle.engine}.npz"
+    if path.is_file():
+        return Routes(Oracle.load(path, field=field))
+    oracle.prepare().save(path)
+    return Routes(oracle)

@@ -32,7 +32,7 @@ import numpy as np
 from uav_dispatch.planner import Oracle
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
-from uav_dispatch.sim.routes import Routes, engine_for, routes_for
+from uav_dispatch.sim.routes import Routes, routes_for_config
 from uav_dispatch.sim.timelines import UavTimelines
 from uav_dispatch.world import Field
 
@@ -101,7 +101,7 @@ class DispatchSimulator:
             return
         self.uav_config.check_field(field)
         self.field = field
-        self.routes = routes_for(field, engine_for(self.field_config, field))
+        self.routes = routes_for_config(self.field_config, field)
         if not self.field_config.regenerate:
             self.routes.prepare()  # once per fixed field (the routes are cached per field)
         self._sampler = IncidentSampler(field, self.incident_config)
@@ -237,7 +237,7 @@ class DispatchSimulator:
         timeline_state = state.pop("timelines")
         self.__dict__.update(state)
         if self.field is not None:
-            self.routes = routes_for(self.field, engine_for(self.field_config, self.field))
+            self.routes = routes_for_config(self.field_config, self.field)
         self.timelines = None
         if timeline_state is not None:
             # Timelines exist only after reset(), which set the field: routes were rebuilt above.
