@@ -21,6 +21,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a short run (CI smoke test)")
     args = parser.parse_args()
+    OUT.mkdir(parents=True, exist_ok=True)
     quick = ["--quick"] if args.quick else []
     run_or_exit(["bench", "all", *quick, "--out", str(OUT), "--no-progress"])
 
