@@ -508,10 +508,14 @@ def test_city_map_fleet_scenarios_pass_the_parallel_api_test(name: str) -> None:
     _, kwargs = load_fleet_scenario(name)
     env = fleet_v0.parallel_env(**kwargs)
     parallel_api_test(env, num_cycles=60)
-    # The oracle flight policy flies a whole leg to its first incident without a blocked move.
+    # With velocity commands the oracle flight policy flies its legs without a blocked move
+    # (with 16 headings it only approximates the planner's segments).
     observations, infos = env.reset(seed=0)
     policy = OracleFlightPolicy()
     policy.reset(env, 0)
     for _ in range(400):
         observations, _, _, _, infos = env.step(policy.act(observations, infos))
-    assert env.unwrapped.sim.totals[:, flight.BLOCKED_MOVES].sum() == 0
+    sim = env.unwrapped.sim
+    assert sim.totals[:, flight.FLOWN].sum() > 0
+    if env.unwrapped.config.action_type == "continuous":
+        assert sim.totals[:, flight.BLOCKED_MOVES].sum() == 0

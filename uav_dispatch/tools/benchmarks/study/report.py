@@ -35,7 +35,7 @@ STYLE = {
     "dijkstra": ("tab:green", "^"),
     "dijkstra_pipeline": ("tab:olive", "v"),
     "search": ("tab:purple", "X"),
-    "search_dispatch": ("tab:pink", "x"),
+    "search_dispatch": ("tab:pink", "h"),
     "scipy": ("tab:orange", "D"),
     "python": ("tab:red", "P"),
 }
