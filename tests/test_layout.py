@@ -18,7 +18,13 @@ PACKAGE = ROOT / "uav_dispatch"
 #: Each layer may import itself and the layers listed before it (docs/DESIGN.md, "Layers").
 LAYERS = ("world", "planner", "sim", "render", "envs", "policies", "tools")
 #: Top-level modules of the package and the layer they belong to.
-TOP_MODULES = {"fleet_v0": "envs", "cli": "tools", "__main__": "tools", "__init__": "envs"}
+TOP_MODULES = {
+    "lazy": "world",
+    "fleet_v0": "envs",
+    "cli": "tools",
+    "__main__": "tools",
+    "__init__": "envs",
+}
 #: Modules that may be imported inside a function: optional extras and slow imports of
 #: headless paths (each such import says why in a comment).
 LAZY_ALLOWED = {

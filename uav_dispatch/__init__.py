@@ -7,10 +7,10 @@ their modules on first use, so ``import uav_dispatch.world`` does not compile or
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from uav_dispatch.envs.registry import register_envs
+from uav_dispatch.lazy import lazy_getattr
 
 #: The package version (the one place it is written; ``pyproject.toml`` reads it).
 __version__ = "0.1.0"
@@ -34,14 +34,7 @@ if TYPE_CHECKING:
 __all__ = ["Dispatch", "Field", "Oracle", "__version__", "fleet_v0", "make_field"]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uav_dispatch' has no attribute {name!r}")
-    loaded = importlib.import_module(module)
-    value = loaded if name == "fleet_v0" else getattr(loaded, name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr("uav_dispatch", _EXPORTS)
 
 
 def __dir__() -> list[str]:

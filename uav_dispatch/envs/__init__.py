@@ -6,10 +6,10 @@ the classes below load on first use.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from uav_dispatch.envs.registry import ENV_IDS, ENV_SPECS, register_envs, registered_kwargs
+from uav_dispatch.lazy import lazy_getattr
 
 _EXPORTS: dict[str, str] = {
     "DispatchConfig": "uav_dispatch.envs.config",
@@ -43,10 +43,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uav_dispatch.envs' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr("uav_dispatch.envs", _EXPORTS)

@@ -15,8 +15,9 @@ The names below load their modules on first use (the simulators compile numba ke
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from uav_dispatch.lazy import lazy_getattr
 
 _EXPORTS: dict[str, str] = {
     "DispatchSimulator": "uav_dispatch.sim.simulator",
@@ -74,10 +75,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uav_dispatch.sim' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr("uav_dispatch.sim", _EXPORTS)
