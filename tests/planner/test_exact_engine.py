@@ -491,3 +491,24 @@ def test_kernel_wrappers_refuse_bad_input() -> None:
         build_runs(field.obstacles, np.array([2]))
     with pytest.raises(TypeError, match="obstacles must be a 2-D bool"):
         build_runs(np.zeros((3, 3)), np.array([0]))
+
+
+def test_path_and_distance_after_a_dispatch_reuse_its_search(monkeypatch) -> None:
+    from uav_dispatch.planner import oracle as oracle_module
+
+    field = make_field("city", height=40, width=40, seed=4)
+    oracle = Oracle(field, engine="visibility_search").prepare()
+    free = field.free_cells
+    uavs, target = free[[0, 200, 400, 600]], int(free[-1])
+    calls = []
+    real_search = oracle_module.search
+    monkeypatch.setattr(oracle_module, "search", lambda *a: calls.append(1) or real_search(*a))
+    decision = oracle.dispatch(uavs, target)
+    assert len(calls) == 1
+    chosen = int(uavs[decision.uav])
+    # What a simulator asks next (the flight's path and its length) needs no second search.
+    assert oracle.path(chosen, target) == decision.path
+    assert oracle.distance(chosen, target) == decision.eta
+    assert len(calls) == 1
+    fresh = Oracle(field, engine="visibility_search")
+    assert fresh.distance(chosen, target) == pytest.approx(decision.eta, rel=1e-12)

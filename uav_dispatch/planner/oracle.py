@@ -169,8 +169,9 @@ class Oracle:
         self._next: np.ndarray | None = None
         self._table: VisibilityTable | None = None
         self._labels: np.ndarray | None = None  # component of every free index, lazily
-        # The last K-goal search of the visibility engine: (target, goal rows, parents).
-        self._last_goals: tuple[int, frozenset[int], np.ndarray] | None = None
+        # The last K-goal search of the visibility engine: (target, goal rows, parents,
+        # distances): a path or distance asked right after a dispatch needs no second search.
+        self._last_goals: tuple[int, frozenset[int], np.ndarray, np.ndarray] | None = None
         self._by_target: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self._check_cap(self.table_bytes(), "an estimated")
         # Cell index -> row of the compact free-cell tables (-1 on obstacles).
@@ -305,7 +306,7 @@ class Oracle:
             goals = rows[reachable]
             dist, parent, _ = search(self._visibility_table(), root, goals)
             out[reachable] = dist[goals]
-            self._last_goals = (target, frozenset(int(g) for g in goals), parent)
+            self._last_goals = (target, frozenset(int(g) for g in goals), parent, dist)
         return out
 
     # ------------------------------------------------------------------ save / load
@@ -564,6 +565,9 @@ class Oracle:
             # A row, not a column: contiguous, and equal by symmetry.
             return dist[self._compact[target], rows].astype(np.float64)
         if self.engine == "visibility_search" and target not in self._by_target:
+            last = self._last_goals
+            if last is not None and last[0] == target and last[1].issuperset(rows.tolist()):
+                return last[3][rows]  # the goals of the last search: its exact distances
             return self._goal_search(rows, target)
         dist, _ = self._to_target(target)
         return dist[rows]
