@@ -137,7 +137,9 @@ def plot_scenario(scn: Scenario, rows: list[dict], fits: dict) -> object:
                 )
         fit = fits.get(engine, {}).get(model_name(scn))
         if fit is not None:
-            _draw_curve(ax, xs, fit(xs), colour, "-")
+            # Over the measured sizes only: beyond them a cubic fit can turn anywhere.
+            top = max((r["x"] for r in measured(mine, engine)), default=xs[-1])
+            _draw_curve(ax, xs[xs <= top], fit(xs[xs <= top]), colour, "-")
     if scn.name == "scenario2":
         paper = PolyFit(PAPER_FIT_SCENARIO2, scn.paper_r2, 0)
         _draw_curve(ax, xs, paper(xs), "black", "--", label="paper's fit (Figure 6)")
