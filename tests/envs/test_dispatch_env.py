@@ -404,3 +404,18 @@ def test_bad_render_size_is_refused(size) -> None:
 
     with pytest.raises(ValueError, match="render_size"):
         fleet_v0.parallel_env(render_size=size)
+
+
+def test_the_exact_search_engine_runs_the_same_episodes_as_floyd_warshall():
+    # hotspots has fixed bases: with the search engine their trees are warmed and used.
+    _, kwargs = load_scenario("hotspots")
+    runs = []
+    for engine in ("floyd_warshall", "visibility_search"):
+        field = {**kwargs["field"], "engine": engine}
+        env = gym.make("uav_dispatch/Dispatch-v0", **{**kwargs, "field": field})
+        trace, metrics = _episode(env, 5, _oracle)
+        runs.append(([info["incident"] for _, _, info in trace], metrics))
+    (incidents_fw, fw), (incidents_search, search) = runs
+    assert incidents_fw == incidents_search
+    assert search["assigned_per_uav"] == fw["assigned_per_uav"]
+    assert search["mean_response_time"] == pytest.approx(fw["mean_response_time"], rel=1e-6)

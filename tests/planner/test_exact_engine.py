@@ -512,3 +512,24 @@ def test_path_and_distance_after_a_dispatch_reuse_its_search(monkeypatch) -> Non
     assert len(calls) == 1
     fresh = Oracle(field, engine="visibility_search")
     assert fresh.distance(chosen, target) == pytest.approx(decision.eta, rel=1e-12)
+
+
+def test_sources_with_cached_trees_answer_by_symmetry_with_valid_paths() -> None:
+    field = make_field("rooms", height=36, width=36, seed=2)
+    free = field.free_cells
+    uavs, targets = free[[3, 150, 420, 700]], free[[50, 333, 901, -1]]
+    warm = Oracle(field, engine="visibility_search").prepare()
+    cold = Oracle(field, engine="visibility_search").prepare()
+    for cell in uavs[:2].tolist():
+        warm.free_distances_to(cell)  # the trees of two UAV cells (their bases, say)
+    for target in targets.tolist():
+        d = warm.dispatch(uavs, target)
+        np.testing.assert_allclose(d.etas, cold.distances_from(uavs, target), rtol=1e-12)
+        assert d.uav == cold.dispatch(uavs, target).uav
+        for k, cell in enumerate(uavs.tolist()):  # every UAV's path, own tree or search
+            path = warm.path(cell, target)
+            assert path is not None and path[0] == cell and path[-1] == target
+            assert all(warm.distance(a, b) == pytest.approx(math.dist(
+                field.cell_center(a), field.cell_center(b)), rel=1e-12)
+                for a, b in itertools.pairwise(path))  # fmt: skip
+            assert field.path_length(path) == pytest.approx(d.etas[k], rel=1e-12)

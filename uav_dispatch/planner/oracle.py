@@ -524,6 +524,11 @@ class Oracle:
         if self.engine == "floyd_warshall":
             _, nxt = self._all_pairs()
             hops = _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
+        elif self._walks_back(a, source, target):
+            # The source's own tree: walk from the target to the source, then turn around.
+            parent = self._to_target(source)[1]
+            back = _walk(lambda u: int(parent[u]), b, a, parent.shape[0])
+            hops = None if back is None else back[::-1]
         else:
             parent = self._parents_for(a, target)
             hops = _walk(lambda u: int(parent[u]), a, b, parent.shape[0])
@@ -531,6 +536,16 @@ class Oracle:
             return None
         free = self.field.free_cells
         return [int(free[h]) for h in hops]
+
+    def _walks_back(self, row: int, source: int, target: int) -> bool:
+        """Whether the visibility engine's path from ``source`` is read off the cached tree of
+        ``source`` (no tree of ``target`` and no search toward it that reached ``row``)."""
+        return (
+            self.engine == "visibility_search"
+            and target not in self._by_target
+            and source in self._by_target
+            and self._last_search_parents(row, target) is None
+        )
 
     def _parents_for(self, row: int, target: int) -> np.ndarray:
         """Single-target engines: a parent array whose walk from ``row`` is a shortest path.
@@ -565,12 +580,29 @@ class Oracle:
             # A row, not a column: contiguous, and equal by symmetry.
             return dist[self._compact[target], rows].astype(np.float64)
         if self.engine == "visibility_search" and target not in self._by_target:
-            last = self._last_goals
-            if last is not None and last[0] == target and last[1].issuperset(rows.tolist()):
-                return last[3][rows]  # the goals of the last search: its exact distances
-            return self._goal_search(rows, target)
+            return self._search_distances(rows, target)
         dist, _ = self._to_target(target)
         return dist[rows]
+
+    def _search_distances(self, rows: np.ndarray, target: int) -> np.ndarray:
+        """Visibility engine, no tree of ``target`` cached: the last K-goal search's distances
+        when it covers ``rows``; else the cached trees of the sources themselves (the graph is
+        undirected: ``d(s, t)`` is entry ``t`` of the tree of ``s``), and one A* for the rest."""
+        last = self._last_goals
+        if last is not None and last[0] == target and last[1].issuperset(rows.tolist()):
+            return last[3][rows]
+        free = self.field.free_cells
+        root = int(self._compact[target])
+        out = np.empty(rows.shape[0])
+        searched = np.ones(rows.shape[0], dtype=bool)
+        for i, row in enumerate(rows.tolist()):
+            tree = self._by_target.get(int(free[row]))
+            if tree is not None:
+                out[i] = tree[0][root]
+                searched[i] = False
+        if searched.any():
+            out[searched] = self._goal_search(rows[searched], target)
+        return out
 
     def dispatch(
         self,

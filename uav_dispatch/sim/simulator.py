@@ -30,6 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uav_dispatch.planner import Oracle
+from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
 from uav_dispatch.sim.routes import Routes, routes_for_config
@@ -104,7 +105,19 @@ class DispatchSimulator:
         self.routes = routes_for_config(self.field_config, field)
         if not self.field_config.regenerate:
             self.routes.prepare()  # once per fixed field (the routes are cached per field)
+            self._warm_base_trees(field)
         self._sampler = IncidentSampler(field, self.incident_config)
+
+    def _warm_base_trees(self, field: Field) -> None:
+        """Without an all-pairs table, compute the single-target tree of every fixed base once:
+        a UAV at its base then needs no search (its tree holds its distance to any target)
+        and its way home is read off the tree (the oracle keeps them per field)."""
+        bases = self.uav_config.bases
+        oracle = self.routes.oracle if self.routes is not None else None
+        if oracle is None or oracle.engine == "floyd_warshall" or not isinstance(bases, tuple):
+            return
+        for i, spec in enumerate(bases):
+            oracle.free_distances_to(checks.resolve_cell(spec, field.shape, f"bases[{i}]"))
 
     # ------------------------------------------------------------------ episode
     def reset(self, rng: np.random.Generator) -> None:
