@@ -137,10 +137,10 @@ def test_function_local_imports_are_only_optional_or_slow_ones() -> None:
 
 
 def test_docstrings_and_comments_cite_only_the_repository() -> None:
-    outside = re.compile(r"DESIGN section|DESIGN §|PERF-NOTES|\b[Ii]ssue \d|\.\./shared")
+    # Spelled in pieces so that this file does not match its own pattern.
+    names = ("DESIGN" + " section", "DESIGN" + " §", "PERF" + "-NOTES", r"\.\./" + "shared")
+    outside = re.compile("|".join((*names, r"\b[Ii]ssue" + r" \d")))
     for path in [*PACKAGE.rglob("*.py"), *(ROOT / "tests").rglob("*.py")]:
-        if path == Path(__file__):
-            continue
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             assert not outside.search(line), f"{path.relative_to(ROOT)}:{number}: {line.strip()}"
 

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.checks import check_path as shared_check_path
 from tests.strategies import density_fields
 from uav_dispatch import Field, Oracle
 from uav_dispatch.planner.reference_visibility import cells_see_reference
@@ -147,15 +148,7 @@ def check_engine_against_floyd_warshall(
 
 
 def check_path(field: Field, oracle: Oracle, source: int, target: int, expected: float) -> None:
-    path = oracle.path(source, target)
-    if math.isinf(expected):
-        assert path is None
-        return
-    assert path is not None and path[0] == source and path[-1] == target
-    sees = sees_exact(field)
-    for a, b in itertools.pairwise(path):
-        assert a != b and sees(a, b)
-    assert field.path_length(path) == pytest.approx(expected, rel=RTOL, abs=1e-12)
+    shared_check_path(field, oracle, source, target, expected, sees_exact(field), RTOL, 1e-12)
 
 
 # ---------------------------------------------------------------------- kernels vs twins

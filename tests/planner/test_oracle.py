@@ -3,7 +3,6 @@ and the paper's dispatch rule with per-UAV speeds and ready times."""
 
 from __future__ import annotations
 
-import itertools
 import math
 import pickle
 
@@ -13,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import floyd_warshall as scipy_floyd_warshall
 
+from tests.checks import check_path as shared_check_path
 from tests.strategies import density_fields
 from uav_dispatch import Field, Oracle
 from uav_dispatch.planner import dense_dijkstra, free_visibility_graph
@@ -33,14 +33,10 @@ def reference_distances(field: Field) -> np.ndarray:
 
 
 def check_path(field: Field, oracle: Oracle, source: int, target: int, expected: float) -> None:
-    path = oracle.path(source, target)
-    if math.isinf(expected):
-        assert path is None
-        return
-    assert path is not None and path[0] == source and path[-1] == target
-    for a, b in itertools.pairwise(path):
-        assert a != b and cells_see_reference(field, a, b)
-    assert field.path_length(path) == pytest.approx(expected, rel=RTOL32, abs=1e-9)
+    def sees(a: int, b: int) -> bool:
+        return cells_see_reference(field, a, b)
+
+    shared_check_path(field, oracle, source, target, expected, sees, RTOL32, 1e-9)
 
 
 @settings(max_examples=40, deadline=None)
