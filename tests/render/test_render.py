@@ -203,3 +203,34 @@ def test_human_mode_without_a_display_warns_once_and_does_not_fail(caplog, monke
     assert sum("GUI" in r.getMessage() for r in caplog.records) == 1
     with pytest.raises(TypeError):
         show_frame(frames(1)[0], field=SMALL)
+
+
+def colour_count(region: np.ndarray, color: str, atol: float = 3) -> int:
+    """Pixels of ``region`` within ``atol`` of ``color`` in every channel."""
+    return int(np.all(np.abs(region.astype(float) - rgb255(color)) <= atol, axis=-1).sum())
+
+
+@pytest.mark.parametrize("size", [(512, 512), (320, 300), (200, 240)])
+def test_frames_carry_a_legend_strip_below_the_field(size):
+    with_legend = FrameRenderer(SMALL, size_px=size)
+    assert with_legend.legend_px >= 19
+    frame = with_legend.render(uav_positions=[SMALL.cell_center(10)])
+    strip = frame[-with_legend.legend_px :]
+    # The strip shows the UAV dot, the path line and the obstacle square in their colours.
+    for color in (style.uav_color(0), style.OBSTACLE_COLOR, style.TARGET_COLOR):
+        assert colour_count(strip, color) >= 4, color
+    # The field sits above the strip: its lowest cell centre is above the strip's top.
+    row, _ = with_legend.cell_to_pixel(*SMALL.cell_center(SMALL.n_cells - 1))
+    assert row < size[1] - with_legend.legend_px
+    bare = FrameRenderer(SMALL, size_px=size, legend=False)
+    assert bare.legend_px == 0
+    bottom = bare.render()[-with_legend.legend_px :]
+    assert colour_count(bottom, style.uav_color(0)) == 0
+
+
+def test_small_frames_have_no_legend_by_default():
+    assert FrameRenderer(SMALL, size_px=(199, 400)).legend_px == 0
+    assert FrameRenderer(SMALL, size_px=(64, 64)).legend_px == 0
+    assert FrameRenderer(SMALL, size_px=(64, 100), legend=True, header=False).legend_px > 0
+    with pytest.raises(ValueError, match="legend"):
+        FrameRenderer(SMALL, size_px=(64, 64), legend=True)

@@ -19,6 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PathCollection
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from uav_dispatch.render import style
 from uav_dispatch.render.draw import PathLike, cells_xy, draw_field, path_xy
@@ -32,6 +33,12 @@ logger = logging.getLogger(__name__)
 
 #: Height in pixels of the strip above the field holding the title and the time.
 HEADER_PX = 22
+#: Height in pixels of one row of the legend strip below the field.
+LEGEND_ROW_PX = 15
+#: Frames at least this many pixels wide and high get the legend by default.
+LEGEND_MIN_PX = 200
+#: Legend labels, in order (what each marker of a frame means).
+LEGEND_LABELS = ("UAV", "base", "incident", "dispatching", "path", "obstacle")
 #: Frame renderers kept by :func:`render_frame` (each holds one figure).
 CACHE_SIZE = 8
 #: Backends that cannot open a window (``"human"`` mode falls back to doing nothing).
@@ -71,6 +78,11 @@ class FrameRenderer:
         header: Keep a strip above the field for the title and the time.
         grid: Draw cell boundaries (default: only on small fields, see :func:`draw_field`).
         dpi: Resolution; sets the size of text and line widths relative to the frame.
+        legend: Keep a strip below the field with the legend (:data:`LEGEND_LABELS`); default
+            on frames of at least :data:`LEGEND_MIN_PX` pixels each way.
+
+    Attributes:
+        legend_px: Height of the legend strip at the bottom of each frame (0: no legend).
 
     Example:
         >>> from uav_dispatch import Field
@@ -87,6 +99,7 @@ class FrameRenderer:
         header: bool = True,
         grid: bool | None = None,
         dpi: float = 100.0,
+        legend: bool | None = None,
     ) -> None:
         self.field = field
         self.size_px = check_size_px(size_px)
@@ -94,11 +107,27 @@ class FrameRenderer:
         # A hair over the size: Agg truncates width * dpi to an int, and 57 / 100 * 100 < 57.
         self.figure = Figure(figsize=((width + 0.01) / dpi, (height + 0.01) / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.figure)
+        if legend is None:
+            legend = min(width, height) >= LEGEND_MIN_PX
+        columns = _legend_columns(width)
+        rows = -(-len(LEGEND_LABELS) // columns)
+        self.legend_px = rows * LEGEND_ROW_PX + 4 if legend else 0
+        field_px = height - self.legend_px - (HEADER_PX if header else 0)
+        if legend and field_px < 16:
+            raise ValueError(
+                f"size_px={size_px!r} leaves {field_px} px for the field beside the legend; "
+                "make the frame taller or pass legend=False"
+            )
         top = HEADER_PX / height if header else 0.0
+        bottom = self.legend_px / height
         pad_x, pad_y = 2.0 / width, 2.0 / height
-        self.ax = self.figure.add_axes((pad_x, pad_y, 1 - 2 * pad_x, 1 - 2 * pad_y - top))
+        self.ax = self.figure.add_axes(
+            (pad_x, pad_y + bottom, 1 - 2 * pad_x, 1 - 2 * pad_y - top - bottom)
+        )
         draw_field(self.ax, field, grid=grid, ticks=False)
         self._make_artists(header)
+        if legend:
+            self._draw_legend(columns)
         self.canvas.draw()
         self._background = self.canvas.copy_from_bbox(self.figure.bbox)
 
@@ -131,6 +160,37 @@ class FrameRenderer:
         text: dict[str, Any] = {"va": "center", "fontsize": 9, "animated": True}
         self._title = self.figure.text(0.01, y_text, "", **text)
         self._time = self.figure.text(0.99, y_text, "", ha="right", **text)
+
+    def _draw_legend(self, columns: int) -> None:
+        """The legend strip, drawn once into the cached background (it never changes)."""
+        dot: dict[str, Any] = {"linestyle": "none", "markersize": 7, "markeredgewidth": 0.8}
+        square = {**dot, "marker": "s", "markersize": 8}
+        handles = [
+            Line2D([], [], marker="o", color=style.uav_color(0), markeredgecolor="black", **dot),
+            Line2D([], [], color="none", markeredgecolor=style.SOURCE_COLOR,
+                   **{**square, "markeredgewidth": 1.5}),
+            Line2D([], [], marker="o", color=style.INCIDENT_COLOR,
+                   markeredgecolor=style.TARGET_COLOR, **dot),
+            Line2D([], [], marker="o", color=style.TARGET_COLOR, markeredgecolor="black", **dot),
+            Line2D([], [], color=style.uav_color(0), linewidth=2.0),
+            Line2D([], [], color=style.OBSTACLE_COLOR, markeredgecolor=style.OBSTACLE_COLOR,
+                   **square),
+        ]  # fmt: skip
+        self.figure.legend(
+            handles,
+            LEGEND_LABELS,
+            loc="lower center",
+            bbox_to_anchor=(0.5, 1.0 / self.size_px[1]),
+            ncol=columns,
+            fontsize=7.5,
+            frameon=False,
+            handlelength=1.4,
+            handletextpad=0.4,
+            columnspacing=0.9,
+            borderaxespad=0.0,
+            borderpad=0.1,
+            labelspacing=0.15,
+        )
 
     def cell_to_pixel(self, x: float, y: float) -> tuple[int, int]:
         """Pixel ``(row, column)`` in a frame of the point ``(x, y)`` in cell units."""
@@ -181,12 +241,19 @@ class FrameRenderer:
         self._paths.set_colors(colors or "none")
 
 
+def _legend_columns(width: int) -> int:
+    """Legend entries per row: all six on a wide frame, else rows of three or two."""
+    return len(LEGEND_LABELS) if width >= 440 else 3 if width >= 240 else 2
+
+
 def _scatter(ax: Axes, size: float, **kwargs: Any) -> PathCollection:
     # Animated artists are skipped by canvas.draw(), so the cached background stays empty.
     return ax.scatter([], [], s=size, animated=True, **kwargs)
 
 
-_RENDERERS: OrderedDict[tuple[Field, tuple[int, int], bool], FrameRenderer] = OrderedDict()
+_RENDERERS: OrderedDict[tuple[Field, tuple[int, int], bool, bool | None], FrameRenderer] = (
+    OrderedDict()
+)
 
 
 def render_frame(
@@ -200,6 +267,7 @@ def render_frame(
     time: float | None = None,
     title: str | None = None,
     size_px: tuple[int, int] = (640, 640),
+    legend: bool | None = None,
 ) -> np.ndarray:
     """One RGB frame of the fleet on a field.
 
@@ -214,16 +282,18 @@ def render_frame(
         time: Simulation time shown at the top right, or ``None``.
         title: Text shown at the top left, or ``None``.
         size_px: Frame size ``(width, height)`` in pixels.
+        legend: A legend strip below the field; default on frames of at least
+            :data:`LEGEND_MIN_PX` pixels each way (see :class:`FrameRenderer`).
 
     Returns:
         ``uint8`` array of shape ``(height, width, 3)``.
     """
     size = check_size_px(size_px)
     header = title is not None or time is not None
-    key = (field, size, header)
+    key = (field, size, header, legend)
     renderer = _RENDERERS.get(key)
     if renderer is None:
-        renderer = _RENDERERS[key] = FrameRenderer(field, size, header=header)
+        renderer = _RENDERERS[key] = FrameRenderer(field, size, header=header, legend=legend)
         if len(_RENDERERS) > CACHE_SIZE:
             _RENDERERS.popitem(last=False)
     else:
