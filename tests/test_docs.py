@@ -5,7 +5,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
+
+import uav_dispatch  # registers the ids
+from uav_dispatch import make_field
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -52,3 +56,39 @@ def test_readme_python_examples_run(
 ) -> None:
     monkeypatch.chdir(tmp_path)  # examples may write files (berlin.npz)
     exec(compile(block, "README.md", "exec"), {"__name__": "readme"})
+
+
+DOCS = [
+    ROOT / "README.md",
+    ROOT / "baselines" / "README.md",
+    *sorted((ROOT / "docs").rglob("*.md")),
+]
+#: A full id (``uav_dispatch/Dispatch-Hotspots-v0``) or the README's short form of a scenario
+#: id in backticks (`` `-Paris-` `` for ``uav_dispatch/Dispatch-Paris-v0``).
+FULL_ID = re.compile(r"uav_dispatch/[A-Za-z0-9]+(?:-[A-Za-z0-9]+)*-v\d+")
+SHORT_ID = re.compile(r"`-([A-Z][A-Za-z0-9]*)-`")
+
+
+def mentioned_ids() -> list[tuple[str, str]]:
+    found = []
+    for path in DOCS:
+        text = path.read_text(encoding="utf-8")
+        name = str(path.relative_to(ROOT))
+        found += [(name, env_id) for env_id in FULL_ID.findall(text)]
+        found += [(name, f"uav_dispatch/Dispatch-{short}-v0") for short in SHORT_ID.findall(text)]
+    return found
+
+
+def test_docs_name_only_registered_gymnasium_ids() -> None:
+    found = mentioned_ids()
+    assert len(found) >= 10  # the README names the scenario ids, in full and short
+    unknown = sorted({f"{name}: {env_id}" for name, env_id in found if env_id not in gym.registry})
+    # The fleet env is PettingZoo's, not a Gymnasium id: docs call it uav_dispatch.fleet_v0.
+    assert not unknown, unknown
+
+
+def test_the_readme_names_import_from_the_package() -> None:
+    for name in uav_dispatch.__all__:
+        assert getattr(uav_dispatch, name) is not None, name
+    assert make_field("uniform", height=6, width=5, n_obstacles=3, seed=0).shape == (6, 5)
+    assert "make_field(" in README

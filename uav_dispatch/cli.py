@@ -40,6 +40,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "uav_dispatch.tools.training.results",
         "evaluate finished training runs against the baselines: tables and plots",
     ),
+    "render": (
+        "uav_dispatch.tools.render_episode",
+        "record one episode of either env under a policy as a GIF or MP4",
+    ),
 }
 
 #: Exceptions that mean "bad input": reported in one line, exit code 2.

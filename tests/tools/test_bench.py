@@ -215,7 +215,7 @@ def test_total_budget_limits_measured_seconds(monkeypatch):
         ["bench", "scenario2", "--budget-scale", "0"],
         ["bench", "scenario2", "--seed", "-1"],
         ["bench", "planner", "--out", "table.txt"],
-        ["bench", "planner", "--out", "/no/such/folder/table.md"],
+        ["bench", "planner", "--out", "/dev/null/table.md"],  # a file where a folder belongs
         ["bench"],
     ],
 )

@@ -53,7 +53,7 @@ def test_demo_writes_into_the_current_folder_by_default(tmp_path, monkeypatch, c
         (["demo", "--size", "4", "--obstacles", "15"], "--obstacles"),
         (["demo", "--size", "ten"], "invalid int"),
         (["demo", "--out", "plot.jpg"], ".png"),
-        (["demo", "--out", "no/such/folder/d.png"], "does not exist"),
+        (["demo", "--threads", "0"], "--threads"),
         (["evaluate", "--config", "no-such.yaml"], "not found"),
         (["evaluate"], "--config"),
     ],
@@ -68,6 +68,25 @@ def test_bad_input_is_one_line_on_stderr_and_a_non_zero_exit(
     assert len(lines) == 1 and message in lines[0]
     assert "Traceback" not in captured.err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_demo_creates_a_missing_out_folder_and_refuses_one_in_the_way(tmp_path, capsys):
+    out = tmp_path / "new" / "sub" / "d.png"
+    assert main([*demo(), "--out", str(out)]) == 0
+    assert out.is_file()
+    printed = capsys.readouterr().out
+    # The first planning (with numba's compile or cache load) is reported apart from the rest.
+    assert re.search(r"^first planning and query: \d+\.\d\d s .*numba", printed, re.MULTILINE)
+    assert re.search(r"^planner: floyd_warshall .* in \d+\.\d\d s", printed, re.MULTILINE)
+    assert re.search(r"^total \d+\.\d s", printed, re.MULTILINE)
+    (tmp_path / "file").write_text("x")
+    for bad, message in ((tmp_path / "file" / "d.png", "is a file"), (tmp_path / "new", ".png")):
+        assert main([*demo(), "--out", str(bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err
+    (tmp_path / "taken.png").mkdir()
+    assert main([*demo(), "--out", str(tmp_path / "taken.png")]) == 2
+    assert "is a folder" in capsys.readouterr().err
 
 
 def test_every_listed_subcommand_of_mine_is_in_the_table():

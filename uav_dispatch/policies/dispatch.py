@@ -208,9 +208,13 @@ def make_policy(spec: str) -> DispatchPolicy:
             importlib.import_module(SCHEME_MODULES[scheme])
         factory = POLICY_SCHEMES.get(scheme)
         if factory is None or not argument:
-            known = ", ".join(f"{s}:..." for s in sorted({*POLICY_SCHEMES, *SCHEME_MODULES}))
+            known = ", ".join(f"{s}:PATH" for s in sorted({*POLICY_SCHEMES, *SCHEME_MODULES}))
             raise ValueError(f"unknown policy {spec!r}: known schemes are {known}")
         return factory(argument)
     if name not in POLICIES:
-        raise ValueError(f"unknown policy {spec!r}; known policies: {', '.join(POLICIES)}")
+        schemes = ", ".join(f"{s}:PATH" for s in sorted({*POLICY_SCHEMES, *SCHEME_MODULES}))
+        raise ValueError(
+            f"unknown policy {spec!r}; known policies: {', '.join(POLICIES)}, or {schemes} "
+            "(a trained model file)"
+        )
     return POLICIES[name]()

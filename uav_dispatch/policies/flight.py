@@ -198,7 +198,9 @@ def make_flight_policy(spec: str | FlightPolicy) -> FlightPolicy:
         return learned.SB3FlightPolicy(argument)
     if name not in FLIGHT_POLICIES:
         known = ", ".join(FLIGHT_POLICIES)
-        raise ValueError(f"unknown flight policy {spec!r}; known: {known}, sb3:<model.zip>")
+        raise ValueError(
+            f"unknown flight policy {spec!r}; known: {known}, or sb3:PATH (a trained model file)"
+        )
     return FLIGHT_POLICIES[name]()
 
 

@@ -7,21 +7,37 @@ paper's Figure 5.
 
 The field is ``Field.random(size, size, obstacles, seed=seed)``, so the same seed gives the
 same field in Python; the UAV and target cells come from a second stream of the same seed.
+
+Timing: the planner runs twice. The first planning and query include numba compiling the
+kernels (the first run on a machine) or loading them from numba's disk cache (every later
+run); the second, on a fresh :class:`~uav_dispatch.Oracle` of the same field, is the planner's
+own time, and its dispatch query is timed after one untimed query. The last line is the whole
+command's time after its imports.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
 from uav_dispatch import Field, Oracle
 from uav_dispatch.render import plot_dispatch
 from uav_dispatch.tools.io import save_figure
+from uav_dispatch.tools.options import out_file
+from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
+T = TypeVar("T")
 DESCRIPTION = "plan on a field, print the dispatch decision, save a PNG"
+#: What the first planner call costs: measured on the 2-core CI-type machine (see README).
+COMPILE_NOTE = (
+    "the first run on a machine compiles numba kernels, about 50 s there; "
+    "later runs load them from numba's disk cache in about 2 s"
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,8 +49,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--uavs", type=int, default=10, help="number of UAVs (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument(
-        "--out", default="dispatch.png", help="PNG to write (default ./dispatch.png)"
+        "--out",
+        default="dispatch.png",
+        help="PNG to write, its folder created if missing (default ./dispatch.png)",
     )
+    add_threads_argument(parser)
 
 
 def _check(args: argparse.Namespace) -> Path:
@@ -52,12 +71,7 @@ def _check(args: argparse.Namespace) -> Path:
             f"{args.uavs} UAVs and the target on a {args.size}x{args.size} field, "
             f"got {args.obstacles}"
         )
-    out = Path(args.out)
-    if out.suffix.lower() != ".png":
-        raise ValueError(f"--out must be a .png file, got {args.out!r}")
-    if not out.parent.is_dir():
-        raise FileNotFoundError(f"--out folder {str(out.parent)!r} does not exist")
-    return out
+    return out_file(args.out, (".png",))
 
 
 def _scene(args: argparse.Namespace):
@@ -70,30 +84,49 @@ def _scene(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Plan, print the decision and write the PNG; returns the exit code."""
+    began = time.perf_counter()
     out = _check(args)
+    set_threads(args.threads)
 
     field, uav_cells, target = _scene(args)
     rc = field.cell_rc
     print(f"field: {field.height}x{field.width}, {field.n_obstacles} obstacles (seed {args.seed})")
     print(f"{len(uav_cells)} UAVs, target cell {target} at (row, col) {rc(target)}")
-    print("planning (numba compiles the planner once, ~30 s on the first run) ...", flush=True)
-    oracle = Oracle(field)
-    start = time.perf_counter()
-    oracle.prepare()
-    planned = time.perf_counter() - start
-    start = time.perf_counter()
-    decision = oracle.dispatch(uav_cells, target)
-    query = time.perf_counter() - start
-    print(
-        f"planner: {oracle.engine} over {field.n_free} free cells in {planned:.2f} s; "
-        f"dispatch query {query * 1e3:.3f} ms"
-    )
+    print(f"planning ({COMPILE_NOTE}) ...", flush=True)
+    oracle, decision = _plan(field, uav_cells, target)
     _print_decision(field, uav_cells, decision)
     ax = plot_dispatch(field, uav_cells, target, decision, oracle=oracle)
     ax.figure.suptitle(f"{field.height}x{field.width} field, {field.n_obstacles} obstacles")
     save_figure(ax.figure, out, dpi=120)
     print(f"wrote {out}")
+    print(f"total {time.perf_counter() - began:.1f} s (the command's work, after imports)")
     return 0
+
+
+def _timed(work: Callable[[], T]) -> tuple[T, float]:
+    """``work()`` and the seconds it took."""
+    start = time.perf_counter()
+    result = work()
+    return result, time.perf_counter() - start
+
+
+def _plan(field: Field, uav_cells: np.ndarray, target: int):
+    """The oracle and its decision; prints the cold and warm planner times and the query's."""
+    cold_oracle = Oracle(field)
+    _, cold = _timed(lambda: cold_oracle.prepare().dispatch(uav_cells, target))
+    print(
+        f"first planning and query: {cold:.2f} s ({cold_oracle.engine} over {field.n_free} "
+        "free cells; includes compiling the numba kernels, or loading them from its disk cache)"
+    )
+    oracle = Oracle(field)
+    _, warm = _timed(oracle.prepare)
+    oracle.dispatch(uav_cells, target)  # the fresh oracle's first query fills its caches
+    decision, query = _timed(lambda: oracle.dispatch(uav_cells, target))
+    print(
+        f"planner: {oracle.engine} over {field.n_free} free cells in {warm:.2f} s (kernels "
+        f"ready, a fresh Oracle of the same field); dispatch query {query * 1e3:.3f} ms"
+    )
+    return oracle, decision
 
 
 def _print_decision(field, uav_cells: np.ndarray, decision) -> None:

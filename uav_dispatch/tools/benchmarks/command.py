@@ -40,6 +40,8 @@ from uav_dispatch.tools.benchmarks.study.timing import (
     check_folder,
     run_study,
 )
+from uav_dispatch.tools.options import show_progress
+from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city")
@@ -91,7 +93,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="planner: a .md or .json file (default: print only); study: a folder "
         "(default results/)",
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar (study)")
+    parser.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (study; there is none anyway when stderr is not a terminal)",
+    )
+    add_threads_argument(parser)
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -120,16 +127,19 @@ def _study(args: argparse.Namespace, what: str) -> None:
         seed=args.seed,
         quick=args.quick,
         budget_scale=args.budget_scale,
-        progress=not args.no_progress,
+        progress=show_progress(args.no_progress),
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark; returns the exit code."""
     _check(args)
+    set_threads(args.threads)
     if args.what == "planner":
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])
+    elif args.what in ("env", "fleet") and args.out is not None:
+        raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
         run_env_bench(args.config or "paper_60x60", args.duration)
     elif args.what == "fleet":

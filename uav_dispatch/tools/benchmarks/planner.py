@@ -50,6 +50,7 @@ from uav_dispatch.tools.benchmarks.study.engines import prepare_stages
 from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
 from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info, machine_markdown, run_isolated
+from uav_dispatch.tools.options import out_file
 
 __all__ = ["Row", "oracle_step", "planner_markdown", "run_planner_bench", "time_median"]
 
@@ -444,12 +445,8 @@ def write_result(result: dict, out: str | Path) -> Path:
 
 
 def check_out(out: str | Path | None) -> Path | None:
-    """Validate ``--out`` before any work: a ``.md`` or ``.json`` file in an existing folder."""
+    """Validate ``--out`` before any work: a ``.md`` or ``.json`` file; its folder is created
+    if missing (:func:`~uav_dispatch.tools.options.out_file`)."""
     if out is None:
         return None
-    path = Path(out)
-    if path.suffix not in (".md", ".json"):
-        raise ValueError(f"--out must end in .md or .json for the planner bench, got {str(out)!r}")
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"--out folder {str(path.parent)!r} does not exist")
-    return path
+    return out_file(out, (".md", ".json"))

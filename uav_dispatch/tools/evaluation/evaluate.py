@@ -40,6 +40,7 @@ from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
+from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
 #: The policy whose mean response time the regret is measured against.
@@ -434,6 +435,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_threads_argument(parser)
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -479,6 +481,7 @@ def run(args: argparse.Namespace) -> int:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
     progress = not args.no_progress and sys.stderr.isatty()
+    set_threads(args.threads)
     result = evaluate(env_id, env_kwargs, policies, episodes, seed, progress=progress)
     print(format_table(result))
     extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}

@@ -30,6 +30,8 @@ from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.tools.evaluation.evaluate import mean_interval
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
+from uav_dispatch.tools.options import out_folder
+from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 REFERENCE = "oracle_flight"
 EPISODE_FIELDS = (
@@ -226,12 +228,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0")
     parser.add_argument("--out", default="results/fleet", help="output folder")
+    add_threads_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table; returns the exit code."""
     _, kwargs = load_fleet_scenario(args.config)
     policies = [p for p in args.policies.split(",") if p.strip()]
+    out_folder(args.out)
+    set_threads(args.threads)
     summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
     print(format_fleet_table(summary))
     return 0

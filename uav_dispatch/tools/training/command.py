@@ -34,6 +34,7 @@ import sys
 from pathlib import Path
 
 from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
+from uav_dispatch.tools.threads import add_threads_argument
 from uav_dispatch.tools.training.config import (
     ALGOS,
     VEC_ENVS,
@@ -172,9 +173,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="runs", help="parent folder of the run (./runs)")
     parser.add_argument("--name", help="run folder name (default <algo>-<scenario>-s<seed>)")
     parser.add_argument("--resume", help="checkpoint .zip to continue (same config)")
-    parser.add_argument(
-        "--threads", type=int, default=1, help="torch and numba threads (default 1)"
-    )
+    add_threads_argument(parser, default=1, help="torch and numba threads (default 1)")
     parser.add_argument(
         "--eval-episodes",
         type=int,

@@ -39,6 +39,8 @@ from uav_dispatch.policies.learned import SB3Policy
 from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet
 from uav_dispatch.tools.io import save_figure, write_csv, write_json, write_text
+from uav_dispatch.tools.options import out_folder
+from uav_dispatch.tools.threads import add_threads_argument, set_threads
 from uav_dispatch.tools.training.config import TrainSpec, spec_from_dict
 from uav_dispatch.tools.training.report import (
     COMPARE_SEED,
@@ -303,10 +305,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=100, help="paired episodes per policy")
     parser.add_argument("--seed", type=int, default=COMPARE_SEED, help="seed of episode 0")
     parser.add_argument("--out", default="docs/results", help="output folder")
+    add_threads_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Collect the runs into tables and plots; returns the exit code."""
-    path = collect([Path(r) for r in args.runs], args.episodes, Path(args.out), args.seed)
+    out = out_folder(args.out)
+    set_threads(args.threads)
+    path = collect([Path(r) for r in args.runs], args.episodes, out, args.seed)
     print(f"wrote {path}")
     return 0

@@ -1,0 +1,62 @@
+"""What every subcommand does the same way: ``--out`` paths and progress bars.
+
+- :func:`out_folder` / :func:`out_file`: a missing folder is created (parents too); a path
+  in the way (a file where a folder must be, a folder where a file must be) is refused in one
+  ``ValueError`` before any work.
+- :func:`show_progress`: a progress bar only when stderr is a terminal (a redirected log gets
+  no bar) and ``--no-progress`` is not given.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+
+def _make_folder(folder: Path, name: str) -> None:
+    for part in (folder, *folder.parents):
+        if part.exists() and not part.is_dir():
+            raise ValueError(f"{name}: {str(part)!r} is a file, not a folder")
+    folder.mkdir(parents=True, exist_ok=True)
+
+
+def out_folder(path: str | os.PathLike[str], name: str = "--out") -> Path:
+    """An output folder, created with its parents if missing.
+
+    Raises:
+        ValueError: ``path`` (or a parent of it) exists and is not a folder.
+    """
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"{name} {str(folder)!r} exists and is not a folder")
+    _make_folder(folder, name)
+    return folder
+
+
+def out_file(
+    path: str | os.PathLike[str], suffixes: Sequence[str] = (), name: str = "--out"
+) -> Path:
+    """An output file whose folder is created with its parents if missing.
+
+    Args:
+        path: The file.
+        suffixes: Allowed suffixes (lower case, with the dot); empty: any.
+        name: The option, for the messages.
+
+    Raises:
+        ValueError: A suffix not in ``suffixes``, ``path`` is a folder, or a parent is a file.
+    """
+    file = Path(path)
+    if suffixes and file.suffix.lower() not in suffixes:
+        raise ValueError(f"{name} must end in {' or '.join(suffixes)}, got {str(path)!r}")
+    if file.is_dir():
+        raise ValueError(f"{name} {str(file)!r} is a folder; give a file name")
+    _make_folder(file.parent, name)
+    return file
+
+
+def show_progress(no_progress: bool = False) -> bool:
+    """Whether to draw a progress bar: stderr is a terminal and ``--no-progress`` is off."""
+    return not no_progress and sys.stderr.isatty()
