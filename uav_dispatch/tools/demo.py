@@ -33,10 +33,10 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 T = TypeVar("T")
 DESCRIPTION = "plan on a field, print the dispatch decision, save a PNG"
-#: What the first planner call costs: measured on the 2-core CI-type machine (see README).
+#: What the first run costs, measured with ``time`` on the 2-core CI-type machine (README).
 COMPILE_NOTE = (
-    "the first run on a machine compiles numba kernels, about 50 s there; "
-    "later runs load them from numba's disk cache in about 2 s"
+    "numba compiles the kernels on a machine's first run: the whole demo took 26 s there idle, "
+    "89 s busy; later runs load them from numba's disk cache: 2.5 s idle, 10 s busy"
 )
 
 
