@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
 import numba
 import pytest
@@ -73,6 +75,8 @@ def test_out_file_creates_its_folder_and_checks_the_suffix(tmp_path):
         options.out_file(tmp_path / "t.txt", (".md", ".json"))
     with pytest.raises(ValueError, match="is a folder"):
         options.out_file(tmp_path / "x", ())
+    assert not (tmp_path / "z").exists() and options.out_file(tmp_path / "z" / "t", create=False)
+    assert not (tmp_path / "z").exists()
     # The planner and city benches use it: a missing folder is no longer an error.
     assert check_out(tmp_path / "new" / "planner.json").parent.is_dir()
 
@@ -88,11 +92,22 @@ def test_evaluate_fleet_refuses_an_out_file_before_any_episode(tmp_path, capsys,
     assert "exists and is not a folder" in capsys.readouterr().err
 
 
-def test_report_creates_its_out_folder_before_reading_runs(tmp_path, capsys):
+def test_bad_input_leaves_no_out_folder_behind(tmp_path, capsys):
     out = tmp_path / "deep" / "report"
     assert main(["report", "--runs", str(tmp_path / "no-run"), "--out", str(out)]) == 2
-    assert out.is_dir()
-    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    gif = tmp_path / "new" / "e.gif"
+    assert main(["render", "--policy", "nope", "--out", str(gif)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 2
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path, monkeypatch):
+    # A read-only parent (os.access says so; as root every folder is writable).
+    monkeypatch.setattr(os, "access", lambda path, mode: Path(path) != tmp_path)
+    with pytest.raises(PermissionError, match="cannot create a folder in"):
+        options.out_folder(tmp_path / "a" / "b", create=False)
+    assert options.out_folder(tmp_path, create=False) == tmp_path  # it exists: nothing to make
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_progress_only_on_a_terminal(monkeypatch):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,3 +153,20 @@ def test_an_output_in_the_way_is_refused_before_any_work(tmp_path, capsys):
 def test_the_command_is_documented_in_the_readme():
     section = README.split("## Record an episode", 1)[1].split("\n## ", 1)[0]
     assert re.search(r"uav-dispatch render .*--out \S+\.gif", section)
+
+
+@pytest.mark.slow
+def test_a_trained_model_renders_through_the_sb3_scheme(tmp_path, capsys):
+    config = str(Path(__file__).resolve().parents[2] / "configs" / "train" / "ppo.yml")
+    train = ["train", "--config", config, "--scenario", "tiny", "--timesteps", "64"]
+    assert main([*train, "--eval-episodes", "0", "--out", str(tmp_path / "runs")]) == 0
+    model = tmp_path / "runs" / "ppo-tiny-s0" / "model.zip"
+    out = tmp_path / "sb3.gif"
+    args = ["render", "--config", "tiny", "--policy", f"sb3:{model}", "--size", str(SIZE)]
+    assert main([*args, "--out", str(out)]) == 0
+    assert "policy ppo-tiny-s0" in capsys.readouterr().out
+    assert len(gif_frames(out)) == 11  # tiny: 10 incidents, one decision each
+    # A model of another scenario is refused in one line, before any frame is written.
+    assert main([*args[:2], "hotspots", *args[3:], "--out", str(tmp_path / "no.gif")]) == 2
+    assert "does not fit" in capsys.readouterr().err
+    assert not (tmp_path / "no.gif").exists()

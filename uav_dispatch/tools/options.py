@@ -1,8 +1,9 @@
 """What every subcommand does the same way: ``--out`` paths and progress bars.
 
-- :func:`out_folder` / :func:`out_file`: a missing folder is created (parents too); a path
-  in the way (a file where a folder must be, a folder where a file must be) is refused in one
-  ``ValueError`` before any work.
+- :func:`out_folder` / :func:`out_file`: a missing folder is created (parents too) once the
+  rest of the input is checked; a path in the way (a file where a folder must be, a folder
+  where a file must be) is refused in one ``ValueError`` before any work, and bad input
+  leaves nothing behind.
 - :func:`show_progress`: a progress bar only when stderr is a terminal (a redirected log gets
   no bar) and ``--no-progress`` is not given.
 """
@@ -15,28 +16,39 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
-def _make_folder(folder: Path, name: str) -> None:
+def _check_folder(folder: Path, name: str, create: bool) -> None:
+    """Refuse a file where a folder belongs, or a folder that cannot be made; make it."""
     for part in (folder, *folder.parents):
-        if part.exists() and not part.is_dir():
-            raise ValueError(f"{name}: {str(part)!r} is a file, not a folder")
-    folder.mkdir(parents=True, exist_ok=True)
+        if part.exists():
+            if not part.is_dir():
+                raise ValueError(f"{name}: {str(part)!r} is a file, not a folder")
+            if part != folder and not os.access(part, os.W_OK | os.X_OK):
+                raise PermissionError(f"{name}: cannot create a folder in {str(part)!r}")
+            break
+    if create:
+        folder.mkdir(parents=True, exist_ok=True)
 
 
-def out_folder(path: str | os.PathLike[str], name: str = "--out") -> Path:
-    """An output folder, created with its parents if missing.
+def out_folder(path: str | os.PathLike[str], name: str = "--out", create: bool = True) -> Path:
+    """An output folder, created with its parents if missing (``create=False``: only checked,
+    for a command that validates more input before it writes anything).
 
     Raises:
         ValueError: ``path`` (or a parent of it) exists and is not a folder.
+        PermissionError: The folder is missing and cannot be created.
     """
     folder = Path(path)
     if folder.exists() and not folder.is_dir():
         raise ValueError(f"{name} {str(folder)!r} exists and is not a folder")
-    _make_folder(folder, name)
+    _check_folder(folder, name, create)
     return folder
 
 
 def out_file(
-    path: str | os.PathLike[str], suffixes: Sequence[str] = (), name: str = "--out"
+    path: str | os.PathLike[str],
+    suffixes: Sequence[str] = (),
+    name: str = "--out",
+    create: bool = True,
 ) -> Path:
     """An output file whose folder is created with its parents if missing.
 
@@ -44,16 +56,18 @@ def out_file(
         path: The file.
         suffixes: Allowed suffixes (lower case, with the dot); empty: any.
         name: The option, for the messages.
+        create: Create the folder now (``False``: only check that it can be).
 
     Raises:
         ValueError: A suffix not in ``suffixes``, ``path`` is a folder, or a parent is a file.
+        PermissionError: The folder is missing and cannot be created.
     """
     file = Path(path)
     if suffixes and file.suffix.lower() not in suffixes:
         raise ValueError(f"{name} must end in {' or '.join(suffixes)}, got {str(path)!r}")
     if file.is_dir():
         raise ValueError(f"{name} {str(file)!r} is a folder; give a file name")
-    _make_folder(file.parent, name)
+    _check_folder(file.parent, name, create)
     return file
 
 

@@ -224,7 +224,7 @@ def check_args(args: argparse.Namespace) -> Path:
     low, high = SIZE_RANGE
     if not low <= args.size <= high:
         raise ValueError(f"--size must be within {low}..{high} pixels, got {args.size}")
-    out = out_file(args.out, tuple(FORMATS))
+    out = out_file(args.out, tuple(FORMATS), create=False)
     if out.suffix.lower() == ".mp4" and not has_ffmpeg():
         raise ValueError(
             f"--out {str(out)!r}: an MP4 needs the imageio-ffmpeg package ({MP4_HINT}); "
@@ -238,6 +238,7 @@ def run(args: argparse.Namespace) -> int:
     out = check_args(args)
     kind, env_id, kwargs = resolve_env(args.env, args.config, args.env_kwarg)
     policy = make_any_policy(kind, args.policy)
+    out_file(out, create=True)  # every input is checked: now the folder may be made
     set_threads(args.threads)
     recording = record_episode(
         kind,

@@ -235,7 +235,7 @@ def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table; returns the exit code."""
     _, kwargs = load_fleet_scenario(args.config)
     policies = [p for p in args.policies.split(",") if p.strip()]
-    out_folder(args.out)
+    out_folder(args.out, create=False)  # compare_fleet makes it after checking the policies
     set_threads(args.threads)
     summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
     print(format_fleet_table(summary))

@@ -310,7 +310,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Collect the runs into tables and plots; returns the exit code."""
-    out = out_folder(args.out)
+    out = out_folder(args.out, create=False)  # collect makes it once the runs are read
     set_threads(args.threads)
     path = collect([Path(r) for r in args.runs], args.episodes, out, args.seed)
     print(f"wrote {path}")
