@@ -136,3 +136,9 @@ def test_bench_study_draws_no_bar_into_a_log(monkeypatch):
     monkeypatch.setattr("sys.stderr", type("Log", (), {"isatty": lambda self: False})())
     assert command.run(args) == 0
     assert seen["progress"] is False
+
+
+def test_bench_env_and_fleet_refuse_an_out_they_would_ignore(capsys):
+    for what in ("env", "fleet"):
+        assert main(["bench", what, "--out", "table.md"]) == 2
+        assert "--out is not used by bench" in capsys.readouterr().err
