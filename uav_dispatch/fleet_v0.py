@@ -13,6 +13,10 @@ Every UAV is an agent flying to its incidents over an obstacle field (see
 
     aec = fleet_v0.env(n_uavs=4)         # the AEC form (PettingZoo's conversion)
 
+    vec = fleet_v0.vector_env(num_envs=256, n_uavs=4)   # N fleets, one compiled step
+    observations, infos = vec.reset(seed=0)             # env i: seed 0 + i; (N, K, F)
+    observations, rewards, terminations, truncations, infos = vec.step(actions)  # (N, K, 2)
+
 The AEC form has no out-of-bounds wrapper: the env itself raises ``ValueError`` /
 ``TypeError`` for a bad action (``docs/DESIGN.md``, "Bad input") instead of clipping or
 asserting.
@@ -27,8 +31,17 @@ from pettingzoo.utils.conversions import parallel_to_aec, parallel_to_aec_wrappe
 
 from uav_dispatch.envs.fleet_config import FleetEnvConfig
 from uav_dispatch.envs.fleet_env import FleetEnv
+from uav_dispatch.envs.fleet_vector_env import FleetVectorEnv
 
-__all__ = ["FleetEnv", "FleetEnvConfig", "env", "parallel_env", "raw_env"]
+__all__ = [
+    "FleetEnv",
+    "FleetEnvConfig",
+    "FleetVectorEnv",
+    "env",
+    "parallel_env",
+    "raw_env",
+    "vector_env",
+]
 
 
 def parallel_env(**kwargs: Any) -> FleetEnv:
@@ -44,3 +57,9 @@ def raw_env(**kwargs: Any) -> AECEnv:
 def env(**kwargs: Any) -> AECEnv:
     """The AEC form: ``parallel_to_aec`` (which adds PettingZoo's ``OrderEnforcingWrapper``)."""
     return parallel_to_aec(FleetEnv(**kwargs))
+
+
+def vector_env(num_envs: int = 1, **kwargs: Any) -> FleetVectorEnv:
+    """``num_envs`` fleets stepped in one compiled call (:class:`FleetVectorEnv`; keywords:
+    :class:`FleetEnvConfig` keys, ``config=``, ``copy=``)."""
+    return FleetVectorEnv(num_envs, **kwargs)

@@ -20,7 +20,8 @@ from uav_dispatch.world import Field
 COLUMN_CACHE_SIZE = 256
 #: Incident states.
 WAITING, QUEUED, REACHED, DONE, DROPPED = 0, 1, 2, 3, -1
-_EPS = 1e-9
+#: Tolerance of the event times (arrivals of incidents, ends of service).
+EVENT_EPS = 1e-9
 
 
 class FlightState:
@@ -166,10 +167,10 @@ class FlightState:
             for k in np.flatnonzero(self.motion[:, flight.ARRIVED]).tolist():
                 self._arrive(k, t)
         if self.serving.any():
-            for k in np.flatnonzero(self.serving & (self.serve_until <= t + _EPS)).tolist():
+            for k in np.flatnonzero(self.serving & (self.serve_until <= t + EVENT_EPS)).tolist():
                 self._end_service(k)
         times = self.stream.times
-        while self.next_incident < len(times) and times[self.next_incident] <= t + _EPS:
+        while self.next_incident < len(times) and times[self.next_incident] <= t + EVENT_EPS:
             self._dispatch(self.next_incident, dispatch)
             self.next_incident += 1
 
@@ -292,36 +293,10 @@ class FlightState:
     # ------------------------------------------------------------------ read-outs
     def metrics(self) -> dict[str, Any]:
         """Episode metrics so far (see the env's docstring)."""
-        reached = self.inc_state >= REACHED
-        response = self.inc_reached[reached] - self.stream.times[reached]
-        legs = self.inc_legs[reached]
-
-        def stat(fn: Callable[[np.ndarray], Any], values: np.ndarray) -> float:
-            return float(fn(values)) if values.size else float("nan")
-
-        dropped = int(np.count_nonzero(self.inc_state == DROPPED))
-        return {
-            "response_times": response.tolist(),
-            "mean_response_time": stat(np.mean, response),
-            "p50_response_time": stat(np.median, response),
-            "p90_response_time": stat(lambda v: np.percentile(v, 90), response),
-            "max_response_time": stat(np.max, response),
-            "served": int(reached.sum()),
-            "dropped": dropped,
-            "unfinished": int(len(self.stream) - reached.sum() - dropped),
-            "n_incidents": len(self.stream),
-            "leg_flown": legs[:, 0].tolist(),
-            "leg_planner": legs[:, 1].tolist(),
-            "leg_residual": legs[:, 2].tolist(),
-            "path_ratio": _path_ratio(legs),
-            "flown_length": float(self.totals[:, flight.FLOWN].sum()),
-            "blocked_moves": int(self.totals[:, flight.BLOCKED_MOVES].sum()),
-            "blocked_per_uav": self.totals[:, flight.BLOCKED_MOVES].astype(int).tolist(),
-            "conflicts": int(self.conflict_pairs),
-            "conflict_steps_per_uav": self.totals[:, flight.CONFLICT_STEPS].astype(int).tolist(),
-            "steps": self.steps,
-            "time": self.time,
-        }
+        return episode_metrics(
+            self.stream.times, self.inc_state, self.inc_reached, self.inc_legs, self.totals,
+            self.conflict_pairs, self.steps, self.time,
+        )  # fmt: skip
 
     def open_incidents(self) -> list[int]:
         """Cells of the incidents assigned and not yet served."""
@@ -351,6 +326,45 @@ class FlightState:
         self.__dict__.update(state)
         if self.field is not None:
             self.oracle = routes_for_config(self.config.field, self.field).oracle
+
+
+def episode_metrics(
+    times: np.ndarray, inc_state: np.ndarray, inc_reached: np.ndarray, inc_legs: np.ndarray,
+    totals: np.ndarray, conflict_pairs: int, steps: int, time: float,
+) -> dict[str, Any]:  # fmt: skip
+    """The fleet env's episode metrics from the incidents' states (arrival ``times``, state,
+    time reached, legs) and the UAVs' running ``totals`` (shared with the batched
+    simulation, :mod:`uav_dispatch.sim.flight_batch`)."""
+    reached = inc_state >= REACHED
+    response = inc_reached[reached] - times[reached]
+    legs = inc_legs[reached]
+
+    def stat(fn: Callable[[np.ndarray], Any], values: np.ndarray) -> float:
+        return float(fn(values)) if values.size else float("nan")
+
+    dropped = int(np.count_nonzero(inc_state == DROPPED))
+    return {
+        "response_times": response.tolist(),
+        "mean_response_time": stat(np.mean, response),
+        "p50_response_time": stat(np.median, response),
+        "p90_response_time": stat(lambda v: np.percentile(v, 90), response),
+        "max_response_time": stat(np.max, response),
+        "served": int(reached.sum()),
+        "dropped": dropped,
+        "unfinished": int(len(times) - reached.sum() - dropped),
+        "n_incidents": len(times),
+        "leg_flown": legs[:, 0].tolist(),
+        "leg_planner": legs[:, 1].tolist(),
+        "leg_residual": legs[:, 2].tolist(),
+        "path_ratio": _path_ratio(legs),
+        "flown_length": float(totals[:, flight.FLOWN].sum()),
+        "blocked_moves": int(totals[:, flight.BLOCKED_MOVES].sum()),
+        "blocked_per_uav": totals[:, flight.BLOCKED_MOVES].astype(int).tolist(),
+        "conflicts": int(conflict_pairs),
+        "conflict_steps_per_uav": totals[:, flight.CONFLICT_STEPS].astype(int).tolist(),
+        "steps": steps,
+        "time": time,
+    }
 
 
 def _remember(cache: dict[int, np.ndarray], key: int, value: np.ndarray) -> np.ndarray:

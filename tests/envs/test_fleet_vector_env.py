@@ -1,0 +1,329 @@
+"""``fleet_v0.vector_env``: env ``i`` of the batch replays a ``parallel_env`` seeded ``s + i``
+step for step (its slow, obviously correct twin), the batch kernel's table reads against the
+geometric twins of ``sim/flight.py``, seeding, autoreset and bad input."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uav_dispatch import fleet_v0
+from uav_dispatch.envs.scenarios import load_fleet_scenario
+from uav_dispatch.policies.flight import OracleFlightPolicy
+from uav_dispatch.sim import flight, flight_batch
+from uav_dispatch.sim.flight import LATTICE
+from uav_dispatch.sim.routes import routes_for
+from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
+from uav_dispatch.world import Field
+
+SMALL: dict[str, Any] = {
+    "n_uavs": 3,
+    "speeds": [1.0, 1.5, 2.0],
+    "field": {
+        "kind": "uniform",
+        "params": {"height": 10, "width": 10, "n_obstacles": 15},
+        "seed": 1,
+    },
+    "incidents": {"rate": 0.5, "n_incidents": 8, "service_time": 0.5},
+    "max_cycles": 60,
+    "arrival_radius": 1.5,
+}
+CONFIGS: dict[str, dict[str, Any]] = {
+    "continuous": SMALL,
+    "discrete, conflicts, stay": {
+        **SMALL, "action_type": "discrete", "min_separation": 1.0, "after_service": "stay",
+    },
+    "no waypoint, no neighbours, K=1": {
+        **SMALL, "n_uavs": 1, "speeds": 1.0, "waypoint_obs": False, "n_neighbors": 0,
+        "patch_size": 3,
+    },
+    "regenerated rooms, K=4": {
+        "n_uavs": 4,
+        "field": {"kind": "rooms", "params": {"height": 12, "width": 12}, "regenerate": True},
+        "incidents": {"rate": 0.4, "n_incidents": 6, "service_distribution": "exponential"},
+        "max_cycles": 50,
+        "arrival_radius": 2.0,
+    },
+}  # fmt: skip
+
+
+def _stack(env: Any, values: dict[str, Any]) -> np.ndarray:
+    return np.stack([values[agent] for agent in env.possible_agents])
+
+
+def compare(
+    kwargs: dict[str, Any], num_envs: int, steps: int, seed: int = 5, policy: str = "random"
+) -> dict[str, int]:
+    """Step a vector env and ``num_envs`` parallel envs with the same actions; assert every
+    output equal (bitwise), resetting the singles where the batch autoresets. Returns counts
+    of what happened (so a test can check the run covered arrivals, ends, ...)."""
+    vec = fleet_v0.vector_env(num_envs=num_envs, **kwargs)
+    obs, _ = vec.reset(seed=seed)
+    singles = [fleet_v0.parallel_env(**kwargs) for _ in range(num_envs)]
+    single_obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
+    pilots = [OracleFlightPolicy() for _ in singles]
+    for env, pilot in zip(singles, pilots, strict=True):
+        pilot.reset(env)
+    infos_single: list[dict[str, Any]] = [{} for _ in singles]
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], _stack(env, single_obs[i]))
+    rng = np.random.default_rng(seed)
+    counts = {"resets": 0, "terminated": 0, "arrivals": 0, "conflicts": 0, "served": 0}
+    k = vec.n_agents
+    for step in range(steps):
+        if policy == "oracle":
+            chosen = [
+                pilot.act(o, inf)
+                for pilot, o, inf in zip(pilots, single_obs, infos_single, strict=True)
+            ]
+            actions = np.array([_stack(env, a) for env, a in zip(singles, chosen, strict=True)])
+        elif vec.discrete:
+            actions = rng.integers(0, 17, (num_envs, k))
+        else:
+            actions = rng.uniform(-1, 1, (num_envs, k, 2)).astype(np.float32)
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
+        for i, env in enumerate(singles):
+            where = f"step {step}, env {i}"
+            so, sr, st, su, si = env.step(dict(zip(env.possible_agents, actions[i], strict=True)))
+            counts["arrivals"] += int(env.sim.motion[:, flight.ARRIVED].sum())
+            counts["conflicts"] += int(env.sim.motion[:, flight.CONFLICT].sum())
+            ended = bool(infos) and bool(infos["_final_obs"][i])
+            seen = infos["final_obs"][i] if ended else obs[i]
+            np.testing.assert_array_equal(seen, _stack(env, so), err_msg=where)
+            np.testing.assert_array_equal(rewards[i], _stack(env, sr), err_msg=where)
+            agent = env.possible_agents[0]
+            assert (terminated[i], truncated[i]) == (st[agent], su[agent]), where
+            assert ended == (not env.agents), where
+            single_obs[i], infos_single[i] = so, si
+            if ended:
+                metrics = si[agent]["metrics"]
+                assert repr(infos["final_info"][i]["metrics"]) == repr(metrics), where
+                counts["resets"] += 1
+                counts["terminated"] += int(terminated[i])
+                counts["served"] += metrics["served"]
+                single_obs[i], infos_single[i] = env.reset()
+                pilots[i].reset(env)
+                np.testing.assert_array_equal(obs[i], _stack(env, single_obs[i]), err_msg=where)
+    return counts
+
+
+@pytest.mark.parametrize("policy", ["random", "oracle"])
+@pytest.mark.parametrize("name", list(CONFIGS))
+def test_batch_replays_the_single_env(name: str, policy: str) -> None:
+    counts = compare(CONFIGS[name], num_envs=3, steps=130, policy=policy)
+    assert counts["resets"] >= 3  # across resets
+    if policy == "oracle":
+        assert counts["arrivals"] > 0 and counts["served"] > 0
+    if "conflicts" in name:
+        assert counts["conflicts"] > 0
+
+
+def test_batch_replays_the_oracle_pilot_to_termination() -> None:
+    """The oracle pilot serves every incident: terminations, queues, busy dispatches."""
+    kwargs = {**SMALL, "incidents": {"rate": 2.0, "n_incidents": 8, "service_time": 1.0}}
+    counts = compare({**kwargs, "max_cycles": 200}, num_envs=2, steps=150, policy="oracle")
+    assert counts["terminated"] >= 2 and counts["served"] >= 16
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("policy", ["random", "oracle"])
+@pytest.mark.parametrize("name", ["paper_60x60", "city_discrete", "rooms_hotspots", "tiny"])
+def test_batch_replays_shipped_scenarios(name: str, policy: str) -> None:
+    _, kwargs = load_fleet_scenario(SCENARIOS_DIR / "fleet" / f"{name}.yaml")
+    kwargs = {**kwargs, "max_cycles": min(kwargs.get("max_cycles", 500), 150)}
+    counts = compare(kwargs, num_envs=3, steps=320, seed=11, policy=policy)
+    assert counts["resets"] >= 3
+
+
+# ---------------------------------------------------------------------- kernel vs twins
+def _field_and_tables() -> tuple[Field, np.ndarray, np.ndarray, np.ndarray]:
+    field = Field.from_ascii(
+        """
+        ..@.........
+        ..@..@......
+        ............
+        .@@.........
+        .....@......
+        @...........
+        .......@@...
+        ............
+        """
+    )
+    oracle = routes_for(field, "floyd_warshall").oracle
+    free = field.free_cells
+    table = np.stack([oracle.free_distances_to(int(c)) for c in free]).astype(np.float32)
+    hops = np.stack([oracle.next_hops(int(c)) for c in free]).astype(np.int32)
+    return field, table, hops, oracle.free_index
+
+
+def _free_points(field: Field, rng: np.random.Generator, n: int) -> list[tuple[int, int]]:
+    """Random lattice points strictly inside the free region (cell edges and corners often)."""
+    grid = field.obstacles.astype(np.uint8)
+    points: list[tuple[int, int]] = []
+    while len(points) < n:
+        cell = int(rng.choice(field.free_cells))
+        row, col = divmod(cell, field.width)
+        offsets = rng.choice([0, LATTICE // 2, LATTICE // 4, 1, LATTICE - 1], 2)
+        px, py = col * LATTICE + int(offsets[0]), row * LATTICE + int(offsets[1])
+        if flight.segment_blocked(grid, px, py, px, py):
+            continue
+        points.append((px, py))
+    return points
+
+
+def test_entry_table_matches_the_reference_entry() -> None:
+    field, table, _, compact = _field_and_tables()
+    grid = field.obstacles.astype(np.uint8)
+    rng = np.random.default_rng(0)
+    free_blocks = 0
+    for px, py in _free_points(field, rng, 150):
+        target = int(rng.choice(field.free_cells))
+        column = np.full(field.n_cells, np.inf)
+        column[field.free_cells] = table[compact[target]].astype(np.float64)
+        free_block = flight_batch.block_free(grid, px, py)
+        free_blocks += free_block
+        got, cell = flight_batch.entry_table(
+            grid, px, py, table, compact, compact[target], free_block
+        )
+        assert got == pytest.approx(
+            flight.entry_reference(field.obstacles, px, py, column), abs=1e-9
+        )
+        assert (got, cell) == flight.entry(grid, px, py, column)
+    assert 0 < free_blocks < 150
+
+
+def test_block_free_means_every_centre_is_seen() -> None:
+    field, *_ = _field_and_tables()
+    grid = field.obstacles.astype(np.uint8)
+    for px, py in _free_points(field, np.random.default_rng(1), 100):
+        if not flight_batch.block_free(grid, px, py):
+            continue
+        row, col = py // LATTICE, px // LATTICE
+        for r in range(row - 1, row + 2):
+            for c in range(col - 1, col + 2):
+                cx, cy = c * LATTICE + LATTICE // 2, r * LATTICE + LATTICE // 2
+                assert not flight.segment_blocked_reference(field.obstacles, px, py, cx, cy)
+
+
+def test_track_table_matches_track_waypoint() -> None:
+    field, table, hops, compact = _field_and_tables()
+    grid = field.obstacles.astype(np.uint8)
+    rng = np.random.default_rng(2)
+    for px, py in _free_points(field, rng, 150):
+        target = int(rng.choice(field.free_cells))
+        column = np.full(field.n_cells, np.inf)
+        column[field.free_cells] = table[compact[target]].astype(np.float64)
+        _, start = flight.entry(grid, px, py, column)
+        w = int(rng.choice(field.free_cells)) if rng.random() < 0.5 else start
+        replan = bool(rng.random() < 0.2)
+        trow = compact[target]
+        free_block = flight_batch.block_free(grid, px, py)
+        want = flight.track_waypoint(
+            grid, px, py, w, replan, start, target, hops[trow].astype(np.int64), 1.0
+        )
+        assert (
+            flight_batch.track_table(
+                grid, px, py, w, replan, start, target, hops, trow, 1.0, free_block
+            )
+            == want
+        )
+
+
+# ---------------------------------------------------------------------- API
+def test_seeding_and_autoreset() -> None:
+    vec = fleet_v0.vector_env(num_envs=3, **SMALL)
+    first, _ = vec.reset(seed=[7, 8, 9])
+    again, infos = fleet_v0.vector_env(num_envs=3, **SMALL).reset(seed=7)
+    np.testing.assert_array_equal(first, again)
+    assert infos == {} and first.shape == (3, 3, vec.single._n_features)
+    assert not np.array_equal(first[0], first[1])  # envs differ
+    actions = np.zeros((3, 3, 2), np.float32)
+    for step in range(1, SMALL["max_cycles"] + 1):
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
+        assert rewards.shape == (3, 3) and terminated.shape == truncated.shape == (3,)
+        assert bool(infos) == (step == SMALL["max_cycles"])
+    assert truncated.all() and infos["_final_obs"].all()
+    assert infos["final_info"][0]["metrics"]["steps"] == SMALL["max_cycles"]
+    # SAME_STEP: the returned observation is the next episode's first, at the new bases.
+    assert not np.array_equal(obs, infos["final_obs"])
+    assert vec.batch.state["counters"][:, flight_batch.STEPS].tolist() == [0, 0, 0]
+
+
+def test_copy_false_returns_the_buffer() -> None:
+    vec = fleet_v0.vector_env(num_envs=2, copy=False, **SMALL)
+    obs, _ = vec.reset(seed=0)
+    again, *_ = vec.step(np.zeros((2, 3, 2)))
+    assert obs is again
+
+
+def _state(vec: Any) -> dict[str, np.ndarray]:
+    return {name: array.copy() for name, array in vec.batch.state.items()}
+
+
+BAD_CONTINUOUS = [
+    (np.zeros((2, 3)), ValueError, r"shape \(2, 3, 2\)"),
+    (np.zeros((2, 3, 2), bool), TypeError, "dtype bool"),
+    (np.array([[["a", "b"]] * 3] * 2), TypeError, "real velocity"),
+    ([[[0, 0]] * 3, [[0, 0], [0]]], TypeError, "dtype object"),
+    (
+        np.where(np.arange(12).reshape(2, 3, 2) == 9, np.nan, 0.0),
+        ValueError,
+        r"env 1, agent 'uav_1'.*not finite",
+    ),
+    (
+        np.where(np.arange(12).reshape(2, 3, 2) == 4, 1.5, 0.0),
+        ValueError,
+        r"env 0, agent 'uav_2'.*outside Box",
+    ),
+    (
+        np.where(np.arange(12).reshape(2, 3, 2) == 11, -np.inf, 0.0),
+        ValueError,
+        r"env 1, agent 'uav_2'.*not finite",
+    ),
+]
+BAD_DISCRETE = [
+    (np.ones((2, 3), bool), TypeError, "a bool is not a heading"),
+    (np.ones((2, 3)), TypeError, "integer headings"),
+    (np.ones((2, 3, 2), int), ValueError, r"shape \(2, 3\)"),
+    (
+        np.array([[0, 1, 2], [3, 17, 0]]),
+        ValueError,
+        r"env 1, agent 'uav_1'.*outside Discrete\(17\)",
+    ),
+    (np.array([[0, -1, 2], [3, 4, 0]]), ValueError, r"env 0, agent 'uav_1'"),
+]
+
+
+@pytest.mark.parametrize(("actions", "error", "match"), BAD_CONTINUOUS + BAD_DISCRETE)
+def test_bad_actions_raise_before_the_kernel(actions: Any, error: type, match: str) -> None:
+    discrete = any(actions is bad[0] for bad in BAD_DISCRETE)
+    vec = fleet_v0.vector_env(
+        num_envs=2, **{**SMALL, "action_type": "discrete" if discrete else "continuous"}
+    )
+    vec.reset(seed=0)
+    before = _state(vec)
+    with pytest.raises(error, match=match):
+        vec.step(actions)
+    for name, array in _state(vec).items():
+        np.testing.assert_array_equal(array, before[name], err_msg=name)
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="num_envs must be >= 1"):
+        fleet_v0.vector_env(num_envs=0, **SMALL)
+    with pytest.raises(TypeError, match="num_envs must be an integer"):
+        fleet_v0.vector_env(num_envs=True, **SMALL)
+    with pytest.raises(ValueError, match="takes no dispatcher"):
+        fleet_v0.vector_env(num_envs=2, dispatcher=lambda info: 0, **SMALL)
+    with pytest.raises(RuntimeError, match="before reset"):
+        fleet_v0.vector_env(num_envs=2, **SMALL).step(np.zeros((2, 3, 2)))
+    with pytest.raises(TypeError, match="seed must be"):
+        fleet_v0.vector_env(num_envs=2, **SMALL).reset(seed=[1, 2, 3])
+    big = {
+        **SMALL,
+        "field": {"kind": "uniform", "params": {"height": 12, "width": 12, "n_obstacles": 9}},
+    }
+    with pytest.raises(ValueError, match="engine"):
+        fleet_v0.vector_env(num_envs=2, **{**big, "field": {**big["field"], "engine": "dijkstra"}})

@@ -1,0 +1,662 @@
+"""Batched flight kernels: one compiled call steps N fleets (the fleet vector env's hot path).
+
+The simulation of :class:`~uav_dispatch.sim.flight_state.FlightState` (flight, arrivals, ends
+of service, the oracle rule's dispatch, observation) written as numba loops over ``(env, uav)``
+arrays, so that nothing of a step runs in Python. It reuses the geometric kernels of
+:mod:`uav_dispatch.sim.flight` (moves, blocking, patch, neighbours, base features) and reads
+the planner's distances and successors straight from the oracle's all-pairs tables (indexed
+by free-cell rows, ``oracle.free_index``) instead of copying a column per target.
+
+Its slow, obviously correct twin is the single env's simulation (``FlightState`` driven by
+``FleetEnv``): ``tests/envs/test_fleet_vector_env.py`` checks that env ``i`` of the batch
+gives exactly the observations, rewards, ends and metrics of a single env with the same seed
+and actions, step for step and across resets. Every floating-point expression here is the
+single env's, in the same order, so the results are bitwise equal.
+
+Array layout (``N`` envs, ``K`` UAVs, ``I`` incidents per episode, ``S`` field slots: 1 for
+a fixed field, ``N`` for regenerated ones):
+
+- world: ``grids (S, H, W)`` uint8, ``tables (S, m, m)`` float32 distances between free
+  cells (``m`` free cells; row ``r`` is ``oracle.free_distances_to`` of free cell ``r``),
+  ``hops (S, m, H*W)`` int32 (row ``r`` is ``oracle.next_hops`` of free cell ``r``),
+  ``compacts (S, H*W)`` cell -> table row (-1 on obstacles), ``slot (N,)`` each env's slot;
+- :data:`STATE` names the per-env state arrays, in the kernel's argument order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from uav_dispatch.sim import flight
+from uav_dispatch.sim.config import FlightConfig
+from uav_dispatch.sim.flight import (
+    ARRIVED,
+    BLOCKED,
+    CONFLICT,
+    FLOWN_ON_LEG,
+    LATTICE,
+    _closed,
+    _fill_base,
+    advance,
+    fill_neighbors,
+    fill_patch,
+    segment_blocked,
+)
+from uav_dispatch.sim.flight_state import EVENT_EPS, episode_metrics
+from uav_dispatch.sim.incidents import IncidentSampler
+from uav_dispatch.sim.routes import routes_for_config
+from uav_dispatch.sim.simulator import spawn_episode_generators
+from uav_dispatch.world import Field
+
+#: Incident states (as :mod:`uav_dispatch.sim.flight_state`).
+WAITING, QUEUED, REACHED, DONE, DROPPED = 0, 1, 2, 3, -1
+#: Columns of the per-env counters: steps, conflicting pair-steps, incidents finished (served
+#: or dropped), next incident to dispatch.
+STEPS, PAIRS, FINISHED, NEXT = range(4)
+#: Float parameters: dt, arrival radius, separation, event tolerance, tie tolerance, gamma,
+#: progress scale, arrival bonus, blocked penalty, conflict penalty.
+FLOAT_PARAMS = (
+    "dt", "arrival_radius", "min_separation", "eps", "tie_rtol", "gamma", "progress_scale",
+    "arrival_bonus", "blocked_penalty", "conflict_penalty",
+)  # fmt: skip
+#: Integer parameters: max_cycles, patch size, neighbours, waypoint feature, stay after service.
+INT_PARAMS = ("max_cycles", "patch_size", "n_neighbors", "waypoint_obs", "stay")
+#: Per-env state arrays, in the kernels' argument order (shapes in :class:`BatchArrays`).
+STATE = (
+    "pos", "goal", "targets", "home", "waypoint", "seeking", "serving", "replan", "leg_new",
+    "serve_until", "phi", "leg_plan", "motion", "request", "totals", "queue", "costs",
+    "q_head", "q_tail", "counters", "n_inc", "inc_times", "inc_cells", "inc_service",
+    "inc_uav", "inc_state", "inc_reached", "inc_legs", "inc_offset",
+)  # fmt: skip
+_HALF = LATTICE // 2
+#: Default cap on a batch's tables (distances and next hops of every field slot).
+MAX_TABLE_BYTES = 2 << 30
+
+
+# ---------------------------------------------------------------------- table reads
+@nb.njit(cache=True, inline="always")
+def _dist(
+    table: np.ndarray, compact: np.ndarray, trow: int, cell: int
+) -> float:  # pragma: no cover
+    """Planner distance from ``cell`` to the target of table row ``trow`` (``inf``: obstacle
+    or unreachable); the float64 value of ``oracle.distances_to(target)[cell]``."""
+    r = compact[cell]
+    return np.float64(table[trow, r]) if r >= 0 else np.inf
+
+
+@nb.njit(cache=True)
+def block_free(grid: np.ndarray, px: int, py: int) -> bool:  # pragma: no cover - compiled
+    """Whether the 3 x 3 cells around the point's cell are all free (inside the field).
+
+    Then every segment from the point to the centre of one of them is free: it stays within
+    half a cell of the point's cell, so the only closed squares it can meet are those 9.
+    """
+    r0 = py // LATTICE
+    c0 = px // LATTICE
+    for r in range(r0 - 1, r0 + 2):
+        for c in range(c0 - 1, c0 + 2):
+            if _closed(grid, r, c):
+                return False
+    return True
+
+
+@nb.njit(cache=True, inline="always")
+def _sees(
+    grid: np.ndarray, px: int, py: int, cell: int, free_block: bool
+) -> bool:  # pragma: no cover - compiled
+    """Whether the point sees the centre of ``cell``; no segment test when the cell is one
+    of a free 3 x 3 block around the point's cell (see :func:`block_free`)."""
+    width = grid.shape[1]
+    row = cell // width
+    col = cell % width
+    if free_block and abs(row - py // LATTICE) <= 1 and abs(col - px // LATTICE) <= 1:
+        return True
+    return not segment_blocked(grid, px, py, col * LATTICE + _HALF, row * LATTICE + _HALF)
+
+
+@nb.njit(cache=True)
+def entry_table(
+    grid: np.ndarray, px: int, py: int, table: np.ndarray, compact: np.ndarray, trow: int,
+    free_block: bool,
+) -> tuple[float, int]:  # pragma: no cover - compiled  # fmt: skip
+    """:func:`uav_dispatch.sim.flight.entry` with the distances read from table row ``trow``
+    (the same scan; no segment test in a free block, ``free_block``: :func:`block_free`)."""
+    width = grid.shape[1]
+    r0 = py // LATTICE
+    c0 = px // LATTICE
+    best = np.inf
+    best_cell = -1
+    for r in range(r0 - 1, r0 + 2):
+        for c in range(c0 - 1, c0 + 2):
+            if _closed(grid, r, c):
+                continue
+            d = np.float64(table[trow, compact[r * width + c]])
+            if not d < np.inf:
+                continue
+            cx = c * LATTICE + _HALF
+            cy = r * LATTICE + _HALF
+            value = math.hypot(px - cx, py - cy) / LATTICE + d
+            if value < best and (free_block or not segment_blocked(grid, px, py, cx, cy)):
+                best = value
+                best_cell = r * width + c
+    return best, best_cell
+
+
+@nb.njit(cache=True)
+def track_table(
+    grid: np.ndarray, px: int, py: int, w: int, replan: bool, start: int, target: int,
+    hops: np.ndarray, trow: int, reach: float, free_block: bool,
+) -> int:  # pragma: no cover - compiled  # fmt: skip
+    """:func:`uav_dispatch.sim.flight.track_waypoint` with the next hops of table row
+    ``trow`` (``hops[trow]`` is ``oracle.next_hops(target)``)."""
+    width = grid.shape[1]
+    if replan or w < 0 or not _sees(grid, px, py, w, free_block):
+        w = start
+    if w < 0 or w == target:
+        return w
+    cx = (w % width) * LATTICE + _HALF
+    cy = (w // width) * LATTICE + _HALF
+    if math.hypot(px - cx, py - cy) <= reach * LATTICE:
+        nxt_cell = hops[trow, w]
+        if nxt_cell >= 0 and _sees(grid, px, py, nxt_cell, free_block):
+            w = nxt_cell
+    return w
+
+
+# ---------------------------------------------------------------------- one env's step
+@nb.njit(cache=True)
+def _set_target(e, k, cell, width, targets, goal, replan) -> None:  # pragma: no cover
+    targets[e, k] = cell
+    goal[e, k, 0] = (cell % width) * LATTICE + _HALF
+    goal[e, k, 1] = (cell // width) * LATTICE + _HALF
+    replan[e, k] = True
+
+
+@nb.njit(cache=True)
+def _events(
+    e, grid, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
+    serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
+    q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state,
+    inc_reached, inc_legs, inc_offset, etas, ucells,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """``FlightState.handle_events``: arrivals, ends of service, then the incidents that
+    arrived by now, dispatched by the oracle rule (``planner.rule.soonest``)."""
+    width = grid.shape[1]
+    k_count = pos.shape[1]
+    t = counters[e, STEPS] * fparams[0]
+    eps = fparams[3]
+    for k in range(k_count):  # arrivals
+        if motion[e, k, ARRIVED] != 0.0:
+            i = queue[e, k, q_head[e, k]]
+            inc_state[e, i] = REACHED
+            inc_reached[e, i] = t
+            dx = float(pos[e, k, 0] - goal[e, k, 0])
+            dy = float(pos[e, k, 1] - goal[e, k, 1])
+            inc_legs[e, i, 0] = totals[e, k, FLOWN_ON_LEG]
+            inc_legs[e, i, 1] = leg_plan[e, k]
+            # The residual |pos - goal| is taken in Python (metrics): its math.hypot and
+            # libm's differ in the last bit.
+            inc_offset[e, i, 0] = dx
+            inc_offset[e, i, 1] = dy
+            seeking[e, k] = False
+            serving[e, k] = True
+            serve_until[e, k] = t + inc_service[e, i]
+    for k in range(k_count):  # ends of service
+        if not (serving[e, k] and serve_until[e, k] <= t + eps):
+            continue
+        i = queue[e, k, q_head[e, k]]
+        q_head[e, k] += 1
+        inc_state[e, i] = DONE
+        counters[e, FINISHED] += 1
+        serving[e, k] = False
+        if q_head[e, k] < q_tail[e, k]:
+            cell = inc_cells[e, queue[e, k, q_head[e, k]]]
+            _start_leg(e, k, cell, width, targets, goal, replan, seeking, totals, leg_new)
+            continue
+        if iparams[4]:
+            home[e, k] = inc_cells[e, i]
+        _set_target(e, k, home[e, k], width, targets, goal, replan)
+    while counters[e, NEXT] < n_inc[e] and inc_times[e, counters[e, NEXT]] <= t + eps:
+        i = counters[e, NEXT]
+        _dispatch(
+            e, i, t, grid, table, compact, speeds, fparams[4], pos, goal, targets, serving,
+            replan, leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail,
+            counters, inc_cells, inc_service, inc_uav, inc_state, etas[e], ucells[e],
+        )  # fmt: skip
+        counters[e, NEXT] += 1
+
+
+@nb.njit(cache=True)
+def _start_leg(
+    e, k, cell, width, targets, goal, replan, seeking, totals, leg_new
+) -> None:  # pragma: no cover
+    _set_target(e, k, cell, width, targets, goal, replan)
+    seeking[e, k] = True
+    totals[e, k, FLOWN_ON_LEG] = 0.0
+    leg_new[e, k] = True
+
+
+@nb.njit(cache=True)
+def _dispatch(
+    e, i, t, grid, table, compact, speeds, tie_rtol, pos, goal, targets, serving, replan,
+    leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail, counters, inc_cells,
+    inc_service, inc_uav, inc_state, etas, ucells,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """``FlightState._dispatch`` of incident ``i`` with ``FlightState.dispatch_info``'s ETAs
+    and the default dispatcher's choice (``OracleRule``: the soonest UAV, ties to the lowest)."""
+    width = grid.shape[1]
+    k_count = pos.shape[1]
+    cell = inc_cells[e, i]
+    trow = compact[cell]
+    for k in range(k_count):
+        if q_head[e, k] == q_tail[e, k]:  # idle: ready now, from its entry cell
+            px, py = pos[e, k, 0], pos[e, k, 1]
+            d, c = entry_table(grid, px, py, table, compact, trow, block_free(grid, px, py))
+            etas[k] = t + d / speeds[k]
+            ucells[k] = c
+            continue
+        if serving[e, k]:
+            r = serve_until[e, k]
+        else:
+            own = compact[targets[e, k]]
+            px, py = pos[e, k, 0], pos[e, k, 1]
+            head, _ = entry_table(grid, px, py, table, compact, own, block_free(grid, px, py))
+            r = t + head / speeds[k] + inc_service[e, queue[e, k, q_head[e, k]]]
+        later = 0.0
+        for j in range(q_head[e, k] + 1, q_tail[e, k]):
+            later += costs[e, k, j]
+        ready = r + later
+        ucells[k] = inc_cells[e, queue[e, k, q_tail[e, k] - 1]]
+        etas[k] = ready + _dist(table, compact, trow, ucells[k]) / speeds[k]
+    best = etas[0]
+    for k in range(1, k_count):
+        best = min(best, etas[k])
+    chosen = 0
+    if math.isfinite(best):
+        limit = best + tie_rtol * max(1.0, abs(best))
+        for k in range(k_count):
+            if etas[k] <= limit:
+                chosen = k
+                break
+    k = chosen
+    if not math.isfinite(etas[k]):
+        inc_state[e, i] = DROPPED
+        counters[e, FINISHED] += 1
+        return
+    inc_uav[e, i] = k
+    inc_state[e, i] = QUEUED
+    slot = q_tail[e, k]
+    if slot > q_head[e, k]:
+        leg = _dist(table, compact, trow, ucells[k]) / speeds[k]
+        costs[e, k, slot] = leg + inc_service[e, i]
+    else:
+        costs[e, k, slot] = 0.0
+    queue[e, k, slot] = i
+    q_tail[e, k] = slot + 1
+    if slot == q_head[e, k]:
+        _start_leg(e, k, cell, width, targets, goal, replan, seeking, totals, leg_new)
+
+
+@nb.njit(cache=True)
+def _observe_env(
+    e, grid, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
+    seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """``FlightState.observe`` of env ``e``: ``obs[e]``, ``phi[e]``, the waypoint tracker and
+    the planner distance of the legs that started this step."""
+    height, width = grid.shape
+    side = float(max(height, width)) * LATTICE
+    reach = fparams[1]
+    patch = iparams[1]
+    n_neighbors = iparams[2]
+    with_wp = iparams[3] != 0
+    p = pos[e]
+    for k in range(p.shape[0]):
+        px = p[k, 0]
+        py = p[k, 1]
+        trow = compact[targets[e, k]]
+        free_block = block_free(grid, px, py)
+        d, start = entry_table(grid, px, py, table, compact, trow, free_block)
+        phi[e, k] = d
+        o = obs[e, k]
+        _fill_base(grid, p, motion[e], speed_feature, targets[e], seeking[e], serving[e], k, d, o)
+        j = len(flight.BASE_FEATURES)
+        if with_wp:
+            w = track_table(
+                grid, px, py, waypoint[e, k], replan[e, k], start, targets[e, k], hops, trow,
+                reach, free_block,
+            )  # fmt: skip
+            waypoint[e, k] = w
+            o[j] = o[j + 1] = 0.0
+            if w >= 0:
+                dx = ((w % width) * LATTICE + _HALF - px) / LATTICE
+                dy = ((w // width) * LATTICE + _HALF - py) / LATTICE
+                shrink = max(math.hypot(dx, dy), 1.0)
+                o[j] = dx / shrink
+                o[j + 1] = dy / shrink
+            j += 2
+        replan[e, k] = False
+        fill_patch(grid, py // LATTICE, px // LATTICE, patch, o[j : j + patch * patch])
+        j += patch * patch
+        fill_neighbors(p, k, n_neighbors, side, o[j : j + 3 * n_neighbors])
+        if leg_new[e, k]:
+            leg_plan[e, k] = d
+            leg_new[e, k] = False
+
+
+@nb.njit(cache=True)
+def _step_env(
+    e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
+    serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
+    counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
+    inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """``FleetEnv.step`` of env ``e``: move, events, observe, rewards and episode end."""
+    g = slot[e]
+    grid = grids[g]
+    table = tables[g]
+    compact = compacts[g]
+    k_count = pos.shape[1]
+    for k in range(k_count):
+        rewards[e, k] = phi[e, k]  # the potential distance before the step
+        active[e, k] = not serving[e, k]
+    counters[e, PAIRS] += advance(
+        grid, pos[e], actions[e], step_len, active[e], goal[e], seeking[e], fparams[1],
+        fparams[2], motion[e], request[e], totals[e],
+    )  # fmt: skip
+    counters[e, STEPS] += 1
+    _events(
+        e, grid, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
+        serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
+        q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state,
+        inc_reached, inc_legs, inc_offset, etas, ucells,
+    )  # fmt: skip
+    _observe_env(
+        e, grid, table, hops[g], compact, speed_feature, fparams, iparams, pos,
+        targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs,
+    )  # fmt: skip
+    done = counters[e, FINISHED] == n_inc[e]
+    terminated[e] = done
+    truncated[e] = counters[e, STEPS] >= iparams[0]
+    gamma, scale, bonus, blocked, conflict = (
+        fparams[5],
+        fparams[6],
+        fparams[7],
+        fparams[8],
+        fparams[9],
+    )
+    for k in range(k_count):
+        after = 0.0 if done else phi[e, k]
+        m = motion[e, k]
+        rewards[e, k] = (
+            scale * (rewards[e, k] - gamma * after)
+            + bonus * m[ARRIVED]
+            - blocked * m[BLOCKED]
+            - conflict * m[CONFLICT]
+        )
+
+
+@nb.njit(cache=True)
+def step_batch(
+    grids, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
+    serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
+    counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
+    inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """One step of every env (serial: a parallel loop on a busy 2-core box is no faster)."""
+    for e in range(pos.shape[0]):
+        _step_env(
+            e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature,
+            fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
+            leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
+            q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
+            inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
+            truncated, active, etas, ucells,
+        )  # fmt: skip
+
+
+@nb.njit(cache=True)
+def observe_batch(
+    envs, grids, tables, hops, compacts, slot, speed_feature, fparams, iparams, pos,
+    targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """The observations of the envs ``envs`` (after their reset)."""
+    for e in envs:
+        g = slot[e]
+        _observe_env(
+            e, grids[g], tables[g], hops[g], compacts[g], speed_feature, fparams,
+            iparams, pos, targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan,
+            motion, obs,
+        )  # fmt: skip
+
+
+# ---------------------------------------------------------------------- the batch's state
+class FlightBatch:
+    """N fleets of one scenario, their state in ``(env, uav)`` arrays, stepped by
+    :func:`step_batch` (the gym-free half of ``fleet_v0.vector_env``).
+
+    Each env's episode is drawn exactly as :meth:`FlightState.reset
+    <uav_dispatch.sim.flight_state.FlightState.reset>` draws it (the same calls on the same
+    generator, the dispatcher seed included), so env ``i`` replays a single env's episodes.
+    Only the default dispatcher (the oracle rule) exists here: it runs inside the kernel.
+
+    Args:
+        config: The scenario and the flight options.
+        num_envs: N.
+        params: The env's options the kernel needs: :data:`FLOAT_PARAMS` (but ``dt``,
+            ``arrival_radius``, ``min_separation``, ``eps`` and ``tie_rtol``) and
+            :data:`INT_PARAMS` (but ``stay``), by name.
+        max_table_bytes: Refuse a batch whose distance and next-hop tables exceed this.
+
+    Raises:
+        ValueError: A field whose oracle has no all-pairs table, or tables above the cap.
+    """
+
+    def __init__(
+        self,
+        config: FlightConfig,
+        num_envs: int,
+        params: Mapping[str, float],
+        max_table_bytes: int = MAX_TABLE_BYTES,
+    ) -> None:
+        self.config = config
+        self.num_envs = n = num_envs
+        self.max_table_bytes = max_table_bytes
+        uavs = config.uavs
+        k = uavs.n_uavs
+        self.speeds = uavs.speed_array()
+        self.step_len = self.speeds * config.dt
+        self.speed_feature = self.speeds / self.speeds.max()
+        values = {
+            **params, "dt": config.dt, "arrival_radius": config.arrival_radius,
+            "min_separation": config.min_separation, "eps": EVENT_EPS,
+            "stay": config.after_service == "stay", "tie_rtol": 0.0,
+        }  # fmt: skip
+        self.fparams = np.array([float(values[name]) for name in FLOAT_PARAMS])
+        self.iparams = np.array([int(values[name]) for name in INT_PARAMS], dtype=np.int64)
+        i = config.incidents.n_incidents
+        shapes: dict[str, tuple[tuple[int, ...], Any]] = {
+            "pos": ((n, k, 2), np.int64), "goal": ((n, k, 2), np.int64),
+            "targets": ((n, k), np.int64), "home": ((n, k), np.int64),
+            "waypoint": ((n, k), np.int64), "seeking": ((n, k), np.bool_),
+            "serving": ((n, k), np.bool_), "replan": ((n, k), np.bool_),
+            "leg_new": ((n, k), np.bool_), "serve_until": ((n, k), np.float64),
+            "phi": ((n, k), np.float64), "leg_plan": ((n, k), np.float64),
+            "motion": ((n, k, 6), np.float64), "request": ((n, k, 2), np.int64),
+            "totals": ((n, k, 4), np.float64), "queue": ((n, k, i), np.int64),
+            "costs": ((n, k, i), np.float64), "q_head": ((n, k), np.int64),
+            "q_tail": ((n, k), np.int64), "counters": ((n, 4), np.int64),
+            "n_inc": ((n,), np.int64), "inc_times": ((n, i), np.float64),
+            "inc_cells": ((n, i), np.int64), "inc_service": ((n, i), np.float64),
+            "inc_uav": ((n, i), np.int64), "inc_state": ((n, i), np.int64),
+            "inc_reached": ((n, i), np.float64), "inc_legs": ((n, i, 3), np.float64),
+            "inc_offset": ((n, i, 2), np.float64),
+        }  # fmt: skip
+        self.state = {name: np.zeros(*shapes[name]) for name in STATE}
+        self._scratch = (np.zeros((n, k), np.bool_), np.zeros((n, k)), np.zeros((n, k), np.int64))
+        self.fields: list[Field | None] = [None] * n
+        self._samplers: list[IncidentSampler | None] = [None] * n
+        self.slot = np.zeros(n, dtype=np.int64)
+        if not config.field.regenerate:
+            field = config.field.build()
+            self._world = _world_tables(config, field, 1, max_table_bytes)
+            self.fields = [field] * n
+            self._samplers = [IncidentSampler(field, config.incidents)] * n
+            self.fparams[FLOAT_PARAMS.index("tie_rtol")] = self._world[3]
+        else:
+            self._world = None  # per-env slots, allocated at the first reset
+
+    # ------------------------------------------------------------------ episodes
+    def reset_env(self, e: int, rng: np.random.Generator) -> None:
+        """Draw env ``e``'s next episode from ``rng`` (as ``FlightState.reset``)."""
+        config = self.config
+        field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
+        rng.integers(0, 2**63 - 1)  # FlightState.reset's dispatcher seed: keeps rng in step
+        if config.field.regenerate:
+            self._use_field(e, config.field.build(field_rng))
+        field = self.fields[e]
+        sampler = self._samplers[e]
+        assert field is not None and sampler is not None  # set above or in __init__
+        bases = config.uavs.draw_bases(field, base_rng)
+        stream = sampler.draw(incident_rng)
+        s = self.state
+        n_inc = len(stream)
+        s["n_inc"][e] = n_inc
+        for name, values in (("inc_times", stream.times), ("inc_cells", stream.cells),
+                             ("inc_service", stream.service)):  # fmt: skip
+            s[name][e, :n_inc] = values
+        s["inc_uav"][e] = -1
+        s["inc_state"][e] = WAITING
+        s["inc_reached"][e] = np.nan
+        s["inc_legs"][e] = np.nan
+        s["counters"][e] = 0
+        s["q_head"][e] = 0
+        s["q_tail"][e] = 0
+        centers = flight.cell_centers_lattice(bases, field.width)
+        s["pos"][e] = centers
+        s["goal"][e] = centers
+        s["home"][e] = bases
+        s["targets"][e] = bases
+        s["replan"][e] = True
+        for name in ("seeking", "serving", "motion", "totals", "leg_plan", "leg_new"):
+            s[name][e] = 0
+
+    def _use_field(self, e: int, field: Field) -> None:
+        config = self.config
+        config.uavs.check_field(field)
+        self.fields[e] = field
+        self._samplers[e] = IncidentSampler(field, config.incidents)
+        if self._world is None:
+            self._world = _world_tables(config, field, self.num_envs, self.max_table_bytes, e)
+            self.fparams[FLOAT_PARAMS.index("tie_rtol")] = self._world[3]
+            self.slot[:] = np.arange(self.num_envs)
+        else:
+            _fill_slot(self._world, e, config, field)
+
+    # ------------------------------------------------------------------ kernels
+    def _world_arrays(self) -> tuple[np.ndarray, ...]:
+        if self._world is None:
+            raise RuntimeError("the batch has no field yet: reset every env first")
+        return self._world[:3]
+
+    def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray,
+             terminated: np.ndarray, truncated: np.ndarray) -> None:  # fmt: skip
+        """One step of every env: velocity commands ``(N, K, 2)`` float64 (checked by the
+        caller); writes the observations, rewards and episode ends in place."""
+        grids, tables, hops = self._world_arrays()
+        s = self.state
+        step_batch(
+            grids, tables, hops, self._world[4], self.slot, self.step_len, self.speeds,
+            self.speed_feature, self.fparams, self.iparams, *(s[name] for name in STATE),
+            actions, obs, rewards, terminated, truncated, *self._scratch,
+        )  # fmt: skip
+
+    def observe(self, envs: np.ndarray, obs: np.ndarray) -> None:
+        """Observations of the envs ``envs`` (int64) into ``obs`` (after their reset)."""
+        grids, tables, hops = self._world_arrays()
+        s = self.state
+        observe_batch(
+            envs, grids, tables, hops, self._world[4], self.slot, self.speed_feature,
+            self.fparams, self.iparams, s["pos"], s["targets"], s["seeking"], s["serving"],
+            s["replan"], s["leg_new"], s["waypoint"], s["phi"], s["leg_plan"], s["motion"],
+            obs,
+        )  # fmt: skip
+
+    def metrics(self, e: int) -> dict[str, Any]:
+        """Env ``e``'s episode metrics (``FlightState.metrics``)."""
+        s = self.state
+        n_inc = int(s["n_inc"][e])
+        steps = int(s["counters"][e, STEPS])
+        legs = s["inc_legs"][e, :n_inc].copy()
+        for i in np.flatnonzero(s["inc_state"][e, :n_inc] >= REACHED).tolist():
+            legs[i, 2] = math.hypot(*s["inc_offset"][e, i]) / LATTICE
+        return episode_metrics(
+            s["inc_times"][e, :n_inc], s["inc_state"][e, :n_inc], s["inc_reached"][e, :n_inc],
+            legs, s["totals"][e], int(s["counters"][e, PAIRS]), steps,
+            steps * self.config.dt,
+        )  # fmt: skip
+
+
+def _oracle_tables(config: FlightConfig, field: Field) -> tuple[Any, np.ndarray, np.ndarray]:
+    """``(oracle, distances (m, m) float32, next hops (m, n_cells) int32)`` of a field, read
+    through the oracle's public queries (the same numbers the single env reads)."""
+    oracle = routes_for_config(config.field, field).oracle
+    if oracle.engine != "floyd_warshall":
+        raise ValueError(
+            f"fleet_v0.vector_env reads the all-pairs table, but field {field!r} uses the "
+            f"{oracle.engine} engine (set field.engine to floyd_warshall, or use a field of at "
+            "most 1,024 free cells when it is regenerated)"
+        )
+    free = field.free_cells
+    table = np.stack([oracle.free_distances_to(int(c)) for c in free]).astype(np.float32)
+    hops = np.stack([oracle.next_hops(int(c)) for c in free]).astype(np.int32)
+    return oracle, table, hops
+
+
+def _world_tables(
+    config: FlightConfig, field: Field, slots: int, cap: int, first: int = 0
+) -> tuple[Any, ...]:
+    """``(grids, tables, hops, tie_rtol, compacts)`` with ``slots`` slots, ``field`` in slot
+    ``first`` (one slot: a fixed field; else one per env, rows up to ``n_cells``, each filled
+    when its env draws its field)."""
+    n_cells = field.n_cells
+    m = field.n_free if slots == 1 else n_cells
+    needed = slots * m * (m + n_cells) * 4
+    if needed > cap:
+        raise ValueError(
+            f"fleet_v0.vector_env: {slots} field(s) of {field.height}x{field.width} need "
+            f"{needed / 1024**2:,.0f} MiB of distance and next-hop tables, above "
+            f"{cap / 1024**2:,.0f} MiB (use fewer envs or a smaller field)"
+        )
+    grids = np.zeros((slots, field.height, field.width), np.uint8)
+    tables = np.full((slots, m, m), np.inf, np.float32)
+    hops = np.full((slots, m, n_cells), -1, np.int32)
+    compacts = np.full((slots, n_cells), -1, np.int64)
+    tie = _fill_slot((grids, tables, hops, 0.0, compacts), first, config, field)
+    return (grids, tables, hops, tie, compacts)
+
+
+def _fill_slot(world: tuple[Any, ...], e: int, config: FlightConfig, field: Field) -> float:
+    """Write ``field``'s grid and tables into slot ``e``; returns the oracle's tie tolerance."""
+    grids, tables, hops, _, compacts = world
+    if grids.shape[1:] != field.shape:
+        raise ValueError(
+            f"fleet_v0.vector_env: a regenerated field changed shape from {grids.shape[1:]} "
+            f"to {field.shape}"
+        )
+    oracle, table, hop = _oracle_tables(config, field)
+    m = table.shape[0]
+    grids[e] = field.obstacles
+    tables[e] = np.inf
+    tables[e, :m, :m] = table
+    hops[e] = -1
+    hops[e, :m] = hop
+    compacts[e] = oracle.free_index
+    return float(oracle.tie_rtol)
