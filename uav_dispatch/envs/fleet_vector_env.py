@@ -216,7 +216,7 @@ class FleetVectorEnv:
             return self._headings(array)
         values = array.astype(np.float64)
         if not (np.abs(values) <= 1).all():  # also false for nan
-            finite = np.isfinite(values).all(axis=2)
+            finite = np.asarray(np.isfinite(values).all(axis=2))
             e, k = map(int, np.argwhere(~finite | (np.abs(values) > 1).any(axis=2))[0])
             reason = "is not finite" if not finite[e, k] else "is outside Box(-1, 1, (2,))"
             raise ValueError(

@@ -504,14 +504,13 @@ class FlightBatch:
         self.fields: list[Field | None] = [None] * n
         self._samplers: list[IncidentSampler | None] = [None] * n
         self.slot = np.zeros(n, dtype=np.int64)
+        self._world: tuple[Any, ...] | None = None  # regenerated: slots at the first reset
         if not config.field.regenerate:
             field = config.field.build()
             self._world = _world_tables(config, field, 1, max_table_bytes)
             self.fields = [field] * n
             self._samplers = [IncidentSampler(field, config.incidents)] * n
             self.fparams[FLOAT_PARAMS.index("tie_rtol")] = self._world[3]
-        else:
-            self._world = None  # per-env slots, allocated at the first reset
 
     # ------------------------------------------------------------------ episodes
     def reset_env(self, e: int, rng: np.random.Generator) -> None:
@@ -562,32 +561,32 @@ class FlightBatch:
 
     # ------------------------------------------------------------------ kernels
     def _world_arrays(self) -> tuple[np.ndarray, ...]:
+        """``(grids, tables, hops, compacts)``."""
         if self._world is None:
             raise RuntimeError("the batch has no field yet: reset every env first")
-        return self._world[:3]
+        grids, tables, hops, _, compacts = self._world
+        return grids, tables, hops, compacts
 
     def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray,
              terminated: np.ndarray, truncated: np.ndarray) -> None:  # fmt: skip
         """One step of every env: velocity commands ``(N, K, 2)`` float64 (checked by the
         caller); writes the observations, rewards and episode ends in place."""
-        grids, tables, hops = self._world_arrays()
-        s = self.state
-        step_batch(
-            grids, tables, hops, self._world[4], self.slot, self.step_len, self.speeds,
-            self.speed_feature, self.fparams, self.iparams, *(s[name] for name in STATE),
-            actions, obs, rewards, terminated, truncated, *self._scratch,
+        args = (
+            *self._world_arrays(), self.slot, self.step_len, self.speeds, self.speed_feature,
+            self.fparams, self.iparams, *(self.state[name] for name in STATE), actions, obs,
+            rewards, terminated, truncated, *self._scratch,
         )  # fmt: skip
+        step_batch(*args)
 
     def observe(self, envs: np.ndarray, obs: np.ndarray) -> None:
         """Observations of the envs ``envs`` (int64) into ``obs`` (after their reset)."""
-        grids, tables, hops = self._world_arrays()
-        s = self.state
-        observe_batch(
-            envs, grids, tables, hops, self._world[4], self.slot, self.speed_feature,
-            self.fparams, self.iparams, s["pos"], s["targets"], s["seeking"], s["serving"],
-            s["replan"], s["leg_new"], s["waypoint"], s["phi"], s["leg_plan"], s["motion"],
-            obs,
+        names = ("pos", "targets", "seeking", "serving", "replan", "leg_new", "waypoint", "phi",
+                 "leg_plan", "motion")  # fmt: skip
+        args = (
+            envs, *self._world_arrays(), self.slot, self.speed_feature, self.fparams,
+            self.iparams, *(self.state[name] for name in names), obs,
         )  # fmt: skip
+        observe_batch(*args)
 
     def metrics(self, e: int) -> dict[str, Any]:
         """Env ``e``'s episode metrics (``FlightState.metrics``)."""

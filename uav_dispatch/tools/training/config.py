@@ -19,9 +19,10 @@ One YAML file per algorithm (``configs/train/ppo.yml``, ``dqn.yml``, ``maskable_
 
 A block is merged key by key over the one before (``default``, then the env id's, then the
 scenario's); the command line's ``--algo``, ``--timesteps``, ``--seed``, ``--n-envs`` and
-``--vec`` win over all. Keys in :data:`RUN_KEYS` configure the run; every other key is a
-keyword of the algorithm's constructor, checked against its signature. ``policy_kwargs`` is
-plain data: ``activation_fn`` is a name from :data:`ACTIVATIONS`, never evaluated code.
+``--vec`` (``vec_env``, or ``vec`` for ``sb3``/``native``) win over all. Keys in
+:data:`RUN_KEYS` configure the run; every other key is a keyword of the algorithm's
+constructor, checked against its signature. ``policy_kwargs`` is plain data:
+``activation_fn`` is a name from :data:`ACTIVATIONS`, never evaluated code.
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ RUN_KEYS: dict[str, Any] = {
     "policy": "MlpPolicy",
     "n_envs": 1,
     "vec_env": "dummy",
+    "vec": "sb3",
     "seed": 0,
     "eval_freq": 10_000,
     "n_eval_episodes": 10,
@@ -77,6 +79,9 @@ MANAGED_ARGS = (
     "_init_setup_model",
 )
 VEC_ENVS = ("dummy", "subproc")
+#: Vector env implementations: SB3's (SuperSuit's for the fleet env) or the package's own
+#: batched env (``fleet_v0.vector_env`` through ``tools/training/fleet_vec.py``).
+VECS = ("sb3", "native")
 #: Hyperparameters that may be a ``lin_<x>`` schedule.
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
 DEFAULT_ENV_ID = "uav_dispatch/Dispatch-v0"
@@ -102,6 +107,8 @@ class TrainSpec:
         hyperparams: Algorithm keyword arguments as written in the config.
         config_path: The hyperparameter file.
         blocks: The blocks merged, in order.
+        vec: ``sb3`` (SB3's vector envs; SuperSuit's for the fleet env) or ``native`` (the
+            batched ``fleet_v0.vector_env``: every agent of every fleet is one row).
     """
 
     algo: str
@@ -119,6 +126,7 @@ class TrainSpec:
     hyperparams: dict[str, Any]
     config_path: str
     blocks: tuple[str, ...]
+    vec: str = "sb3"
 
     @property
     def is_fleet(self) -> bool:
@@ -146,10 +154,13 @@ def _plain(value: Any) -> Any:
 def spec_from_dict(data: Mapping[str, Any]) -> TrainSpec:
     """The :class:`TrainSpec` saved by :meth:`TrainSpec.to_dict` (a run's ``config.yaml``)."""
     names = [f.name for f in dataclasses.fields(TrainSpec)]
-    missing = [n for n in names if n not in data]
+    optional = {
+        f.name for f in dataclasses.fields(TrainSpec) if f.default is not dataclasses.MISSING
+    }
+    missing = [n for n in names if n not in data and n not in optional]
     if missing:
         raise ValueError(f"run config lacks key(s) {missing}")
-    values = {n: data[n] for n in names}
+    values = {n: data[n] for n in names if n in data}
     values["blocks"] = tuple(values["blocks"])
     return TrainSpec(**values)
 
@@ -256,6 +267,8 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         _check_int(run[key], key, 0, path)
     if run["vec_env"] not in VEC_ENVS:
         raise ValueError(f"{path}: vec_env must be one of {VEC_ENVS}, got {run['vec_env']!r}")
+    if run["vec"] not in VECS:
+        raise ValueError(f"{path}: vec must be one of {VECS}, got {run['vec']!r}")
     if not isinstance(run["policy"], str):
         raise ValueError(f"{path}: policy must be an SB3 policy name, got {run['policy']!r}")
     return TrainSpec(
@@ -274,6 +287,7 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         hyperparams=hyperparams,
         config_path=str(path),
         blocks=used,
+        vec=run["vec"],
     )
 
 

@@ -5,6 +5,8 @@ Dispatch envs (Gymnasium ids) go through SB3's ``make_vec_env`` (``Monitor`` per
 parameter sharing: SuperSuit's ``pettingzoo_env_to_vec_env_v1`` makes every agent a slot of a
 vector env and ``concat_vec_envs_v1(..., base_class="stable_baselines3")`` stacks copies of the
 fleet; one policy acts for every agent. ``VecMonitor`` records its episodes (one per agent).
+With ``vec: native`` the fleet env is ``fleet_v0.vector_env`` instead, behind
+:class:`~uav_dispatch.tools.training.fleet_vec.FleetVecEnv` (same rows, one compiled step).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from uav_dispatch import fleet_v0
 from uav_dispatch.tools.training.config import TrainSpec
+from uav_dispatch.tools.training.fleet_vec import FleetVecEnv
 
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
@@ -142,6 +145,9 @@ def _fleet_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env
     import supersuit
     from stable_baselines3.common.vec_env import VecMonitor
 
+    if spec.vec == "native":  # every agent of n_envs fleets a row of one compiled batch
+        filename = None if monitor_dir is None else str(Path(monitor_dir) / "fleet")
+        return VecMonitor(FleetVecEnv(n_envs, seed, **spec.env_kwargs), filename=filename)
     parallel = make_fleet_env(spec.env_kwargs)
     markov = supersuit.pettingzoo_env_to_vec_env_v1(parallel)
     cpus = min(n_envs, os.cpu_count() or 1) if vec_env == "subproc" and n_envs > 1 else 0
