@@ -54,12 +54,18 @@ def _stack(env: Any, values: dict[str, Any]) -> np.ndarray:
 
 
 def compare(
-    kwargs: dict[str, Any], num_envs: int, steps: int, seed: int = 5, policy: str = "random"
+    kwargs: dict[str, Any],
+    num_envs: int,
+    steps: int,
+    seed: int = 5,
+    policy: str = "random",
+    parallel: bool | None = None,
 ) -> dict[str, int]:
     """Step a vector env and ``num_envs`` parallel envs with the same actions; assert every
     output equal (bitwise), resetting the singles where the batch autoresets. Returns counts
     of what happened (so a test can check the run covered arrivals, ends, ...)."""
-    vec = fleet_v0.vector_env(num_envs=num_envs, **kwargs)
+    vec = fleet_v0.vector_env(num_envs=num_envs, parallel=parallel, **kwargs)
+    assert vec.batch.parallel == bool(parallel)
     obs, _ = vec.reset(seed=seed)
     singles = [fleet_v0.parallel_env(**kwargs) for _ in range(num_envs)]
     single_obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
@@ -125,6 +131,13 @@ def test_batch_replays_the_oracle_pilot_to_termination() -> None:
     kwargs = {**SMALL, "incidents": {"rate": 2.0, "n_incidents": 8, "service_time": 1.0}}
     counts = compare({**kwargs, "max_cycles": 200}, num_envs=2, steps=150, policy="oracle")
     assert counts["terminated"] >= 2 and counts["served"] >= 16
+
+
+@pytest.mark.slow  # compiling the parallel kernel from a cold cache takes a while
+@pytest.mark.parametrize("name", list(CONFIGS))
+def test_parallel_batch_replays_the_single_env(name: str) -> None:
+    counts = compare(CONFIGS[name], num_envs=5, steps=130, policy="oracle", parallel=True)
+    assert counts["resets"] >= 5 and counts["arrivals"] > 0
 
 
 @pytest.mark.slow

@@ -50,11 +50,13 @@ class FleetVectorEnv:
     ended fleet for one step). ``infos`` is ``{}`` in a step where no env ended.
 
     ## Arguments
-    ``fleet_v0.vector_env(num_envs=1, config=None, copy=True, **kwargs)``: the keywords are
-    :class:`~uav_dispatch.envs.fleet_config.FleetEnvConfig` keys. The dispatcher is always
-    the default oracle rule (it runs inside the kernel); the field's oracle must be the
-    Floyd-Warshall table (fixed fields up to 4,096 free cells, regenerated ones up to 1,024).
+    ``fleet_v0.vector_env(num_envs=1, config=None, copy=True, parallel=None, **kwargs)``: the
+    keywords are :class:`~uav_dispatch.envs.fleet_config.FleetEnvConfig` keys. The dispatcher
+    is always the default oracle rule (it runs inside the kernel); the field's oracle must be
+    the Floyd-Warshall table (fixed fields up to 4,096 free cells, regenerated ones up to 1,024).
     ``copy=False`` returns the env's observation buffer itself (overwritten by the next step).
+    ``parallel`` spreads the envs over numba's threads (default: from 64 envs; ``False``: the
+    serial kernel, ``True``: threads for any N).
 
     ## Version History
     * v0: Initial version.
@@ -72,6 +74,7 @@ class FleetVectorEnv:
         *,
         config: FleetEnvConfig | Mapping[str, Any] | None = None,
         copy: bool = True,
+        parallel: bool | None = None,
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
@@ -92,7 +95,7 @@ class FleetVectorEnv:
         self.n_agents = len(self.possible_agents)
         cfg = self.config
         params = {name: getattr(cfg, name) for name in _ENV_PARAMS}
-        self.batch = FlightBatch(cfg, self.num_envs, params)
+        self.batch = FlightBatch(cfg, self.num_envs, params, parallel=parallel)
         n, k, f = self.num_envs, self.n_agents, self.single._n_features
         self._obs = np.zeros((n, k, f), dtype=np.float32)
         self._rewards = np.zeros((n, k))

@@ -18,7 +18,8 @@ a fixed field, ``N`` for regenerated ones):
 
 - world: ``grids (S, H, W)`` uint8, ``tables (S, m, m)`` float32 distances between free
   cells (``m`` free cells; row ``r`` is ``oracle.free_distances_to`` of free cell ``r``),
-  ``hops (S, m, H*W)`` int32 (row ``r`` is ``oracle.next_hops`` of free cell ``r``),
+  ``hops (S, m, H*W)`` int16 (int32 above 32,767 cells; row ``r`` is ``oracle.next_hops``
+  of free cell ``r``),
   ``compacts (S, H*W)`` cell -> table row (-1 on obstacles), ``slot (N,)`` each env's slot;
 - :data:`STATE` names the per-env state arrays, in the kernel's argument order.
 """
@@ -74,6 +75,8 @@ STATE = (
     "inc_uav", "inc_state", "inc_reached", "inc_legs", "inc_offset",
 )  # fmt: skip
 _HALF = LATTICE // 2
+#: Batches of at least this many envs step on numba's threads (:func:`step_batch_parallel`).
+PARALLEL_MIN_ENVS = 64
 #: Default cap on a batch's tables (distances and next hops of every field slot).
 MAX_TABLE_BYTES = 2 << 30
 
@@ -410,8 +413,30 @@ def step_batch(
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """One step of every env (serial: a parallel loop on a busy 2-core box is no faster)."""
+    """One step of every env, in order (the serial path: a parallel loop over a few envs on a
+    busy 2-core box costs more than it saves)."""
     for e in range(pos.shape[0]):
+        _step_env(
+            e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature,
+            fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
+            leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
+            q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
+            inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
+            truncated, active, etas, ucells,
+        )  # fmt: skip
+
+
+@nb.njit(cache=True, parallel=True)
+def step_batch_parallel(
+    grids, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
+    serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
+    counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
+    inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """:func:`step_batch` with the envs spread over numba's threads (each env writes only
+    its own rows); for large batches (:data:`PARALLEL_MIN_ENVS`)."""
+    for e in nb.prange(pos.shape[0]):
         _step_env(
             e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature,
             fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
@@ -454,6 +479,7 @@ class FlightBatch:
             ``arrival_radius``, ``min_separation``, ``eps`` and ``tie_rtol``) and
             :data:`INT_PARAMS` (but ``stay``), by name.
         max_table_bytes: Refuse a batch whose distance and next-hop tables exceed this.
+        parallel: Step on numba's threads (default: from :data:`PARALLEL_MIN_ENVS` envs).
 
     Raises:
         ValueError: A field whose oracle has no all-pairs table, or tables above the cap.
@@ -465,8 +491,10 @@ class FlightBatch:
         num_envs: int,
         params: Mapping[str, float],
         max_table_bytes: int = MAX_TABLE_BYTES,
+        parallel: bool | None = None,
     ) -> None:
         self.config = config
+        self.parallel = num_envs >= PARALLEL_MIN_ENVS if parallel is None else bool(parallel)
         self.num_envs = n = num_envs
         self.max_table_bytes = max_table_bytes
         uavs = config.uavs
@@ -576,7 +604,8 @@ class FlightBatch:
             self.fparams, self.iparams, *(self.state[name] for name in STATE), actions, obs,
             rewards, terminated, truncated, *self._scratch,
         )  # fmt: skip
-        step_batch(*args)
+        kernel = step_batch_parallel if self.parallel else step_batch
+        kernel(*args)
 
     def observe(self, envs: np.ndarray, obs: np.ndarray) -> None:
         """Observations of the envs ``envs`` (int64) into ``obs`` (after their reset)."""
@@ -604,7 +633,7 @@ class FlightBatch:
 
 
 def _oracle_tables(config: FlightConfig, field: Field) -> tuple[Any, np.ndarray, np.ndarray]:
-    """``(oracle, distances (m, m) float32, next hops (m, n_cells) int32)`` of a field, read
+    """``(oracle, distances (m, m) float32, next hops (m, n_cells) int16/32)`` of a field, read
     through the oracle's public queries (the same numbers the single env reads)."""
     oracle = routes_for_config(config.field, field).oracle
     if oracle.engine != "floyd_warshall":
@@ -615,8 +644,13 @@ def _oracle_tables(config: FlightConfig, field: Field) -> tuple[Any, np.ndarray,
         )
     free = field.free_cells
     table = np.stack([oracle.free_distances_to(int(c)) for c in free]).astype(np.float32)
-    hops = np.stack([oracle.next_hops(int(c)) for c in free]).astype(np.int32)
+    hops: np.ndarray = np.stack([oracle.next_hops(int(c)) for c in free]).astype(_hop_dtype(field))
     return oracle, table, hops
+
+
+def _hop_dtype(field: Field) -> type:
+    """int16 cells where they fit: half the memory traffic of the largest table."""
+    return np.int16 if field.n_cells <= np.iinfo(np.int16).max else np.int32
 
 
 def _world_tables(
@@ -636,7 +670,7 @@ def _world_tables(
         )
     grids = np.zeros((slots, field.height, field.width), np.uint8)
     tables = np.full((slots, m, m), np.inf, np.float32)
-    hops = np.full((slots, m, n_cells), -1, np.int32)
+    hops: np.ndarray = np.full((slots, m, n_cells), -1, _hop_dtype(field))
     compacts = np.full((slots, n_cells), -1, np.int64)
     tie = _fill_slot((grids, tables, hops, 0.0, compacts), first, config, field)
     return (grids, tables, hops, tie, compacts)

@@ -10,8 +10,8 @@
   planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
 - ``uav-dispatch bench env [--config SCENARIO] [--duration S]``: dispatch env decisions per
   second and reset times; see :mod:`uav_dispatch.tools.benchmarks.env`.
-- ``uav-dispatch bench fleet [--config SCENARIO] [--duration S]``: fleet env steps per
-  second; see :mod:`uav_dispatch.tools.benchmarks.fleet`.
+- ``uav-dispatch bench fleet [--config SCENARIO] [--duration S] [--num-envs N]``: fleet env
+  steps per second, single and batched; see :mod:`uav_dispatch.tools.benchmarks.fleet`.
 - ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
   oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
   PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
@@ -66,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--duration", type=float, default=3.0, help="env / fleet: seconds per measurement"
+    )
+    parser.add_argument(
+        "--num-envs", type=int, default=256, help="fleet: fleets of the batched env (256)"
     )
     parser.add_argument(
         "--quick",
@@ -133,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.what == "env":
         run_env_bench(args.config or "paper_60x60", args.duration)
     elif args.what == "fleet":
-        run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed)
+        run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed, args.num_envs)
     elif args.what == "city":
         if args.incidents < 1:
             raise ValueError(f"--incidents must be a positive integer, got {args.incidents}")

@@ -12,6 +12,13 @@ the one-off Floyd-Warshall table are excluded (its time is printed apart). Rows:
 - ``oracle flight``: ``OracleFlightPolicy`` (planner waypoints at full speed);
 - ``AEC form``: ``fleet_v0.env()``, one ``step`` per agent (reported per parallel step).
 
+Then the batched env, ``fleet_v0.vector_env(num_envs=N)`` (``--num-envs``, default 256),
+with pre-drawn random actions ``(N, K, 2)``, measured right after the single env's
+pre-drawn row in the same process: both as agent-steps per second of wall time and of
+process CPU time (the CPU-time ratio is the one that other processes on a shared machine
+disturb least), with their ratio and ``uptime`` printed beside them. Its target: >= 1,000,000
+agent-steps/s and >= 20x the single env at N = 256, K = 10, 60x60.
+
 Prints the machine record and library versions with the numbers (shared machines: the load
 average says how busy it was).
 
@@ -19,11 +26,14 @@ Usage::
 
     uav-dispatch bench fleet                                   # all rows, 3 s each
     uav-dispatch bench fleet --duration 1 --config fleet/tiny
+    uav-dispatch bench fleet --num-envs 64
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import os
+import subprocess
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -38,18 +48,62 @@ from uav_dispatch.tools.machine import machine_info, machine_markdown
 
 #: Target: parallel-env steps per second with random actions, 10 UAVs on 60x60.
 STEP_TARGET = 5_000
+#: Targets of the batched env at N = 256: agent-steps per second, and its ratio to the single env.
+VECTOR_TARGET = 1_000_000
+VECTOR_RATIO_TARGET = 20.0
 
 
-def timed(step: Callable[[], None], duration: float) -> tuple[int, float]:
+def timed(step: Callable[[], None], duration: float, batch: int = 100) -> tuple[int, float]:
     """Call ``step`` until ``duration`` seconds have passed; ``(calls, seconds)``."""
-    calls, start = 0, time.perf_counter()
+    return timed_cpu(step, duration, batch)[:2]
+
+
+def timed_cpu(
+    step: Callable[[], None], duration: float, batch: int = 100
+) -> tuple[int, float, float]:
+    """:func:`timed` with the process CPU seconds too: ``(calls, seconds, cpu seconds)``."""
+    calls, start, cpu = 0, time.perf_counter(), time.process_time()
     while True:
-        for _ in range(100):
+        for _ in range(batch):
             step()
-        calls += 100
+        calls += batch
         elapsed = time.perf_counter() - start
         if elapsed >= duration:
-            return calls, elapsed
+            return calls, elapsed, time.process_time() - cpu
+
+
+def uptime() -> str:
+    """The ``uptime`` line (load averages), or the load averages alone."""
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "load average: " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def vector_vs_single(
+    kwargs: dict[str, Any], num_envs: int, duration: float, seed: int
+) -> list[tuple[str, float, float]]:
+    """``(row, agent-steps/s wall, agent-steps/s CPU)``: the single env with pre-drawn
+    actions, then the batched env of ``num_envs`` fleets, one after the other."""
+    env, actions = random_rows(kwargs, seed)["random (pre-drawn)"]
+    k = len(env.possible_agents)
+    step = parallel_loop(env, actions, seed)
+    timed(step, min(0.5, duration))
+    calls, wall, cpu = timed_cpu(step, duration)
+    rows = [("single parallel_env", k * calls / wall, k * calls / max(cpu, 1e-9))]
+    vec = fleet_v0.vector_env(num_envs=num_envs, **kwargs)
+    vec.reset(seed=seed)
+    pool = np.random.default_rng(seed).uniform(-1, 1, (16, *vec.action_shape)).astype(np.float32)
+    counter = iter(range(2**62))
+
+    def vector_step() -> None:
+        vec.step(pool[next(counter) % len(pool)])
+
+    timed(vector_step, min(0.5, duration), batch=5)
+    calls, wall, cpu = timed_cpu(vector_step, duration, batch=5)
+    per = num_envs * k
+    rows.append((f"vector_env, N={num_envs}", per * calls / wall, per * calls / max(cpu, 1e-9)))
+    return rows
 
 
 def parallel_loop(env: Any, make_actions: Callable[[], dict], seed: int) -> Callable[[], None]:
@@ -138,8 +192,12 @@ def _bench_aec(kwargs: dict[str, Any], duration: float, seed: int) -> tuple[int,
     return timed(cycle, duration)
 
 
-def run_fleet_bench(config: str | Path, duration: float, seed: int = 0) -> None:
+def run_fleet_bench(
+    config: str | Path, duration: float, seed: int = 0, num_envs: int = 256
+) -> None:
     """Print the machine record and the rows (``uav-dispatch bench fleet``)."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"--num-envs must be a positive integer, got {num_envs!r}")
     config = Path(config)
     _, kwargs = load_fleet_scenario(config)
     info = machine_info()
@@ -161,3 +219,24 @@ def run_fleet_bench(config: str | Path, duration: float, seed: int = 0) -> None:
     rate = rows[0][1] / rows[0][2]
     verdict = "met" if rate >= STEP_TARGET else "NOT met"
     print(f"\ntarget >= {STEP_TARGET:,} steps/s with random actions: {verdict} ({rate:,.0f})")
+    print_vector_rows(kwargs, num_envs, duration, seed)
+
+
+def print_vector_rows(kwargs: dict[str, Any], num_envs: int, duration: float, seed: int) -> None:
+    """The batched env against the single env, measured one after the other, with the load."""
+    print(f"\n## Batched env: fleet_v0.vector_env(num_envs={num_envs}), pre-drawn random actions")
+    print(f"before: {uptime()}\n")
+    rows = vector_vs_single(kwargs, num_envs, duration, seed)
+    print("| row | agent-steps/s (wall) | agent-steps/s (CPU time) |\n|---|---:|---:|")
+    for name, wall, cpu in rows:
+        print(f"| {name} | {wall:,.0f} | {cpu:,.0f} |")
+    (_, single_wall, single_cpu), (_, wall, cpu) = rows
+    print(
+        f"\nratio vector / single: {wall / single_wall:.1f}x wall, {cpu / single_cpu:.1f}x CPU time"
+    )
+    print(f"after: {uptime()}")
+    met = wall >= VECTOR_TARGET and wall / single_wall >= VECTOR_RATIO_TARGET
+    print(
+        f"target >= {VECTOR_TARGET:,} agent-steps/s and >= {VECTOR_RATIO_TARGET:.0f}x the single "
+        f"env (N = 256, K = 10, 60x60): {'met' if met else 'NOT met'}"
+    )
