@@ -59,13 +59,13 @@ def compare(
     steps: int,
     seed: int = 5,
     policy: str = "random",
-    parallel: bool | None = None,
+    parallel: bool = False,
 ) -> dict[str, int]:
     """Step a vector env and ``num_envs`` parallel envs with the same actions; assert every
     output equal (bitwise), resetting the singles where the batch autoresets. Returns counts
     of what happened (so a test can check the run covered arrivals, ends, ...)."""
     vec = fleet_v0.vector_env(num_envs=num_envs, parallel=parallel, **kwargs)
-    assert vec.batch.parallel == bool(parallel)
+    assert vec.batch.parallel == parallel
     obs, _ = vec.reset(seed=seed)
     singles = [fleet_v0.parallel_env(**kwargs) for _ in range(num_envs)]
     single_obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]

@@ -50,13 +50,13 @@ class FleetVectorEnv:
     ended fleet for one step). ``infos`` is ``{}`` in a step where no env ended.
 
     ## Arguments
-    ``fleet_v0.vector_env(num_envs=1, config=None, copy=True, parallel=None, **kwargs)``: the
+    ``fleet_v0.vector_env(num_envs=1, config=None, copy=True, parallel=False, **kwargs)``: the
     keywords are :class:`~uav_dispatch.envs.fleet_config.FleetEnvConfig` keys. The dispatcher
     is always the default oracle rule (it runs inside the kernel); the field's oracle must be
     the Floyd-Warshall table (fixed fields up to 4,096 free cells, regenerated ones up to 1,024).
     ``copy=False`` returns the env's observation buffer itself (overwritten by the next step).
-    ``parallel`` spreads the envs over numba's threads (default: from 64 envs; ``False``: the
-    serial kernel, ``True``: threads for any N).
+    ``parallel=True`` spreads the envs over numba's threads (the default is the serial
+    kernel: on a busy shared machine the threaded one was slower).
 
     ## Version History
     * v0: Initial version.
@@ -74,7 +74,7 @@ class FleetVectorEnv:
         *,
         config: FleetEnvConfig | Mapping[str, Any] | None = None,
         copy: bool = True,
-        parallel: bool | None = None,
+        parallel: bool = False,
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):

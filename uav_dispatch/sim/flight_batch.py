@@ -75,8 +75,6 @@ STATE = (
     "inc_uav", "inc_state", "inc_reached", "inc_legs", "inc_offset",
 )  # fmt: skip
 _HALF = LATTICE // 2
-#: Batches of at least this many envs step on numba's threads (:func:`step_batch_parallel`).
-PARALLEL_MIN_ENVS = 64
 #: Default cap on a batch's tables (distances and next hops of every field slot).
 MAX_TABLE_BYTES = 2 << 30
 
@@ -435,7 +433,8 @@ def step_batch_parallel(
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """:func:`step_batch` with the envs spread over numba's threads (each env writes only
-    its own rows); for large batches (:data:`PARALLEL_MIN_ENVS`)."""
+    its own rows); opt-in: on a shared 2-core machine under load it was slower than the serial
+    kernel (84,000 against 142,000 agent-steps/s at N = 256, load average 10)."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
             e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature,
@@ -479,7 +478,7 @@ class FlightBatch:
             ``arrival_radius``, ``min_separation``, ``eps`` and ``tie_rtol``) and
             :data:`INT_PARAMS` (but ``stay``), by name.
         max_table_bytes: Refuse a batch whose distance and next-hop tables exceed this.
-        parallel: Step on numba's threads (default: from :data:`PARALLEL_MIN_ENVS` envs).
+        parallel: Step on numba's threads (:func:`step_batch_parallel`; default serial).
 
     Raises:
         ValueError: A field whose oracle has no all-pairs table, or tables above the cap.
@@ -491,10 +490,10 @@ class FlightBatch:
         num_envs: int,
         params: Mapping[str, float],
         max_table_bytes: int = MAX_TABLE_BYTES,
-        parallel: bool | None = None,
+        parallel: bool = False,
     ) -> None:
         self.config = config
-        self.parallel = num_envs >= PARALLEL_MIN_ENVS if parallel is None else bool(parallel)
+        self.parallel = bool(parallel)
         self.num_envs = n = num_envs
         self.max_table_bytes = max_table_bytes
         uavs = config.uavs
