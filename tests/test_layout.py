@@ -37,6 +37,8 @@ LAZY_ALLOWED = {
     "imageio",
     "PIL",
     "uav_dispatch.render",
+    # Ray and RLlib: the optional `ray` extra (distributed runs, RLlib training), slow to import.
+    "ray",
 }
 GYM_FREE = ("world", "planner", "sim", "render")
 

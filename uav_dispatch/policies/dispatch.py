@@ -179,7 +179,10 @@ POLICIES: dict[str, Callable[[], DispatchPolicy]] = {
 #: Scheme -> factory taking the text after ``"scheme:"`` (e.g. a model path).
 POLICY_SCHEMES: dict[str, Callable[[str], DispatchPolicy]] = {}
 #: Scheme -> module that registers it when imported (lazily: it imports torch).
-SCHEME_MODULES: dict[str, str] = {"sb3": "uav_dispatch.policies.learned"}
+SCHEME_MODULES: dict[str, str] = {
+    "sb3": "uav_dispatch.policies.learned",
+    "rllib": "uav_dispatch.policies.rllib_policy",
+}
 
 
 def register_policy(

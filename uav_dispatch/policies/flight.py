@@ -196,9 +196,16 @@ def make_flight_policy(spec: str | FlightPolicy) -> FlightPolicy:
         # Imported on use: the sb3 loaders need stable-baselines3 and torch (the rl extra).
         learned = importlib.import_module("uav_dispatch.policies.learned")
         return learned.SB3FlightPolicy(argument)
+    if sep and scheme == "rllib" and argument:
+        # Imported on use: RLlib checkpoints need ray and torch (the ray extra).
+        return importlib.import_module("uav_dispatch.policies.rllib_policy").RLlibFlightPolicy(
+            argument
+        )
     if name not in FLIGHT_POLICIES:
         known = ", ".join(FLIGHT_POLICIES)
-        raise ValueError(f"unknown flight policy {spec!r}; known: {known}, sb3:<model.zip>")
+        raise ValueError(
+            f"unknown flight policy {spec!r}; known: {known}, sb3:<model.zip>, rllib:<folder>"
+        )
     return FLIGHT_POLICIES[name]()
 
 

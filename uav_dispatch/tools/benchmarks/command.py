@@ -40,6 +40,7 @@ from uav_dispatch.tools.benchmarks.study.timing import (
     check_folder,
     run_study,
 )
+from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city")
@@ -92,6 +93,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default results/)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (study)")
+    add_worker_arguments(parser)
+
+
+def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workers`` / ``--ray-address`` of the study (see
+    :mod:`uav_dispatch.tools.distributed`)."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="study: run scenarios on N Ray workers at once (default 1, serial: parallel "
+        "timings on one machine disturb each other)",
+    )
+    parser.add_argument("--ray-address", default=None, help=RAY_ADDRESS_HELP)
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -121,12 +136,16 @@ def _study(args: argparse.Namespace, what: str) -> None:
         quick=args.quick,
         budget_scale=args.budget_scale,
         progress=not args.no_progress,
+        workers=args.workers,
+        address=args.ray_address,
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark; returns the exit code."""
     _check(args)
+    check_workers(args.workers)
+    check_address(args.ray_address)
     if args.what == "planner":
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import functools
 import math
 import platform
 import sys
@@ -39,6 +40,8 @@ from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
+from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
+from uav_dispatch.tools.distributed import run_episodes as run_tasks
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
@@ -231,6 +234,8 @@ def evaluate(
     seed: int = 0,
     *,
     progress: bool = False,
+    workers: int = 1,
+    address: str | None = None,
 ) -> Evaluation:
     """Run every policy on episodes seeded ``seed, seed + 1, ...`` of one env.
 
@@ -241,6 +246,9 @@ def evaluate(
         episodes: Episodes per policy (>= 1).
         seed: Seed of episode 0 (>= 0).
         progress: Show a tqdm progress bar on stderr.
+        workers: Episodes run on this many Ray workers (1: here, serially); the results are
+            the same (see :mod:`uav_dispatch.tools.distributed`).
+        address: Ray cluster address (``None``: a local Ray when ``workers > 1``).
 
     Returns:
         The :class:`Evaluation`.
@@ -252,16 +260,17 @@ def evaluate(
     episodes = _check_count(episodes, "episodes", 1)
     seed = _check_count(seed, "seed", 0)
     made = _resolve_policies(policies)
+    workers, address = check_workers(workers, "workers"), check_address(address)
     kwargs = dict(env_kwargs or {})
     # The passive checker only inspects the first steps; the env has its own check_env tests.
     env = gym.make(env_id, disable_env_checker=True, **kwargs)
     try:
-        return _run(env, env_id, kwargs, made, episodes, seed, progress)
+        return _run(env, env_id, kwargs, made, episodes, seed, progress, (workers, address))
     finally:
         env.close()
 
 
-def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
+def _run(env, env_id, kwargs, policies, episodes, seed, progress, spread=(1, None)):
     seeds = tuple(seed + i for i in range(episodes))
     results = []
     start = time.perf_counter()
@@ -269,11 +278,15 @@ def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
         total=episodes * len(policies), desc="evaluate", unit="episode", file=sys.stderr,
         disable=not progress, dynamic_ncols=True,
     )  # fmt: skip
+    # One task per episode: every policy on it (workers > 1: each worker builds its own env).
+    if spread[0] == 1:
+        setup = functools.partial(tuple, (env, policies))
+    else:
+        setup = functools.partial(_episode_state, env_id, kwargs, policies)
     with bar:
-        for i, episode_seed in enumerate(seeds):
-            for policy in policies:
-                results.append(_episode(env, policy, i, episode_seed))
-                bar.update(1)
+        for group in run_tasks(list(enumerate(seeds)), *spread, setup=setup, work=_episodes):
+            results.extend(group)
+            bar.update(len(group))
     return Evaluation(
         env_id=env_id,
         env_kwargs=kwargs,
@@ -283,6 +296,17 @@ def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
         episodes=tuple(results),
         wall_seconds=time.perf_counter() - start,
     )
+
+
+def _episode_state(env_id: str, kwargs: Mapping[str, Any], policies: Sequence[DispatchPolicy]):
+    """A Ray worker's env and policies."""
+    return gym.make(env_id, disable_env_checker=True, **kwargs), policies
+
+
+def _episodes(state: tuple[Any, Sequence[DispatchPolicy]], task: tuple[int, int]) -> list:
+    """Every policy on episode ``task = (index, seed)``, in policy order."""
+    env, policies = state
+    return [_episode(env, policy, *task) for policy in policies]
 
 
 def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResult:
@@ -434,6 +458,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_worker_arguments(parser)
+
+
+def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--ray-address`` (see :mod:`uav_dispatch.tools.distributed`)."""
+    parser.add_argument(
+        "--workers", type=int, default=1, help="run episodes on N Ray workers (default 1: serial)"
+    )
+    parser.add_argument("--ray-address", default=None, help=RAY_ADDRESS_HELP)
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -470,6 +503,7 @@ def run(args: argparse.Namespace) -> int:
     config = resolve_scenario(args.config)
     episodes = _check_count(args.episodes, "--episodes", 1)
     seed = _check_count(args.seed, "--seed", 0)
+    workers, address = check_workers(args.workers), check_address(args.ray_address)
     policies = _resolve_policies(args.policies)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -479,7 +513,10 @@ def run(args: argparse.Namespace) -> int:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
     progress = not args.no_progress and sys.stderr.isatty()
-    result = evaluate(env_id, env_kwargs, policies, episodes, seed, progress=progress)
+    result = evaluate(
+        env_id, env_kwargs, policies, episodes, seed, progress=progress,
+        workers=workers, address=address,
+    )  # fmt: skip
     print(format_table(result))
     extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
     for path in write_outputs(result, out, extra):

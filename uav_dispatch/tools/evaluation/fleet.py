@@ -17,6 +17,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -28,7 +29,8 @@ from uav_dispatch import fleet_v0
 from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
-from uav_dispatch.tools.evaluation.evaluate import mean_interval
+from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
+from uav_dispatch.tools.evaluation.evaluate import add_worker_arguments, mean_interval
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 REFERENCE = "oracle_flight"
@@ -102,8 +104,11 @@ def evaluate_fleet(
     policies: Sequence[str | FlightPolicy],
     episodes: int,
     seed: int = 0,
+    workers: int = 1,
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major."""
+    """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major (on
+    ``workers`` Ray workers, same rows: see :mod:`uav_dispatch.tools.distributed`)."""
 
     made = [make_flight_policy(p) for p in policies]
     names = [p.name for p in made]
@@ -111,11 +116,29 @@ def evaluate_fleet(
         raise ValueError(f"policy names must be given and unique, got {names}")
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    workers, address = check_workers(workers, "workers"), check_address(address)
     env = fleet_v0.parallel_env(**dict(env_kwargs))
+    if workers == 1:
+        setup = functools.partial(tuple, (env, made))
+    else:
+        setup = functools.partial(_fleet_state, dict(env_kwargs), made)
+    tasks = [(i, seed + i) for i in range(episodes)]
     try:
-        return [fleet_episode(env, p, i, seed + i) for i in range(episodes) for p in made]
+        groups = run_episodes(tasks, workers, address, setup=setup, work=_fleet_episodes)
+        return [row for group in groups for row in group]
     finally:
         env.close()
+
+
+def _fleet_state(env_kwargs: dict[str, Any], policies: list[FlightPolicy]) -> tuple:
+    """A Ray worker's env and policies."""
+    return fleet_v0.parallel_env(**env_kwargs), policies
+
+
+def _fleet_episodes(state: tuple, task: tuple[int, int]) -> list[dict[str, Any]]:
+    """Every policy on episode ``task = (index, seed)``, in policy order."""
+    env, policies = state
+    return [fleet_episode(env, policy, *task) for policy in policies]
 
 
 def summarize_fleet(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -185,11 +208,13 @@ def compare_fleet(
     episodes: int,
     seed: int,
     out: str | Path,
+    workers: int = 1,
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate, write ``fleet_results.csv``, ``fleet_summary.csv`` / ``.json`` and
     ``fleet_response_times.png`` into ``out`` (atomically); returns the summary rows."""
 
-    rows = evaluate_fleet(env_kwargs, policies, episodes, seed)
+    rows = evaluate_fleet(env_kwargs, policies, episodes, seed, workers, address)
     summary = summarize_fleet(rows)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
@@ -226,12 +251,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0")
     parser.add_argument("--out", default="results/fleet", help="output folder")
+    add_worker_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table; returns the exit code."""
+    workers, address = check_workers(args.workers), check_address(args.ray_address)
     _, kwargs = load_fleet_scenario(args.config)
     policies = [p for p in args.policies.split(",") if p.strip()]
-    summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
+    summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out, workers, address)
     print(format_fleet_table(summary))
     return 0

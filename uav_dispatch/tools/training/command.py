@@ -30,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
@@ -183,10 +184,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default 20; 0: skip)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_arguments(parser)
+
+
+def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--backend`` and the rllib backend's options
+    (:mod:`uav_dispatch.tools.training.rllib_backend`)."""
+    parser.add_argument(
+        "--backend",
+        choices=("sb3", "rllib"),
+        default="sb3",
+        help="sb3 (stable-baselines3, default) or rllib (Ray RLlib: configs/train/rllib_*.yml)",
+    )
+    parser.add_argument(
+        "--env-runners", type=int, help="rllib: sampling processes (num_env_runners)"
+    )
+    parser.add_argument(
+        "--ray-address", help="rllib: Ray cluster address (default: a local Ray on this machine)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Resolve the config, train, print where everything went."""
+    if args.backend == "rllib":
+        # By name: rllib_backend imports this module (new_run_dir), and needs the ray extra.
+        return importlib.import_module("uav_dispatch.tools.training.rllib_backend").run(args)
     spec = load_train_config(
         args.config,
         scenario=args.scenario,

@@ -25,6 +25,7 @@ Usage::
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +35,7 @@ from uav_dispatch.tools.benchmarks.study.report import write_scenario
 from uav_dispatch.tools.benchmarks.study.run import CSV_COLUMNS, Study, budgets_for
 from uav_dispatch.tools.benchmarks.study.scenarios import SCENARIOS, scenario
 from uav_dispatch.tools.benchmarks.study.summary import summary_markdown
+from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
 from uav_dispatch.tools.io import write_csv, write_json, write_text
 from uav_dispatch.tools.machine import PeakMemory, machine_info
 
@@ -76,7 +78,7 @@ def check_folder(out: str | Path) -> Path:
     return path
 
 
-def _config(names: Sequence[str], study: Study, elapsed: float) -> dict[str, str]:
+def _config(names: Sequence[str], study: Study, elapsed: float, workers: int = 1) -> dict[str, str]:
     budgets = budgets_for(names[0], study.quick, study.budget_scale)
     budget_text = "; ".join(
         f"{group} {b.per_run_s:g} s per run, {b.total_s:g} s in all"
@@ -89,7 +91,29 @@ def _config(names: Sequence[str], study: Study, elapsed: float) -> dict[str, str
         "repeats": f"{study.repeats} (field seed = {seeds}, one per repeat)",
         f"time budgets per scenario ({names[0]}; scale {study.budget_scale:g})": budget_text,
         "wall time of the study": f"{elapsed:.0f} s",
+        **(_workers_note(workers) if workers > 1 else {}),
     }
+
+
+def _workers_note(workers: int) -> dict[str, str]:
+    return {
+        "workers": f"{workers} Ray workers, one scenario each, sharing the machine's cores "
+        "and memory bandwidth: their timings disturb each other (the published study is serial)"
+    }
+
+
+def _study_worker(study: Study, warm: bool) -> Study:
+    """A worker's study: in a Ray worker (``warm``) a copy of the driver's, warmed up there,
+    without a progress bar (workers' bars would garble one another)."""
+    if warm:
+        warm_up()
+        study.progress = False
+    return study
+
+
+def _run_scenario(study: Study, name: str) -> tuple[list[dict], dict[str, list[dict]]]:
+    """One scenario's rows and the calibrations the study holds after it."""
+    return study.run(name), dict(study.calibration)
 
 
 def run_study(
@@ -100,6 +124,8 @@ def run_study(
     quick: bool = False,
     budget_scale: float = 1.0,
     progress: bool = True,
+    workers: int = 1,
+    address: str | None = None,
 ) -> dict[str, Path]:
     """Run the scenarios ``names`` and write their files into ``out``; returns the paths.
 
@@ -111,11 +137,15 @@ def run_study(
         quick: The small CI variant (under a minute).
         budget_scale: Multiplies every engine's time budget.
         progress: Show a progress bar on stderr.
+        workers: Scenarios run on this many Ray workers at once (1: serially, the default
+            and the published study's; more: see :mod:`uav_dispatch.tools.distributed`).
+        address: Ray cluster address (``None``: a local Ray when ``workers > 1``).
 
     Raises:
         ValueError: Bad arguments, before anything runs.
     """
     names = [n for what in names for n in resolve_scenarios(what)]
+    workers, address = check_workers(workers), check_address(address)
     study = Study(repeats, seed, quick, budget_scale, progress)
     folder = check_folder(out)
     start = time.perf_counter()
@@ -123,19 +153,23 @@ def run_study(
     machine = machine_info()
     results = {}
     paths: dict[str, Path] = {}
-    for name in names:
+    calibrations: dict[str, list[dict]] = {}
+    setup = functools.partial(_study_worker, study, workers > 1)
+    runs = run_episodes(names, workers, address, setup=setup, work=_run_scenario)
+    for name, (rows, calibrated) in zip(names, runs, strict=True):
+        for group, group_rows in calibrated.items():
+            calibrations.setdefault(group, group_rows)
         scn = scenario(name, quick=quick)
-        rows = study.run(name)
         results[scn] = rows
         for kind, path in write_scenario(folder, scn, rows).items():
             paths[f"{name}.{kind}"] = path
         print(f"{name}: {len(rows)} rows -> {folder / name}.csv/.png/_fits.json", flush=True)
-    calibration = [row for rows in study.calibration.values() for row in rows]
+    calibration = [row for rows in calibrations.values() for row in rows]
     if calibration:
         paths["calibration"] = write_csv(folder / "calibration.csv", calibration, CSV_COLUMNS)
     with PeakMemory() as probe:
         pass
-    config = _config(names, study, time.perf_counter() - start)
+    config = _config(names, study, time.perf_counter() - start, workers)
     text = summary_markdown(results, machine, config, probe.method)
     paths["summary"] = write_text(folder / "summary.md", text)
     paths["machine"] = write_json(folder / "machine.json", machine)
