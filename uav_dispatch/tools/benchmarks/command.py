@@ -16,6 +16,10 @@
   oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
   PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
 
+The study takes ``--workers N [--ray-address ADDR]``: its scenarios on N Ray workers (see
+:mod:`uav_dispatch.tools.distributed`); the default, 1, is serial, as the published study is
+(timings measured beside each other on one machine disturb each other).
+
 Bad options are reported in one line before any work (exit code 2).
 """
 
