@@ -16,6 +16,10 @@
   oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
   PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
 
+The study takes ``--workers N [--ray-address ADDR]``: its scenarios on N Ray workers (see
+:mod:`uav_dispatch.tools.distributed`); the default, 1, is serial, as the published study is
+(timings measured beside each other on one machine disturb each other).
+
 Bad options are reported in one line before any work (exit code 2).
 """
 
@@ -40,6 +44,7 @@ from uav_dispatch.tools.benchmarks.study.timing import (
     check_folder,
     run_study,
 )
+from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 from uav_dispatch.tools.options import show_progress
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
@@ -102,6 +107,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="no progress bar (study; there is none anyway when stderr is not a terminal)",
     )
     add_threads_argument(parser)
+    add_worker_arguments(parser)
+
+
+def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workers`` / ``--ray-address`` of the study (see
+    :mod:`uav_dispatch.tools.distributed`)."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="study: run scenarios on N Ray workers at once (default 1, serial: parallel "
+        "timings on one machine disturb each other)",
+    )
+    parser.add_argument("--ray-address", default=None, help=RAY_ADDRESS_HELP)
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -131,12 +150,16 @@ def _study(args: argparse.Namespace, what: str) -> None:
         quick=args.quick,
         budget_scale=args.budget_scale,
         progress=show_progress(args.no_progress),
+        workers=args.workers,
+        address=args.ray_address,
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark; returns the exit code."""
     _check(args)
+    check_workers(args.workers)
+    check_address(args.ray_address)
     set_threads(args.threads)
     if args.what == "planner":
         out = check_out(args.out)
