@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 import uav_dispatch
+from uav_dispatch.tools.signals import Interrupted, handle_signals
 
 #: Subcommand name -> (module, one-line help).
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -80,6 +81,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     # Import only the subcommand that runs (numba kernels and torch load slowly).
     chosen = next((a for a in args_list if a in COMMANDS), None)
+    # SIGTERM ends a command like Ctrl-C: cleanup runs, the exit code says which one.
+    with handle_signals():
+        return _main(args_list, chosen)
+
+
+def _main(args_list: list[str], chosen: str | None) -> int:
     try:
         parser = build_parser([chosen] if chosen else None)
         args = parser.parse_args(args_list)
@@ -97,9 +104,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         message = error.args[0] if isinstance(error, KeyError) and error.args else error
         print(f"uav-dispatch: error: {message}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("uav-dispatch: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as error:
+        stop = error if isinstance(error, Interrupted) else Interrupted()
+        hint = f": {stop.hint}" if stop.hint else ""
+        print(f"uav-dispatch: interrupted ({stop.name}){hint}", file=sys.stderr)
+        return stop.exit_code
 
 
 def run_or_exit(argv: Sequence[str]) -> None:

@@ -10,9 +10,12 @@ a new version here; the old row stays.
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from typing import Any
 
+import gymnasium
 from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import spec as gym_spec
 
 from uav_dispatch.sim.scenario_files import read_scenario
 
@@ -90,6 +93,47 @@ def registered_kwargs(env_id: str) -> dict[str, Any]:
         if spec["id"] == env_id:
             return copy.deepcopy(spec["kwargs"])
     raise ValueError(f"unknown env id {env_id!r}; registered ids: {list(ENV_IDS)}")
+
+
+def episode_steps(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> int | None:
+    """The time limit an episode of ``env_id`` with ``env_kwargs`` needs: the registered
+    ``max_episode_steps``, raised to the incident count (one step per incident), so the limit
+    never cuts a stream short. ``None`` for an id without a limit."""
+    spec = gym_spec(env_id)
+    if spec.max_episode_steps is None:
+        return None
+    merged = {**(spec.kwargs or {}), **dict(env_kwargs or {})}
+    return max(int(spec.max_episode_steps), incident_count(merged))
+
+
+def incident_count(env_kwargs: Mapping[str, Any]) -> int:
+    """``incidents.n_incidents`` of dispatch kwargs; 0 when unset (the config's default, 50,
+    is below every registered limit: the registry tests check it; importing the config here
+    would compile numba kernels on ``import uav_dispatch``)."""
+    config = env_kwargs.get("config")
+    incidents = getattr(config, "incidents", None) or env_kwargs.get("incidents")
+    if isinstance(incidents, Mapping):
+        return int(incidents.get("n_incidents", 0))
+    return int(getattr(incidents, "n_incidents", 0))
+
+
+def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs: Any) -> Any:
+    """``gymnasium.make`` with a time limit that follows the scenario (:func:`episode_steps`).
+
+    Raises:
+        ValueError: An explicit ``max_episode_steps`` below the incident count (the episode
+            would end before its last incident, without ``info["metrics"]``).
+    """
+    needed = episode_steps(env_id, kwargs)
+    if max_episode_steps is not None and needed is not None:
+        n = incident_count({**(gym_spec(env_id).kwargs or {}), **kwargs})
+        if max_episode_steps < n:
+            raise ValueError(
+                f"max_episode_steps={max_episode_steps} is below incidents.n_incidents={n} "
+                "(one step per incident): the episode would be cut short"
+            )
+        needed = max_episode_steps
+    return gymnasium.make(env_id, max_episode_steps=needed, **kwargs)
 
 
 def register_envs() -> None:

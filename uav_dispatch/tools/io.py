@@ -3,16 +3,27 @@
 Everything is written to a temporary file in the target's folder and renamed over the target
 (``os.replace``, atomic on POSIX and Windows within one file system). A failure removes the
 temporary file and leaves any previous version of the target in place.
+
+A folder of outputs is replaced as a whole (:func:`staged_folder`): the files are written
+into a temporary folder ``.<name>.tmp-*`` beside the target, which then takes the target's
+place in one step (Linux ``renameat2(RENAME_EXCHANGE)``; elsewhere the old folder is renamed
+aside to ``.<name>.old-*``, the new one renamed in, the old one deleted). A reader sees the
+old folder, then the new one, never a mix; a process killed between the two renames leaves no
+folder and the old one aside, which the next :func:`staged_folder` for that target puts back.
+:func:`check_output_folder` checks a target before any work starts.
 """
 
 from __future__ import annotations
 
 import csv
+import ctypes
 import dataclasses
 import json
 import math
 import os
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+import shutil
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
@@ -20,12 +31,16 @@ from typing import IO, Any
 import numpy as np
 
 from uav_dispatch.render.animation import atomic_path
+from uav_dispatch.tools.signals import deferred
 
 __all__ = [
     "atomic_open",
     "atomic_path",
+    "check_output_folder",
     "jsonable",
+    "replace_folder",
     "save_figure",
+    "staged_folder",
     "write_csv",
     "write_json",
     "write_text",
@@ -124,3 +139,134 @@ def jsonable(value: object) -> object:
         return value
     # Anything else (an enum, a Field): its repr is informative and JSON-safe.
     return repr(value)
+
+
+# ---------------------------------------------------------------------------- folders
+def check_output_folder(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """Check that a folder of outputs can be written at ``path``, before any work starts.
+
+    Creates the missing parent folders and writes (and removes) a probe file beside the
+    target, so an unwritable place fails now rather than after the work.
+
+    Raises:
+        ValueError: ``path`` is a file, or a parent of it is.
+        PermissionError: The folder (or its parent) cannot be written.
+    """
+    target = Path(path)
+    label = f"{option} {str(target)!r}"
+    if target.exists() and not target.is_dir():
+        raise ValueError(f"{label} exists and is not a folder")
+    parent = target.absolute().parent
+    ancestor = parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{label}: {str(ancestor)!r} is a file, not a folder")
+    if target.is_dir() and not os.access(target, os.W_OK | os.X_OK):
+        raise PermissionError(f"{label}: the folder is not writable")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        handle, probe = tempfile.mkstemp(dir=parent, prefix=f".{target.name}.probe-")
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as error:
+        raise PermissionError(
+            f"{label}: cannot write in {str(parent)!r} ({error.strerror})"
+        ) from None
+    return target
+
+
+@contextmanager
+def staged_folder(
+    path: str | os.PathLike[str], then: Callable[[], object] | None = None
+) -> Iterator[Path]:
+    """Yield a new empty folder beside ``path``; when the block succeeds it replaces
+    ``path`` as a whole (:func:`replace_folder`). On an exception it is deleted and
+    ``path`` is untouched. The swap and the cleanup hold SIGINT / SIGTERM back
+    (:func:`uav_dispatch.tools.signals.deferred`), and so does ``then()``, called right after
+    the swap (to delete what the finished folder makes obsolete, such as a progress file)."""
+    target = Path(path)
+    recover_folder(target)
+    staging = Path(tempfile.mkdtemp(dir=target.absolute().parent, prefix=f".{target.name}.tmp-"))
+    try:
+        # mkdtemp makes the folder private (0700); give it the mode a plain mkdir() would.
+        os.chmod(staging, 0o777 & ~_umask())
+        yield staging
+        with deferred():
+            replace_folder(staging, target)
+            if then is not None:
+                then()
+    finally:
+        with deferred():
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def replace_folder(new: str | os.PathLike[str], target: str | os.PathLike[str]) -> None:
+    """Put folder ``new`` at ``target`` (same file system), replacing a folder there in one
+    step where the OS can (Linux: exchange the two, then delete the old one, now at ``new``)."""
+    new, target = Path(new), Path(target)
+    if not target.exists():
+        os.rename(new, target)
+    elif _exchange(new, target):
+        shutil.rmtree(new, ignore_errors=True)
+    else:
+        old = Path(tempfile.mkdtemp(dir=target.absolute().parent, prefix=f".{target.name}.old-"))
+        os.replace(target, old)  # onto the empty folder mkdtemp made
+        os.rename(new, target)
+        shutil.rmtree(old, ignore_errors=True)
+    _sync_folder(target.absolute().parent)
+
+
+def recover_folder(target: str | os.PathLike[str]) -> None:
+    """Clean up after a process killed while replacing ``target``: put an old folder set
+    aside back when ``target`` is missing, and delete stale temporary folders."""
+    target = Path(target)
+    parent = target.absolute().parent
+    if not parent.is_dir():
+        return
+    olds = sorted(parent.glob(f".{target.name}.old-*"), key=lambda p: p.stat().st_mtime)
+    if olds and not target.exists():
+        os.rename(olds.pop(), target)
+    for stale in [*olds, *parent.glob(f".{target.name}.tmp-*")]:
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+#: Linux ``renameat2`` flag that swaps two paths atomically.
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux ``renameat2``); ``False`` where that is unavailable."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    code = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
+    if code == 0:
+        return True
+    errno = ctypes.get_errno()
+    if errno in (22, 38, 95):  # EINVAL, ENOSYS, EOPNOTSUPP: no exchange on this file system
+        return False
+    raise OSError(errno, os.strerror(errno), str(b))
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make a rename durable (POSIX: fsync the folder); a no-op where folders cannot be opened."""
+    try:
+        handle = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(handle)
+    except OSError:
+        pass
+    finally:
+        os.close(handle)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

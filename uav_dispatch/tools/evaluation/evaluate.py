@@ -11,6 +11,12 @@ response time, and of the paired per-episode differences for the regret).
 Python API: :func:`evaluate` returns an :class:`Evaluation` (plain dataclasses, no pandas);
 :func:`write_outputs` writes ``results.csv``, ``summary.csv``, ``summary.json`` and
 ``response_times.png``, each atomically.
+
+The command checks ``--out`` before any episode runs, appends every finished episode to
+``<out>.progress.jsonl`` (:mod:`uav_dispatch.tools.evaluation.progress`), writes the files into
+a temporary folder that then replaces ``--out`` as a whole
+(:func:`uav_dispatch.tools.io.staged_folder`), and deletes the progress file. Interrupted
+(SIGINT, SIGTERM, an error, SIGKILL), the progress file stays and ``--resume`` continues it.
 """
 
 from __future__ import annotations
@@ -22,24 +28,31 @@ import math
 import platform
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import gymnasium
-import gymnasium as gym
 import numba
 import numpy as np
 import yaml
 from tqdm import tqdm
 
 import uav_dispatch
-from uav_dispatch.envs.registry import registered_kwargs
+from uav_dispatch.envs.registry import make_env, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
-from uav_dispatch.tools.io import save_figure, write_csv, write_json
+from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
+from uav_dispatch.tools.io import (
+    check_output_folder,
+    save_figure,
+    staged_folder,
+    write_csv,
+    write_json,
+)
+from uav_dispatch.tools.signals import with_hint
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
 #: The policy whose mean response time the regret is measured against.
@@ -142,6 +155,17 @@ class EpisodeResult:
         """The ``results.csv`` row."""
         return {name: getattr(self, name) for name in EPISODE_FIELDS}
 
+    @classmethod
+    def from_record(cls, record: Mapping[str, Any]) -> EpisodeResult:
+        """The result of a progress-file record (:meth:`record` read back)."""
+        fields = {f.name: record[f.name] for f in dataclasses.fields(cls)}
+        fields["response_times"] = tuple(float(t) for t in fields["response_times"])
+        return cls(**fields)
+
+    def record(self) -> dict[str, Any]:
+        """Every field, for the progress file."""
+        return dataclasses.asdict(self)
+
 
 @dataclasses.dataclass(frozen=True)
 class Evaluation:
@@ -231,6 +255,7 @@ def evaluate(
     seed: int = 0,
     *,
     progress: bool = False,
+    log: EpisodeLog | None = None,
 ) -> Evaluation:
     """Run every policy on episodes seeded ``seed, seed + 1, ...`` of one env.
 
@@ -241,6 +266,8 @@ def evaluate(
         episodes: Episodes per policy (>= 1).
         seed: Seed of episode 0 (>= 0).
         progress: Show a tqdm progress bar on stderr.
+        log: Record each finished episode there, and take the episodes it already holds
+            instead of playing them again (a resumed run).
 
     Returns:
         The :class:`Evaluation`.
@@ -254,14 +281,14 @@ def evaluate(
     made = _resolve_policies(policies)
     kwargs = dict(env_kwargs or {})
     # The passive checker only inspects the first steps; the env has its own check_env tests.
-    env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    env = make_env(env_id, disable_env_checker=True, **kwargs)
     try:
-        return _run(env, env_id, kwargs, made, episodes, seed, progress)
+        return _run(env, env_id, kwargs, made, episodes, seed, progress, log)
     finally:
         env.close()
 
 
-def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
+def _run(env, env_id, kwargs, policies, episodes, seed, progress, log) -> Evaluation:
     seeds = tuple(seed + i for i in range(episodes))
     results = []
     start = time.perf_counter()
@@ -272,7 +299,7 @@ def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
     with bar:
         for i, episode_seed in enumerate(seeds):
             for policy in policies:
-                results.append(_episode(env, policy, i, episode_seed))
+                results.append(_logged_episode(env, policy, i, episode_seed, log))
                 bar.update(1)
     return Evaluation(
         env_id=env_id,
@@ -285,6 +312,17 @@ def _run(env, env_id, kwargs, policies, episodes, seed, progress) -> Evaluation:
     )
 
 
+def _logged_episode(env, policy: DispatchPolicy, index: int, seed: int, log) -> EpisodeResult:
+    """The episode from the log when it holds it, else played and logged. Both give the same
+    result: reset and policy are seeded per episode, and floats survive JSON exactly."""
+    if log is None:
+        return _episode(env, policy, index, seed)
+    record = log.get(policy.name, index)
+    if record is None or record["seed"] != seed:
+        record = log.append(_episode(env, policy, index, seed).record())
+    return EpisodeResult.from_record(record)
+
+
 def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResult:
     obs, info = env.reset(seed=seed)
     policy.reset(env, seed=seed)
@@ -295,7 +333,10 @@ def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResul
         steps += 1
         done = terminated or truncated
     if "metrics" not in info:
-        raise RuntimeError(f"{env.spec.id if env.spec else env}: last step has no info['metrics']")
+        raise RuntimeError(
+            f"{env.spec.id if env.spec else env}: the episode ended after {steps} steps without "
+            "info['metrics'] (a time limit below the incident count?)"
+        )
     m = info["metrics"]
     return EpisodeResult(
         policy=policy.name,
@@ -434,6 +475,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run of the same command from <out>.progress.jsonl",
+    )
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -471,17 +517,45 @@ def run(args: argparse.Namespace) -> int:
     episodes = _check_count(args.episodes, "--episodes", 1)
     seed = _check_count(args.seed, "--seed", 0)
     policies = _resolve_policies(args.policies)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
+    out = check_output_folder(args.out)
+    fingerprint = {
+        "command": "evaluate",
+        "env_id": env_id,
+        "env_kwargs": {**registered_kwargs(env_id), **env_kwargs},
+        "policies": [p.name for p in policies],
+        "seed": seed,
+    }
+    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+    if log.resumed:
+        print(f"resuming: {log.resumed} episodes done in {log.path}")
     progress = not args.no_progress and sys.stderr.isatty()
-    result = evaluate(env_id, env_kwargs, policies, episodes, seed, progress=progress)
+    with log:
+        result = run_logged(
+            log, lambda: evaluate(env_id, env_kwargs, policies, episodes, seed,
+                                  progress=progress, log=log)
+        )  # fmt: skip
     print(format_table(result))
     extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
-    for path in write_outputs(result, out, extra):
-        print(f"wrote {path}")
+    with staged_folder(out, then=log.discard) as staging:
+        names = [path.name for path in write_outputs(result, staging, extra)]
+    for name in names:
+        print(f"wrote {out / name}")
     return 0
+
+
+def run_logged(log: EpisodeLog, work: Callable[[], Any]) -> Any:
+    """``work()``; when it is interrupted or fails, the progress file stays for ``--resume``
+    (and the interruption says so), unless it holds no episode."""
+    try:
+        return work()
+    except BaseException as error:
+        if not log.rows:
+            log.discard()
+        elif isinstance(error, KeyboardInterrupt):
+            hint = f"{len(log.rows)} episodes kept in {log.path}; continue with --resume"
+            raise with_hint(error, hint) from None
+        raise

@@ -12,6 +12,10 @@ Usage::
     uav-dispatch evaluate-fleet --config fleet/tiny \\
         --policies oracle_flight,straight_line,sb3:runs/ppo-fleet_tiny-s0/model.zip \\
         --episodes 20 --seed 20000 --out results/fleet
+
+Like ``uav-dispatch evaluate``, the command checks ``--out`` first, keeps every finished
+episode in ``<out>.progress.jsonl`` (``--resume`` continues an interrupted run of the same
+command) and replaces the output folder as a whole at the end.
 """
 
 from __future__ import annotations
@@ -28,8 +32,15 @@ from uav_dispatch import fleet_v0
 from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
-from uav_dispatch.tools.evaluation.evaluate import mean_interval
-from uav_dispatch.tools.io import save_figure, write_csv, write_json
+from uav_dispatch.tools.evaluation.evaluate import mean_interval, run_logged
+from uav_dispatch.tools.evaluation.progress import EpisodeLog, normal, progress_path
+from uav_dispatch.tools.io import (
+    check_output_folder,
+    save_figure,
+    staged_folder,
+    write_csv,
+    write_json,
+)
 
 REFERENCE = "oracle_flight"
 EPISODE_FIELDS = (
@@ -102,8 +113,13 @@ def evaluate_fleet(
     policies: Sequence[str | FlightPolicy],
     episodes: int,
     seed: int = 0,
+    log: EpisodeLog | None = None,
 ) -> list[dict[str, Any]]:
-    """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major."""
+    """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major.
+
+    ``log`` records each finished episode, and supplies those it already holds (a resumed
+    run gives the rows of an uninterrupted one: every row goes through the same JSON form).
+    """
 
     made = [make_flight_policy(p) for p in policies]
     names = [p.name for p in made]
@@ -113,9 +129,18 @@ def evaluate_fleet(
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     env = fleet_v0.parallel_env(**dict(env_kwargs))
     try:
-        return [fleet_episode(env, p, i, seed + i) for i in range(episodes) for p in made]
+        return [_logged(env, p, i, seed + i, log) for i in range(episodes) for p in made]
     finally:
         env.close()
+
+
+def _logged(env: Any, policy: FlightPolicy, index: int, seed: int, log: EpisodeLog | None):
+    if log is None:
+        return normal(fleet_episode(env, policy, index, seed))
+    row = log.get(policy.name, index)
+    if row is None or row["seed"] != seed:
+        row = log.append(fleet_episode(env, policy, index, seed))
+    return row
 
 
 def summarize_fleet(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -190,9 +215,21 @@ def compare_fleet(
     ``fleet_response_times.png`` into ``out`` (atomically); returns the summary rows."""
 
     rows = evaluate_fleet(env_kwargs, policies, episodes, seed)
-    summary = summarize_fleet(rows)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
+    return write_fleet_outputs(rows, env_kwargs, episodes, seed, folder)
+
+
+def write_fleet_outputs(
+    rows: Sequence[Mapping[str, Any]],
+    env_kwargs: Mapping[str, Any],
+    episodes: int,
+    seed: int,
+    folder: Path,
+) -> list[dict[str, Any]]:
+    """Write the four result files of :func:`compare_fleet` into ``folder`` (each
+    atomically); returns the summary rows."""
+    summary = summarize_fleet(rows)
     write_csv(folder / "fleet_results.csv", rows, EPISODE_FIELDS)
     write_csv(folder / "fleet_summary.csv", summary, SUMMARY_FIELDS)
     write_json(
@@ -226,12 +263,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0")
     parser.add_argument("--out", default="results/fleet", help="output folder")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run of the same command from <out>.progress.jsonl",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    """Evaluate, print the table; returns the exit code."""
+    """Check the inputs and ``--out``, evaluate (logging each episode), write the folder as a
+    whole, print the table; returns the exit code."""
     _, kwargs = load_fleet_scenario(args.config)
     policies = [p for p in args.policies.split(",") if p.strip()]
-    summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out)
+    made = [make_flight_policy(p) for p in policies]
+    names = [p.name for p in made]
+    if isinstance(args.seed, bool) or args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    out = check_output_folder(args.out)
+    fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
+                   "seed": args.seed}  # fmt: skip
+    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+    if log.resumed:
+        print(f"resuming: {log.resumed} episodes done in {log.path}")
+    with log:
+        rows = run_logged(log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, log))
+    with staged_folder(out, then=log.discard) as staging:
+        summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
     print(format_fleet_table(summary))
     return 0

@@ -18,7 +18,10 @@ when taken; an explicit ``--name`` that exists is an error), never into an exist
     evaluation/          with --eval-episodes: the comparison with the baselines
 
 ``--resume runs/<run>/checkpoints/<algo>_<steps>_steps.zip`` continues a checkpoint into a new
-run folder until the step count reaches ``n_timesteps`` (``reset_num_timesteps=False``).
+run folder until the step count reaches ``n_timesteps`` (``reset_num_timesteps=False``);
+``--resume runs/<run>`` takes that run's last complete checkpoint (temporary files of a save
+cut short are deleted, incomplete zips skipped). Resuming a run whose ``run.json`` still says
+``running`` (killed by SIGKILL, or still going) works, and says so.
 Every input is checked before a folder is created.
 
 Usage::
@@ -30,10 +33,13 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
 from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
+from uav_dispatch.tools.io import check_output_folder
+from uav_dispatch.tools.training.checkpoints import is_complete, last_checkpoint
 from uav_dispatch.tools.training.config import (
     ALGOS,
     VEC_ENVS,
@@ -49,19 +55,19 @@ DESCRIPTION = "train a stable-baselines3 policy from a YAML config"
 
 
 def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
-    """Check a checkpoint before anything is written: exists, same algorithm, same spaces,
-    fewer steps than ``spec.n_timesteps``.
+    """Check a checkpoint before anything is written: exists and is complete, same algorithm,
+    same spaces, fewer steps than ``spec.n_timesteps``. A run folder stands for its last
+    complete checkpoint.
 
     Raises:
-        FileNotFoundError: No such file.
-        ValueError: Another algorithm, another env's spaces, or nothing left to train.
+        FileNotFoundError: No such file, or a run folder without a complete checkpoint.
+        ValueError: An incomplete zip, another algorithm, another env's spaces, or nothing
+            left to train.
     """
     if path is None:
         return None
 
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} not found")
+    path, notes = _checkpoint_of(Path(path))
     algo = detect_algorithm(path)
     if algo != spec.algo:
         raise ValueError(f"checkpoint {path} is a {algo} model; the config trains {spec.algo}")
@@ -75,7 +81,41 @@ def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
         )
     # CheckpointCallback's name for the replay buffer saved with this checkpoint.
     buffer = path.with_name(f"{algo}_replay_buffer_{steps}_steps.pkl")
-    return Resume(path, steps, buffer if buffer.is_file() else None)
+    status = _source_status(path)
+    if status == "running":
+        notes.append(
+            f"note: {path.parent.parent / 'run.json'} still says 'running' (the run was killed "
+            "or is still going); resuming from its checkpoint"
+        )
+    notes.append(f"resuming from {path} ({steps} steps)")
+    return Resume(path, steps, buffer if buffer.is_file() else None, status, "\n".join(notes))
+
+
+def _checkpoint_of(path: Path) -> tuple[Path, list[str]]:
+    """``path`` itself (a complete zip), or a run folder's last complete checkpoint."""
+    if path.is_dir():
+        folder = path / "checkpoints" if (path / "checkpoints").is_dir() else path
+        found, skipped = last_checkpoint(folder)
+        notes = [f"note: skipped incomplete checkpoint {p}" for p in skipped]
+        if found is None:
+            raise FileNotFoundError(f"--resume {str(path)!r}: no complete checkpoint in {folder}")
+        return found, notes
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} not found")
+    found, _ = last_checkpoint(path.parent)
+    if not is_complete(path):
+        other = f"; the last complete one there is {found}" if found else ""
+        raise ValueError(f"checkpoint {path} is incomplete (a save cut short?){other}")
+    return path, []
+
+
+def _source_status(checkpoint: Path) -> str | None:
+    """The ``status`` in the ``run.json`` of the run a checkpoint belongs to (if any)."""
+    record = checkpoint.parent.parent / "run.json"
+    try:
+        return json.loads(record.read_text(encoding="utf-8")).get("status")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def dry_build(spec: TrainSpec) -> None:
@@ -97,9 +137,7 @@ def new_run_dir(out: str | Path, base: str, explicit: bool = False) -> Path:
     Raises:
         ValueError: ``explicit`` and ``out/base`` exists, or ``out`` is a file.
     """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    out = check_output_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     for index in range(1, 10_000):
         candidate = out / (base if index == 1 else f"{base}-{index}")
@@ -148,6 +186,8 @@ def train(
     checked = check_resume(spec, resume)
     if checked is None:
         dry_build(spec)
+    elif checked.note:
+        print(checked.note, flush=True)
     fleet = "fleet-" if spec.is_fleet else ""
     base = name or f"{spec.algo}-{fleet}{spec.scenario_name}-s{spec.seed}"
     if checked is not None and name is None:
@@ -171,7 +211,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--vec", choices=VEC_ENVS, help="vector env: dummy or subproc")
     parser.add_argument("--out", default="runs", help="parent folder of the run (./runs)")
     parser.add_argument("--name", help="run folder name (default <algo>-<scenario>-s<seed>)")
-    parser.add_argument("--resume", help="checkpoint .zip to continue (same config)")
+    parser.add_argument(
+        "--resume",
+        help="checkpoint .zip to continue (same config), or a run folder: its last complete one",
+    )
     parser.add_argument(
         "--threads", type=int, default=1, help="torch and numba threads (default 1)"
     )

@@ -16,11 +16,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
 import numba
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from uav_dispatch import fleet_v0
+from uav_dispatch.envs.registry import make_env
 from uav_dispatch.tools.training.config import TrainSpec
 
 if TYPE_CHECKING:
@@ -66,7 +66,7 @@ def worker_threads(threads: int) -> Iterator[None]:
 
 def make_dispatch_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
     """One Gymnasium env (module level, so subprocess workers can unpickle it by name)."""
-    return gym.make(env_id, **env_kwargs)
+    return make_env(env_id, **env_kwargs)
 
 
 def make_fleet_env(env_kwargs: dict[str, Any]) -> Any:

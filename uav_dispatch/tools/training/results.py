@@ -28,11 +28,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import yaml
 from gymnasium import spaces
 
+from uav_dispatch.envs.registry import make_env
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import DispatchPolicy, OraclePolicy, make_policy
 from uav_dispatch.policies.learned import SB3Policy
@@ -179,7 +179,7 @@ def decision_stats(
     and per UAV its share of the incidents and the mean straight-line distance (cells) from
     its base (``info["uav_cells"]`` at reset) to them."""
 
-    env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    env = make_env(env_id, disable_env_checker=True, **kwargs)
     rows = []
     for policy in [make_policy(p) if isinstance(p, str) else p for p in policies]:
         decisions = _decisions(env, policy, episodes, seed)

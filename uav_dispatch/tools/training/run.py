@@ -2,13 +2,20 @@
 
 Called by :func:`uav_dispatch.tools.training.command.train` once every input is checked; see
 :mod:`uav_dispatch.tools.training.command` for the folder layout.
+
+``run.json`` says honestly how the run ended: ``"running"`` while it runs (and forever after
+a SIGKILL, which nothing can record), ``"finished"``, ``"interrupted"`` (SIGINT or SIGTERM:
+a final checkpoint is saved and named under ``"checkpoint"``) or ``"failed"`` (an exception:
+its message under ``"error"``, and a final checkpoint when the model exists). ``"stage"``
+says whether it stopped in ``"training"`` or in the ``"report"`` after it (then ``model.zip``
+is complete). Every checkpoint and model file is written atomically
+(:mod:`uav_dispatch.tools.training.checkpoints`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
-import io
 import sys
 import time
 from pathlib import Path
@@ -16,8 +23,14 @@ from typing import TYPE_CHECKING, Any, cast
 
 import yaml
 
-from uav_dispatch.tools.io import atomic_open, write_json, write_text
+from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info
+from uav_dispatch.tools.training.checkpoints import (
+    AtomicCheckpointCallback,
+    SaveBestCallback,
+    save_checkpoint,
+    save_model,
+)
 from uav_dispatch.tools.training.config import TrainSpec, algo_class, build_hyperparams
 from uav_dispatch.tools.training.envs import make_eval_env, make_train_env
 from uav_dispatch.tools.training.report import compare_run, oracle_reference, write_learning_curve
@@ -48,11 +61,14 @@ class TrainResult:
 
 @dataclasses.dataclass(frozen=True)
 class Resume:
-    """A checked checkpoint to continue: its path, step count and replay buffer (DQN)."""
+    """A checked checkpoint to continue: its path, step count, replay buffer (DQN), the
+    status its own run recorded, and what to tell the user about it."""
 
     path: Path
     steps: int
     replay_buffer: Path | None
+    source_status: str | None = None
+    note: str = ""
 
 
 #: Libraries whose versions every run records (beside
@@ -81,13 +97,7 @@ def library_versions() -> dict[str, str]:
     return out
 
 
-def save_model(model: Any, path: Path) -> Path:
-    """``model.save`` atomically (into memory, then one atomic file write)."""
-    buffer = io.BytesIO()
-    model.save(buffer)
-    with atomic_open(path, "wb") as handle:
-        handle.write(buffer.getvalue())
-    return path
+__all__ = ["Resume", "TrainResult", "library_versions", "run_training", "save_model"]
 
 
 def write_yaml(path: Path, data: Any) -> Path:
@@ -107,6 +117,7 @@ def _record(spec: TrainSpec, resume: Resume | None, threads: int, env_seed: int)
         "env_seed": env_seed,
         "resumed_from": None if resume is None else str(resume.path),
         "resumed_at_steps": None if resume is None else resume.steps,
+        "resumed_source_status": None if resume is None else resume.source_status,
         "threads": threads,
         "started_at": time.strftime("%Y-%m-%d %H:%M:%S %z"),
         "versions": library_versions(),
@@ -135,12 +146,12 @@ def _model(spec: TrainSpec, env: Any, run_dir: Path, resume: Resume | None) -> A
 
 
 def _callbacks(spec: TrainSpec, run_dir: Path, eval_env: Any, n_slots: int) -> list[BaseCallback]:
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import EvalCallback
 
     callbacks: list[BaseCallback] = []
     if spec.save_freq:
         callbacks.append(
-            CheckpointCallback(
+            AtomicCheckpointCallback(
                 save_freq=max(spec.save_freq // n_slots, 1),
                 save_path=str(run_dir / "checkpoints"),
                 name_prefix=spec.algo,
@@ -157,7 +168,8 @@ def _callbacks(spec: TrainSpec, run_dir: Path, eval_env: Any, n_slots: int) -> l
                 n_eval_episodes=spec.n_eval_episodes,
                 eval_freq=max(spec.eval_freq // n_slots, 1),
                 log_path=str(run_dir / "eval"),
-                best_model_save_path=str(run_dir / "eval"),
+                # best_model.zip through an atomic save, not the callback's in-place one.
+                callback_on_new_best=SaveBestCallback(run_dir / "eval" / "best_model.zip"),
                 deterministic=True,
                 verbose=0,
             )
@@ -195,53 +207,72 @@ def run_training(
     env = make_train_env(spec, seed=env_seed, monitor_dir=run_dir / "monitor", threads=threads)
     eval_env = make_eval_env(spec, run_dir / "eval") if spec.eval_freq else None
     start = time.perf_counter()
+    model = None
     try:
         model = _model(spec, env, run_dir, resume)
         _learn(model, spec, resume, _callbacks(spec, run_dir, eval_env, env.num_envs), progress)
         wall = time.perf_counter() - start
         save_model(model, run_dir / "model.zip")
     except BaseException as error:
-        _fail(run_dir, record, error, locals().get("model"), time.perf_counter() - start)
+        _fail(run_dir, record, error, model, time.perf_counter() - start, "training")
         raise
     finally:
         env.close()
         if eval_env is not None:
             eval_env.close()
     record.update(
-        status="finished",
         num_timesteps=int(model.num_timesteps),
         wall_seconds=round(wall, 2),
         steps_per_second=round((model.num_timesteps - (resume.steps if resume else 0)) / wall, 1),
-        finished_at=time.strftime("%Y-%m-%d %H:%M:%S %z"),
     )
-    table = _finish(spec, run_dir, record, eval_episodes)
+    try:
+        table = _finish(spec, run_dir, record, eval_episodes)
+    except BaseException as error:
+        _fail(run_dir, record, error, None, wall, "report")
+        raise
     return TrainResult(run_dir, run_dir / "model.zip", int(model.num_timesteps), wall, table)
 
 
-def _fail(run_dir: Path, record: dict, error: BaseException, model: Any, wall: float) -> None:
-    """Record why the run stopped; an interrupted run leaves a checkpoint to resume."""
+def _fail(
+    run_dir: Path, record: dict, error: BaseException, model: Any, wall: float, stage: str
+) -> None:
+    """Record why the run stopped (``interrupted`` or ``failed``, the message, the stage), with
+    a final checkpoint of ``model`` to resume from when there is one."""
     interrupted = isinstance(error, KeyboardInterrupt)
     record.update(
         status="interrupted" if interrupted else "failed",
-        error=repr(error)[:500],
-        wall_seconds=round(wall, 2),
+        stage=stage,
+        error=_message(error),
+        stopped_at=time.strftime("%Y-%m-%d %H:%M:%S %z"),
     )
-    if interrupted and model is not None:
-        folder = run_dir / "checkpoints"
-        folder.mkdir(exist_ok=True)
-        path = folder / f"{record['algo']}_{model.num_timesteps}_steps.zip"
-        record["checkpoint"] = str(save_model(model, path))
+    record.setdefault("wall_seconds", round(wall, 2))
+    if model is not None and getattr(model, "num_timesteps", 0) > 0:
+        try:
+            path = save_checkpoint(
+                model, run_dir / "checkpoints", record["algo"], record["algo"] == "dqn"
+            )
+            record["checkpoint"] = str(path)
+        except Exception as save_error:  # the run's own error is the one to report
+            record["checkpoint_error"] = _message(save_error)
     write_json(run_dir / "run.json", record)
+
+
+def _message(error: BaseException) -> str:
+    """One line naming the error: ``SIGTERM`` for an interruption, else type and message."""
+    if isinstance(error, KeyboardInterrupt):
+        return getattr(error, "name", "SIGINT")
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}"[:500] if text else type(error).__name__
 
 
 def _finish(spec: TrainSpec, run_dir: Path, record: dict, eval_episodes: int) -> str | None:
     """Oracle reference, learning curve, optional comparison (its table is returned); then
     the final ``run.json``."""
     record["oracle_reference"] = oracle_reference(spec, episodes=max(spec.n_eval_episodes, 5))
-    write_json(run_dir / "run.json", record)
     write_learning_curve(run_dir, record["oracle_reference"])
-    if not eval_episodes:
-        return None
-    record["evaluation"], table = compare_run(run_dir, spec, eval_episodes)
+    table = None
+    if eval_episodes:
+        record["evaluation"], table = compare_run(run_dir, spec, eval_episodes)
+    record.update(status="finished", finished_at=time.strftime("%Y-%m-%d %H:%M:%S %z"))
     write_json(run_dir / "run.json", record)
     return table
