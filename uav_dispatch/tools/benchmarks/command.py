@@ -15,6 +15,9 @@
 - ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
   oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
   PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
+- ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
+  200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
+  see :mod:`uav_dispatch.tools.benchmarks.soak`.
 
 Bad options are reported in one line before any work (exit code 2).
 """
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
 from uav_dispatch.tools.benchmarks.env import run_env_bench
@@ -34,6 +38,7 @@ from uav_dispatch.tools.benchmarks.planner import (
     run_planner_bench,
     write_result,
 )
+from uav_dispatch.tools.benchmarks.soak import DISPATCH_STEPS, FLEET_STEPS, run_soak
 from uav_dispatch.tools.benchmarks.study.timing import DEFAULT_REPEATS as STUDY_REPEATS
 from uav_dispatch.tools.benchmarks.study.timing import (
     QUICK_REPEATS,
@@ -42,7 +47,9 @@ from uav_dispatch.tools.benchmarks.study.timing import (
 )
 
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
-WHAT = ("planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city")
+WHAT = (
+    "planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city", "soak",
+)  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,7 +58,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "what",
         choices=WHAT,
         help="planner: the kernel table; scenarioN / all: the paper's study; full: both; "
-        "env / fleet: environment throughput; city: the exact oracle on city maps",
+        "env / fleet: environment throughput; city: the exact oracle on city maps; "
+        "soak: memory over many steps",
+    )
+    parser.add_argument(
+        "--steps", type=int, default=DISPATCH_STEPS, help="soak: dispatch steps (1,000,000)"
+    )
+    parser.add_argument(
+        "--fleet-steps", type=int, default=FLEET_STEPS, help="soak: fleet steps (200,000)"
     )
     parser.add_argument(
         "--incidents",
@@ -142,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
         print(city_markdown(results))
         if out is not None:
             print(f"wrote {write_city_result(results, out)}")
+    elif args.what == "soak":
+        return run_soak(args.steps, args.fleet_steps, not args.no_progress and sys.stderr.isatty())
     elif args.what == "full":
         folder = check_folder(args.out or "results")
         _planner(args, [folder / "planner.md", folder / "planner.json"])
