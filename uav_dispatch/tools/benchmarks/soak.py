@@ -58,6 +58,7 @@ class SoakPhase:
 
     name: str
     steps: int
+    warmup: float = WARMUP
     readings: list[tuple[int, int]] = field(default_factory=list)
     episodes: int = 0
     seconds: float = 0.0
@@ -65,7 +66,7 @@ class SoakPhase:
     @property
     def baseline(self) -> tuple[int, int]:
         """The first reading after warm-up."""
-        start = WARMUP * self.steps
+        start = self.warmup * self.steps
         return next(r for r in self.readings if r[0] >= start)
 
     @property
@@ -80,16 +81,16 @@ class SoakPhase:
         return self.growth < MAX_GROWTH
 
 
-def _checkpoints(steps: int) -> list[int]:
+def _checkpoints(steps: int, warmup: float) -> list[int]:
     """Step counts at which RSS is read: the warm-up's end, then evenly to ``steps``."""
-    warm = max(1, int(WARMUP * steps))
+    warm = max(1, int(warmup * steps))
     points = np.linspace(warm, steps, CHECKPOINTS).round().astype(int)
     return sorted(set(points.tolist()))
 
 
 def _soak(phase: SoakPhase, step: Callable[[], bool], progress: bool) -> SoakPhase:
     """Call ``step`` (returns whether an episode ended) ``phase.steps`` times, reading RSS."""
-    points = _checkpoints(phase.steps)
+    points = _checkpoints(phase.steps, phase.warmup)
     bar = tqdm(total=phase.steps, desc=phase.name, unit="step", disable=not progress,
                file=sys.stderr, mininterval=1.0, dynamic_ncols=True)  # fmt: skip
     start, done = time.perf_counter(), 0
@@ -106,7 +107,7 @@ def _soak(phase: SoakPhase, step: Callable[[], bool], progress: bool) -> SoakPha
     return phase
 
 
-def soak_dispatch(steps: int, progress: bool = False) -> SoakPhase:
+def soak_dispatch(steps: int, progress: bool = False, warmup: float = WARMUP) -> SoakPhase:
     """``steps`` dispatch steps on ``Dispatch-v0`` with the oracle's choice and resets."""
     env = make_env("uav_dispatch/Dispatch-v0", disable_env_checker=True)
     state: dict[str, Any] = {"episode": 0}
@@ -121,12 +122,12 @@ def soak_dispatch(steps: int, progress: bool = False) -> SoakPhase:
         return bool(terminated or truncated)
 
     try:
-        return _soak(SoakPhase("dispatch", steps), step, progress)
+        return _soak(SoakPhase("dispatch", steps, warmup), step, progress)
     finally:
         env.close()
 
 
-def soak_fleet(steps: int, progress: bool = False) -> SoakPhase:
+def soak_fleet(steps: int, progress: bool = False, warmup: float = WARMUP) -> SoakPhase:
     """``steps`` fleet steps on ``fleet/tiny`` with the oracle flight policy and resets."""
     _, kwargs = load_fleet_scenario("fleet/tiny")
     env = fleet_v0.parallel_env(**kwargs)
@@ -147,7 +148,7 @@ def soak_fleet(steps: int, progress: bool = False) -> SoakPhase:
 
     reset()
     try:
-        return _soak(SoakPhase("fleet", steps), step, progress)
+        return _soak(SoakPhase("fleet", steps, warmup), step, progress)
     finally:
         env.close()
 
@@ -169,9 +170,15 @@ def format_phase(phase: SoakPhase) -> str:
 
 
 def run_soak(
-    steps: int = DISPATCH_STEPS, fleet_steps: int = FLEET_STEPS, progress: bool = False
+    steps: int = DISPATCH_STEPS,
+    fleet_steps: int = FLEET_STEPS,
+    progress: bool = False,
+    warmup: float = WARMUP,
 ) -> int:
     """Both phases, printed; the exit code: 0 when every growth is below the limit, else 1.
+
+    ``warmup`` is the share of each phase before the baseline reading (a short run needs a
+    larger one: the dispatch env's caches fill over its first ~100,000 steps).
 
     Raises:
         ValueError: A step count below :data:`CHECKPOINTS` (too few to read RSS along).
@@ -180,7 +187,9 @@ def run_soak(
         if isinstance(value, bool) or not isinstance(value, int) or value < CHECKPOINTS:
             raise ValueError(f"{name} must be an integer >= {CHECKPOINTS}, got {value!r}")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
-    phases = [soak_dispatch(steps, progress), soak_fleet(fleet_steps, progress)]
+    if not 0 <= warmup < 1:
+        raise ValueError(f"warmup must be in [0, 1), got {warmup!r}")
+    phases = [soak_dispatch(steps, progress, warmup), soak_fleet(fleet_steps, progress, warmup)]
     for phase in phases:
         print(format_phase(phase), flush=True)
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
