@@ -128,14 +128,15 @@ def evaluate_reference(tmp_path_factory):
     old = run("evaluate", "--config", str(config), *EVAL, *OLD_RUN, "--out", str(folder / "old"))
     assert old.returncode == 0, old.stderr
     # Signal 0 checks the process and sends nothing: an uninterrupted run, timed from its
-    # first episode (the progress file appears) to its end.
+    # first episode (the progress file appears) to its last (the staging folder appears).
     progress = folder / "new.progress.jsonl"
-    marks = []
+    marks: list[float] = []
     args = ["evaluate", "--config", str(config), *EVAL, *NEW_RUN, "--out", str(folder / "new")]
     started = lambda: progress.exists() and not marks.append(time.monotonic())  # noqa: E731
-    code, _, errors = kill_at(args, started, 600.0, 0)
-    assert code == 0 and (folder / "new").is_dir(), errors
-    return config, folder, time.monotonic() - marks[0]
+    staged = lambda: any(folder.glob(".new.tmp-*")) and not marks.append(time.monotonic())  # noqa: E731
+    code, _, errors = kill_at(args, started, staged, 0)
+    assert code == 0 and (folder / "new").is_dir() and len(marks) == 2, errors
+    return config, folder, marks[1] - marks[0]
 
 
 EVALUATE_CASES = [
@@ -245,7 +246,7 @@ def test_kill_train(tmp_path, number, moment):
     if status_expected == "interrupted":
         assert leftovers(tmp_path) == [], output
         assert record["error"] == signal.Signals(number).name
-        assert Path(record["checkpoint"]) in found or record["stage"] == "report"
+        assert record["stage"] == "report" or Path(record["checkpoint"]) in found
     if (run_dir / "model.zip").exists():
         from stable_baselines3 import PPO
 
