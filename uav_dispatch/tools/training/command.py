@@ -12,7 +12,7 @@ when taken; an explicit ``--name`` that exists is an error), never into an exist
     run.json             command, steps, wall time, status, machine and library versions
     monitor/             SB3 Monitor CSVs of the training envs
     eval/                EvalCallback's evaluations.npz, best_model.zip, its monitor CSV
-    checkpoints/         CheckpointCallback's <algo>_<steps>_steps.zip (+ DQN replay buffers)
+    checkpoints/         <algo>_<steps>_steps.zip (+ DQN replay buffers), each written atomically
     tb/                  TensorBoard logs
     learning_curve.png   training and evaluation return per incident against the oracle
     evaluation/          with --eval-episodes: the comparison with the baselines
