@@ -11,6 +11,12 @@ response time, and of the paired per-episode differences for the regret).
 Python API: :func:`evaluate` returns an :class:`Evaluation` (plain dataclasses, no pandas);
 :func:`write_outputs` writes ``results.csv``, ``summary.csv``, ``summary.json`` and
 ``response_times.png``, each atomically.
+
+The command checks ``--out`` before any episode runs, appends every finished episode to
+``<out>.progress.jsonl`` (:mod:`uav_dispatch.tools.evaluation.progress`), writes the files into
+a temporary folder that then replaces ``--out`` as a whole
+(:func:`uav_dispatch.tools.io.staged_folder`), and deletes the progress file. Interrupted
+(SIGINT, SIGTERM, an error, SIGKILL), the progress file stays and ``--resume`` continues it.
 """
 
 from __future__ import annotations
@@ -23,26 +29,33 @@ import math
 import platform
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import gymnasium
-import gymnasium as gym
 import numba
 import numpy as np
 import yaml
 from tqdm import tqdm
 
 import uav_dispatch
-from uav_dispatch.envs.registry import registered_kwargs
+from uav_dispatch.envs.registry import make_env, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
-from uav_dispatch.tools.io import save_figure, write_csv, write_json
+from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
+from uav_dispatch.tools.io import (
+    check_output_folder,
+    save_figure,
+    staged_folder,
+    write_csv,
+    write_json,
+)
+from uav_dispatch.tools.signals import with_hint
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
@@ -146,6 +159,17 @@ class EpisodeResult:
         """The ``results.csv`` row."""
         return {name: getattr(self, name) for name in EPISODE_FIELDS}
 
+    @classmethod
+    def from_record(cls, record: Mapping[str, Any]) -> EpisodeResult:
+        """The result of a progress-file record (:meth:`record` read back)."""
+        fields = {f.name: record[f.name] for f in dataclasses.fields(cls)}
+        fields["response_times"] = tuple(float(t) for t in fields["response_times"])
+        return cls(**fields)
+
+    def record(self) -> dict[str, Any]:
+        """Every field, for the progress file."""
+        return dataclasses.asdict(self)
+
 
 @dataclasses.dataclass(frozen=True)
 class Evaluation:
@@ -237,6 +261,7 @@ def evaluate(
     progress: bool = False,
     workers: int = 1,
     address: str | None = None,
+    log: EpisodeLog | None = None,
 ) -> Evaluation:
     """Run every policy on episodes seeded ``seed, seed + 1, ...`` of one env.
 
@@ -250,6 +275,8 @@ def evaluate(
         workers: Episodes run on this many Ray workers (1: here, serially); the results are
             the same (see :mod:`uav_dispatch.tools.distributed`).
         address: Ray cluster address (``None``: a local Ray when ``workers > 1``).
+        log: Record each finished episode there, and take the episodes it already holds
+            instead of playing them again (a resumed run).
 
     Returns:
         The :class:`Evaluation`.
@@ -264,30 +291,44 @@ def evaluate(
     workers, address = check_workers(workers, "workers"), check_address(address)
     kwargs = dict(env_kwargs or {})
     # The passive checker only inspects the first steps; the env has its own check_env tests.
-    env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    env = make_env(env_id, disable_env_checker=True, **kwargs)
     try:
-        return _run(env, env_id, kwargs, made, episodes, seed, progress, (workers, address))
+        return _run(env, env_id, kwargs, made, episodes, seed, progress, log, (workers, address))
     finally:
         env.close()
 
 
-def _run(env, env_id, kwargs, policies, episodes, seed, progress, spread=(1, None)):
+def _run(env, env_id, kwargs, policies, episodes, seed, progress, log, spread) -> Evaluation:
     seeds = tuple(seed + i for i in range(episodes))
-    results = []
     start = time.perf_counter()
     bar = tqdm(
         total=episodes * len(policies), desc="evaluate", unit="episode", file=sys.stderr,
         disable=not progress, dynamic_ncols=True,
     )  # fmt: skip
-    # One task per episode: every policy on it (workers > 1: each worker builds its own env).
+    # (episode, policy) -> result: first what the progress log holds (a resumed run), then one
+    # task per missing pair (workers > 1: each worker builds its own env), logged as it ends.
+    done: dict[tuple[int, int], EpisodeResult] = {}
+    todo = []
+    for i, episode_seed in enumerate(seeds):
+        for p, policy in enumerate(policies):
+            kept = _logged(log, policy, i, episode_seed)
+            if kept is None:
+                todo.append((i, episode_seed, p))
+            else:
+                done[i, p] = kept
     if spread[0] == 1:
         setup = functools.partial(tuple, (env, policies))
     else:
         setup = functools.partial(_episode_state, env_id, kwargs, policies)
     with bar:
-        for group in run_tasks(list(enumerate(seeds)), *spread, setup=setup, work=_episodes):
-            results.extend(group)
-            bar.update(len(group))
+        bar.update(len(done))
+        played = run_tasks(todo, *spread, setup=setup, work=_task)
+        for (i, _, p), result in zip(todo, played, strict=True):
+            if log is not None:
+                result = EpisodeResult.from_record(log.append(result.record()))
+            done[i, p] = result
+            bar.update(1)
+    results = [done[i, p] for i in range(episodes) for p in range(len(policies))]
     return Evaluation(
         env_id=env_id,
         env_kwargs=kwargs,
@@ -301,13 +342,24 @@ def _run(env, env_id, kwargs, policies, episodes, seed, progress, spread=(1, Non
 
 def _episode_state(env_id: str, kwargs: Mapping[str, Any], policies: Sequence[DispatchPolicy]):
     """A Ray worker's env and policies."""
-    return gym.make(env_id, disable_env_checker=True, **kwargs), policies
+    return make_env(env_id, disable_env_checker=True, **kwargs), policies
 
 
-def _episodes(state: tuple[Any, Sequence[DispatchPolicy]], task: tuple[int, int]) -> list:
-    """Every policy on episode ``task = (index, seed)``, in policy order."""
+def _logged(log: EpisodeLog | None, policy: DispatchPolicy, index: int, seed: int):
+    """The result the progress log holds for this policy and episode, or ``None``. Played
+    or read back, it is the same: reset and policy are seeded per episode, and floats
+    survive JSON exactly."""
+    record = None if log is None else log.get(policy.name, index)
+    if record is None or record["seed"] != seed:
+        return None
+    return EpisodeResult.from_record(record)
+
+
+def _task(state: tuple[Any, Sequence[DispatchPolicy]], task: tuple[int, int, int]):
+    """Policy ``p`` on episode ``index`` seeded ``seed``: ``task = (index, seed, p)``."""
     env, policies = state
-    return [_episode(env, policy, *task) for policy in policies]
+    index, seed, p = task
+    return _episode(env, policies[p], index, seed)
 
 
 def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResult:
@@ -320,7 +372,10 @@ def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResul
         steps += 1
         done = terminated or truncated
     if "metrics" not in info:
-        raise RuntimeError(f"{env.spec.id if env.spec else env}: last step has no info['metrics']")
+        raise RuntimeError(
+            f"{env.spec.id if env.spec else env}: the episode ended after {steps} steps without "
+            "info['metrics'] (a time limit below the incident count?)"
+        )
     m = info["metrics"]
     return EpisodeResult(
         policy=policy.name,
@@ -461,6 +516,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_threads_argument(parser)
     add_worker_arguments(parser)
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run of the same command from <out>.progress.jsonl",
+    )
 
 
 def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
@@ -507,21 +567,46 @@ def run(args: argparse.Namespace) -> int:
     seed = _check_count(args.seed, "--seed", 0)
     workers, address = check_workers(args.workers), check_address(args.ray_address)
     policies = _resolve_policies(args.policies)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
+    out = check_output_folder(args.out)
+    fingerprint = {
+        "command": "evaluate",
+        "env_id": env_id,
+        "env_kwargs": {**registered_kwargs(env_id), **env_kwargs},
+        "policies": [p.name for p in policies],
+        "seed": seed,
+    }
+    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+    if log.resumed:
+        print(f"resuming: {log.resumed} episodes done in {log.path}")
     progress = not args.no_progress and sys.stderr.isatty()
     set_threads(args.threads)
-    result = evaluate(
-        env_id, env_kwargs, policies, episodes, seed, progress=progress,
-        workers=workers, address=address,
-    )  # fmt: skip
+    with log:
+        result = run_logged(
+            log, lambda: evaluate(env_id, env_kwargs, policies, episodes, seed,
+                                  progress=progress, workers=workers, address=address, log=log)
+        )  # fmt: skip
     print(format_table(result))
     extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
-    for path in write_outputs(result, out, extra):
-        print(f"wrote {path}")
+    with staged_folder(out, then=log.discard) as staging:
+        names = [path.name for path in write_outputs(result, staging, extra)]
+    for name in names:
+        print(f"wrote {out / name}")
     return 0
+
+
+def run_logged(log: EpisodeLog, work: Callable[[], Any]) -> Any:
+    """``work()``; when it is interrupted or fails, the progress file stays for ``--resume``
+    (and the interruption says so), unless it holds no episode."""
+    try:
+        return work()
+    except BaseException as error:
+        if not log.rows:
+            log.discard()
+        elif isinstance(error, KeyboardInterrupt):
+            hint = f"{len(log.rows)} episodes kept in {log.path}; continue with --resume"
+            raise with_hint(error, hint) from None
+        raise

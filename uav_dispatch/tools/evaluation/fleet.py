@@ -12,6 +12,10 @@ Usage::
     uav-dispatch evaluate-fleet --config fleet/tiny \\
         --policies oracle_flight,straight_line,sb3:runs/ppo-fleet_tiny-s0/model.zip \\
         --episodes 20 --seed 20000 --out results/fleet
+
+Like ``uav-dispatch evaluate``, the command checks ``--out`` first, keeps every finished
+episode in ``<out>.progress.jsonl`` (``--resume`` continues an interrupted run of the same
+command) and replaces the output folder as a whole at the end.
 """
 
 from __future__ import annotations
@@ -30,9 +34,15 @@ from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
-from uav_dispatch.tools.evaluation.evaluate import add_worker_arguments, mean_interval
-from uav_dispatch.tools.io import save_figure, write_csv, write_json
-from uav_dispatch.tools.options import out_folder
+from uav_dispatch.tools.evaluation.evaluate import add_worker_arguments, mean_interval, run_logged
+from uav_dispatch.tools.evaluation.progress import EpisodeLog, normal, progress_path
+from uav_dispatch.tools.io import (
+    check_output_folder,
+    save_figure,
+    staged_folder,
+    write_csv,
+    write_json,
+)
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 REFERENCE = "oracle_flight"
@@ -108,9 +118,14 @@ def evaluate_fleet(
     seed: int = 0,
     workers: int = 1,
     address: str | None = None,
+    log: EpisodeLog | None = None,
 ) -> list[dict[str, Any]]:
     """Every policy on episodes seeded ``seed, seed + 1, ...``; rows episode-major (on
-    ``workers`` Ray workers, same rows: see :mod:`uav_dispatch.tools.distributed`)."""
+    ``workers`` Ray workers, same rows: see :mod:`uav_dispatch.tools.distributed`).
+
+    ``log`` records each finished episode, and supplies those it already holds (a resumed
+    run gives the rows of an uninterrupted one: every row goes through the same JSON form).
+    """
 
     made = [make_flight_policy(p) for p in policies]
     names = [p.name for p in made]
@@ -126,8 +141,19 @@ def evaluate_fleet(
         setup = functools.partial(_fleet_state, dict(env_kwargs), made)
     tasks = [(i, seed + i) for i in range(episodes)]
     try:
-        groups = run_episodes(tasks, workers, address, setup=setup, work=_fleet_episodes)
-        return [row for group in groups for row in group]
+        done: dict[tuple[int, int], dict[str, Any]] = {}
+        todo = []
+        for i, episode_seed in tasks:
+            for p, policy in enumerate(made):
+                row = None if log is None else log.get(policy.name, i)
+                if row is not None and row["seed"] == episode_seed:
+                    done[i, p] = row
+                else:
+                    todo.append((i, episode_seed, p))
+        played = run_episodes(todo, workers, address, setup=setup, work=_fleet_task)
+        for (i, _, p), row in zip(todo, played, strict=True):
+            done[i, p] = normal(row) if log is None else log.append(row)
+        return [done[i, p] for i in range(episodes) for p in range(len(made))]
     finally:
         env.close()
 
@@ -137,10 +163,11 @@ def _fleet_state(env_kwargs: dict[str, Any], policies: list[FlightPolicy]) -> tu
     return fleet_v0.parallel_env(**env_kwargs), policies
 
 
-def _fleet_episodes(state: tuple, task: tuple[int, int]) -> list[dict[str, Any]]:
-    """Every policy on episode ``task = (index, seed)``, in policy order."""
+def _fleet_task(state: tuple, task: tuple[int, int, int]) -> dict[str, Any]:
+    """Policy ``p`` on episode ``index`` seeded ``seed``: ``task = (index, seed, p)``."""
     env, policies = state
-    return [fleet_episode(env, policy, *task) for policy in policies]
+    index, seed, p = task
+    return fleet_episode(env, policies[p], index, seed)
 
 
 def summarize_fleet(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -217,9 +244,21 @@ def compare_fleet(
     ``fleet_response_times.png`` into ``out`` (atomically); returns the summary rows."""
 
     rows = evaluate_fleet(env_kwargs, policies, episodes, seed, workers, address)
-    summary = summarize_fleet(rows)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
+    return write_fleet_outputs(rows, env_kwargs, episodes, seed, folder)
+
+
+def write_fleet_outputs(
+    rows: Sequence[Mapping[str, Any]],
+    env_kwargs: Mapping[str, Any],
+    episodes: int,
+    seed: int,
+    folder: Path,
+) -> list[dict[str, Any]]:
+    """Write the four result files of :func:`compare_fleet` into ``folder`` (each
+    atomically); returns the summary rows."""
+    summary = summarize_fleet(rows)
     write_csv(folder / "fleet_results.csv", rows, EPISODE_FIELDS)
     write_csv(folder / "fleet_summary.csv", summary, SUMMARY_FIELDS)
     write_json(
@@ -255,15 +294,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results/fleet", help="output folder")
     add_threads_argument(parser)
     add_worker_arguments(parser)
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run of the same command from <out>.progress.jsonl",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    """Evaluate, print the table; returns the exit code."""
+    """Check the inputs and ``--out``, evaluate (logging each episode), write the folder as a
+    whole, print the table; returns the exit code."""
     workers, address = check_workers(args.workers), check_address(args.ray_address)
     _, kwargs = load_fleet_scenario(args.config)
     policies = [p for p in args.policies.split(",") if p.strip()]
-    out_folder(args.out, create=False)  # compare_fleet makes it after checking the policies
+    made = [make_flight_policy(p) for p in policies]
+    names = [p.name for p in made]
+    if isinstance(args.seed, bool) or args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    out = check_output_folder(args.out)
+    fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
+                   "seed": args.seed}  # fmt: skip
+    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+    if log.resumed:
+        print(f"resuming: {log.resumed} episodes done in {log.path}")
     set_threads(args.threads)
-    summary = compare_fleet(kwargs, policies, args.episodes, args.seed, args.out, workers, address)
+    with log:
+        rows = run_logged(
+            log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, workers,
+                                        address, log)
+        )  # fmt: skip
+    with staged_folder(out, then=log.discard) as staging:
+        summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
     print(format_fleet_table(summary))
     return 0
