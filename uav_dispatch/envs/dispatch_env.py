@@ -152,8 +152,7 @@ class DispatchEnv(UavEnvBase, gym.Env):
 
     def _on_new_field(self) -> None:
         field = self.sim.field
-        rows, cols = np.divmod(np.arange(field.n_cells), field.width)
-        self._xy = np.stack([(cols + 0.5) / field.width, (rows + 0.5) / field.height], axis=1)
+        self._xy = feature_xy(field)
         self._field_seen = field
         if self.config.obstacle_image:
             s = self.config.image_scale
@@ -274,3 +273,10 @@ class DispatchEnv(UavEnvBase, gym.Env):
             "time": t,
             "title": f"incident {sim.index}/{len(sim.stream)}",
         }
+
+
+def feature_xy(field: Any) -> np.ndarray:
+    """float64 ``(n_cells, 2)``: the ``x``, ``y`` observation features of every cell, ``(col +
+    0.5) / W`` and ``(row + 0.5) / H`` (the vector env uses the same table)."""
+    rows, cols = np.divmod(np.arange(field.n_cells), field.width)
+    return np.stack([(cols + 0.5) / field.width, (rows + 0.5) / field.height], axis=1)

@@ -16,12 +16,17 @@ from gymnasium.envs.registration import register, registry
 
 from uav_dispatch.sim.scenario_files import read_scenario
 
+#: ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``: the
+#: batched env (one numba call steps all N episodes).
+VECTOR_ENTRY_POINT = "uav_dispatch.envs.dispatch_vector_env:DispatchVectorEnv"
+
 #: The base ids: ``gymnasium.register`` keyword arguments.
 BASE_SPECS: tuple[dict[str, Any], ...] = (
     {
         # The paper's small field: 10x10, 20 uniform obstacles, fixed (seed 0), 3 UAVs.
         "id": "uav_dispatch/Dispatch-v0",
         "entry_point": "uav_dispatch.envs.dispatch_env:DispatchEnv",
+        "vector_entry_point": VECTOR_ENTRY_POINT,
         "max_episode_steps": 1000,
         "kwargs": {},
     },
@@ -29,6 +34,7 @@ BASE_SPECS: tuple[dict[str, Any], ...] = (
         # A new 20x20 uniform field every episode (the per-episode regeneration path).
         "id": "uav_dispatch/DispatchRandomField-v0",
         "entry_point": "uav_dispatch.envs.dispatch_env:DispatchEnv",
+        "vector_entry_point": VECTOR_ENTRY_POINT,
         "max_episode_steps": 1000,
         "kwargs": {
             "n_uavs": 4,
@@ -69,7 +75,11 @@ def _scenario_spec(name: str, env_id: str) -> dict[str, Any]:
     n_incidents = (kwargs.get("incidents") or {}).get("n_incidents", 0)
     # One step per incident: the time limit must never cut a scenario's stream short.
     steps = max(int(base["max_episode_steps"]), int(n_incidents))
-    return {**base, "id": env_id, "max_episode_steps": steps, "kwargs": kwargs}
+    spec = {**base, "id": env_id, "max_episode_steps": steps, "kwargs": kwargs}
+    if env_id in CITY_IDS:
+        # No all-pairs table on a city map: make_vec keeps its default (sync) there.
+        del spec["vector_entry_point"]
+    return spec
 
 
 #: One row per registered id: the base ids, then the scenario ids.

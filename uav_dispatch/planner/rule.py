@@ -24,3 +24,20 @@ def soonest(etas: np.ndarray, tie_rtol: float = 0.0) -> int | None:
         return None
     limit = best + tie_rtol * max(1.0, abs(best))
     return int(np.flatnonzero(values <= limit)[0])
+
+
+def soonest_rows(etas: np.ndarray, tie_rtol: float = 0.0, default: int = 0) -> np.ndarray:
+    """:func:`soonest` of every row of a ``(N, K)`` batch (int64 ``(N,)``); ``default`` for a
+    row where every UAV is unreachable. Elementwise the same arithmetic, so each entry equals
+    ``soonest(etas[i], tie_rtol)`` (or ``default``)."""
+    values = np.asarray(etas, dtype=np.float64)
+    if values.ndim != 2 or values.shape[1] == 0:
+        raise ValueError(f"etas must be a (N, K) array with K >= 1, got shape {values.shape}")
+    best = values.min(axis=1)
+    finite = np.isfinite(best)
+    # Rows without a finite ETA get ``default``; a zero scale keeps 0 * inf out of them.
+    scale = np.where(finite, np.maximum(1.0, np.abs(best)), 0.0)
+    limit = best + tie_rtol * scale
+    chosen = np.argmax(values <= limit[:, None], axis=1).astype(np.int64)
+    chosen[~finite] = default
+    return chosen

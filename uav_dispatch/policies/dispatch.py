@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_dispatch.planner.rule import soonest
+from uav_dispatch.planner.rule import soonest, soonest_rows
 
 #: Relative tolerance for ETA ties when the env's oracle does not say (float32 tables).
 DEFAULT_TIE_RTOL = 1e-5
@@ -83,6 +83,12 @@ class OraclePolicy(DispatchPolicy):
 
     def act(self, obs: Any, info: Mapping[str, Any]) -> int:
         return _first_min(np.asarray(info["etas"], dtype=np.float64), self.tie_rtol)
+
+    def act_batch(self, obs: Any, info: Mapping[str, Any]) -> np.ndarray:
+        """int64 ``(N,)``: :meth:`act` of every env of a vector env's batched ``info``
+        (``info["etas"]`` of shape ``(N, K)``, as ``DispatchVectorEnv`` and ``SyncVectorEnv``
+        give it)."""
+        return soonest_rows(np.asarray(info["etas"], dtype=np.float64), self.tie_rtol)
 
 
 class NearestStraightLinePolicy(DispatchPolicy):

@@ -114,6 +114,33 @@ def decision_features(
     vector = np.empty(k_count * f + 3, dtype=np.float32)
     idle = np.empty(k_count, dtype=np.bool_)
     mask = np.empty(k_count, dtype=np.bool_)
+    decision_features_into(
+        vector, idle, mask, xy, cells, ready, etas, t, tau, speed_feature, with_eta, incident,
+        progress,
+    )  # fmt: skip
+    return vector, idle, mask
+
+
+@numba.njit(cache=True)
+def decision_features_into(
+    vector: np.ndarray,
+    idle: np.ndarray,
+    mask: np.ndarray,
+    xy: np.ndarray,
+    cells: np.ndarray,
+    ready: np.ndarray,
+    etas: np.ndarray,
+    t: float,
+    tau: float,
+    speed_feature: np.ndarray,
+    with_eta: bool,
+    incident: int,
+    progress: float,
+) -> None:
+    """:func:`decision_features` written into given arrays (one row of a batch: the vector
+    env's kernel and the single env share this code, so their observations are equal)."""
+    k_count = cells.size
+    f = 6 if with_eta else 5
     any_reachable = False
     for k in range(k_count):
         o = k * f
@@ -136,7 +163,6 @@ def decision_features(
     vector[o] = xy[incident, 0] if incident >= 0 else 0.0
     vector[o + 1] = xy[incident, 1] if incident >= 0 else 0.0
     vector[o + 2] = progress
-    return vector, idle, mask
 
 
 @numba.njit(cache=True)

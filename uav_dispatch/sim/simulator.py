@@ -208,29 +208,10 @@ class DispatchSimulator:
         """Episode metrics so far (served incidents' response times, counts, distances)."""
         if self.timelines is None:
             raise RuntimeError("call reset() before metrics()")
-        decided = self.response_times[: self.index]
-        served = decided[np.isfinite(decided)]
-        flown = self.distances[: self.index][np.isfinite(decided)]
-
-        def stat(fn: Any, values: np.ndarray) -> float:
-            return float(fn(values)) if values.size else float("nan")
-
-        return {
-            "response_times": served.tolist(),
-            "mean_response_time": stat(np.mean, served),
-            "p50_response_time": stat(np.median, served),
-            "p90_response_time": stat(lambda v: np.percentile(v, 90), served),
-            "max_response_time": stat(np.max, served),
-            "served": int(served.size),
-            "dropped": int(self.index - served.size),
-            "n_incidents": int(self.index),
-            "mean_flight_distance": stat(np.mean, flown),
-            "total_flight_distance": float(flown.sum()),
-            "assigned_per_uav": np.bincount(
-                self.assigned_to[: self.index][self.assigned_to[: self.index] >= 0],
-                minlength=self.timelines.n_uavs,
-            ).tolist(),
-        }
+        i = self.index
+        return episode_metrics(
+            self.response_times[:i], self.distances[:i], self.assigned_to[:i], self.timelines.n_uavs
+        )
 
     # ------------------------------------------------------------------ pickling
     @property
@@ -259,3 +240,35 @@ class DispatchSimulator:
             timelines.__dict__.update(timeline_state)
             timelines.routes = self.routes
             self.timelines = timelines
+
+
+def episode_metrics(
+    response_times: np.ndarray, distances: np.ndarray, assigned_to: np.ndarray, n_uavs: int
+) -> dict[str, Any]:
+    """The metrics of the decided incidents of an episode (the vector env shares this).
+
+    Args:
+        response_times: Response time of each decided incident (``inf``: dropped).
+        distances: Distance flown to each (``inf``: dropped).
+        assigned_to: UAV of each (-1: dropped).
+        n_uavs: K.
+    """
+    served = response_times[np.isfinite(response_times)]
+    flown = distances[np.isfinite(response_times)]
+
+    def stat(fn: Any, values: np.ndarray) -> float:
+        return float(fn(values)) if values.size else float("nan")
+
+    return {
+        "response_times": served.tolist(),
+        "mean_response_time": stat(np.mean, served),
+        "p50_response_time": stat(np.median, served),
+        "p90_response_time": stat(lambda v: np.percentile(v, 90), served),
+        "max_response_time": stat(np.max, served),
+        "served": int(served.size),
+        "dropped": int(response_times.size - served.size),
+        "n_incidents": int(response_times.size),
+        "mean_flight_distance": stat(np.mean, flown),
+        "total_flight_distance": float(flown.sum()),
+        "assigned_per_uav": np.bincount(assigned_to[assigned_to >= 0], minlength=n_uavs).tolist(),
+    }

@@ -1,0 +1,482 @@
+"""``DispatchVectorEnv``: N dispatch episodes stepped by one compiled call per ``step``.
+
+``gymnasium.make_vec("uav_dispatch/Dispatch-v0", num_envs=N,
+vectorization_mode="vector_entry_point", **config)`` builds it (the registry's
+``vector_entry_point``); the same keywords as ``gymnasium.make``.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from numbers import Integral
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from uav_dispatch.envs.config import DispatchConfig
+from uav_dispatch.envs.dispatch_env import DispatchEnv, feature_xy
+from uav_dispatch.planner.oracle import TIE_RTOL
+from uav_dispatch.planner.rule import soonest_rows
+from uav_dispatch.sim import batch
+from uav_dispatch.sim.checks import check_keys
+from uav_dispatch.sim.incidents import IncidentSampler
+from uav_dispatch.sim.routes import Routes, routes_for_config
+from uav_dispatch.sim.simulator import episode_metrics, spawn_episode_generators
+from uav_dispatch.world import Field
+
+#: Largest per-env distance tables (bytes, all envs together) of a regenerated field.
+MAX_REGENERATED_TABLE_BYTES = 4 * 1024**3
+
+
+@functools.lru_cache(maxsize=2)
+def _fixed_tables(routes: Routes) -> tuple[np.ndarray, np.ndarray]:
+    """The all-pairs distances (float32, row ``r``: to free cell ``r``) and next hops (int32
+    compact, row ``r``: toward free cell ``r``) of a fixed field's Floyd-Warshall oracle,
+    read through its public API (once per field and process)."""
+    oracle = routes.oracle
+    free = oracle.field.free_cells
+    compact = oracle.free_index
+    dist = np.stack([oracle.free_distances_to(int(c)) for c in free]).astype(np.float32)
+    hops = np.empty((free.size, free.size), dtype=np.int32)
+    for r, cell in enumerate(free.tolist()):
+        hops[r] = _compact_hops(oracle.next_hops(cell)[free], compact)
+    for array in (dist, hops):
+        array.setflags(write=False)
+    return dist, hops
+
+
+def _compact_hops(next_cells: np.ndarray, compact: np.ndarray) -> np.ndarray:
+    return np.where(next_cells >= 0, compact[np.maximum(next_cells, 0)], -1)
+
+
+def _check_engine(routes: Routes, where: str) -> None:
+    if routes.oracle.engine != "floyd_warshall":
+        raise ValueError(
+            f"DispatchVectorEnv needs the all-pairs (floyd_warshall) table, but {where} "
+            f"({routes.field.n_free} free cells) uses the {routes.oracle.engine!r} engine; "
+            "use gymnasium.make_vec(..., vectorization_mode='sync') for this scenario"
+        )
+
+
+class DispatchVectorEnv(VectorEnv):
+    """``num_envs`` ``uav_dispatch/Dispatch-v0`` episodes in one batch, stepped by one numba
+    call (:func:`uav_dispatch.sim.batch.step_batch`) per :meth:`step`.
+
+    Equivalent to ``SyncVectorEnv`` over ``num_envs`` ``gymnasium.make`` single envs: env
+    ``i`` of ``reset(seed=s)`` is seeded ``s + i`` and draws its episodes (field, bases,
+    incident stream) from its own generator exactly as :class:`DispatchEnv` does, so its
+    observations, rewards, flags, infos, masks and metrics are the single env's, bit for bit
+    (``tests/envs/test_dispatch_vector_env.py``).
+
+    ## Autoreset
+    ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` (``SyncVectorEnv``'s
+    default): the step on which env ``i`` terminates or truncates returns its last
+    observation; on the next :meth:`step` its action is ignored and it is reset instead,
+    returning the first observation of the new episode with reward 0, both flags false and
+    the reset info (no ``response_time``/``dropped`` for it: their ``_key`` masks are false).
+
+    ## Spaces
+    ``single_observation_space`` / ``single_action_space`` are the single env's;
+    ``observation_space`` / ``action_space`` their ``batch_space`` (``Box (N, K*F+3)``,
+    ``MultiDiscrete([K] * N)``).
+
+    ## Info
+    Gymnasium's vector convention: every key of the single env's info as an array over the
+    envs (``etas`` ``(N, K)``, ``incident`` ``(N,)``...) with a bool mask ``_key``;
+    ``metrics`` (a dict of such arrays, with ``_metrics``) on steps where some env
+    terminated. :meth:`action_masks` is ``info["action_mask"]`` (``(N, K)``, MaskablePPO's
+    layout); :meth:`oracle_actions` is the oracle policy's choice for every env.
+
+    ## Limits
+    Fields need the all-pairs table (fixed fields of up to 4,096 free cells, regenerated
+    ones of up to 1,024; not the city maps: a clear ``ValueError``). A regenerated field gets
+    per-env tables (``num_envs`` x the field's cells squared floats). ``obstacle_image`` is not
+    supported. ``render_mode`` must be ``None`` and :meth:`render` raises
+    ``NotImplementedError`` (render a single env instead).
+
+    Args:
+        num_envs: Number of episodes N (>= 1).
+        render_mode: Only ``None``.
+        config: A :class:`DispatchConfig` or its dict; keyword arguments override it.
+        max_episode_steps: Truncate an episode after this many steps (``gymnasium.make_vec``
+            passes the registered value; ``None``: never).
+    """
+
+    metadata: dict[str, Any] = {  # noqa: RUF012 (VectorEnv declares it an instance variable)
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        *,
+        config: DispatchConfig | Mapping[str, Any] | None = None,
+        max_episode_steps: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, Integral) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(
+                f"DispatchVectorEnv does not render (render_mode={render_mode!r}); "
+                "render a single gymnasium.make('uav_dispatch/Dispatch-v0') env instead"
+            )
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, Integral)
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}"
+            )
+        template = DispatchEnv(config=config, **kwargs)
+        self.config: DispatchConfig = template.config
+        if self.config.obstacle_image:
+            raise ValueError(
+                "DispatchVectorEnv does not support obstacle_image=True; "
+                "use gymnasium.make_vec(..., vectorization_mode='sync')"
+            )
+        self.num_envs = int(num_envs)
+        self.max_episode_steps: int | None = (
+            None if max_episode_steps is None else int(max_episode_steps)
+        )
+        self.render_mode = None
+        self.single_observation_space = template.observation_space
+        self.single_action_space: spaces.Discrete = template.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._template = template
+        self._setup_fleet(template)
+        self._setup_tables(template)
+        self._allocate()
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._started: bool = False
+
+    # ------------------------------------------------------------------ set-up
+    def _setup_fleet(self, template: DispatchEnv) -> None:
+        cfg = self.config
+        self._k = cfg.n_uavs
+        self._n = cfg.incidents.n_incidents
+        self._speeds = np.array(template.sim.speeds, dtype=np.float64)
+        speed_feature = np.asarray(template._speed_feature, dtype=np.float32)
+        self._fleet = (
+            self._speeds,
+            speed_feature,
+            cfg.after_service == "return",
+            bool(cfg.oracle_features),
+            float(template._tau),
+            float(cfg.reward_scale),
+            float(cfg.drop_penalty),
+        )
+
+    def _setup_tables(self, template: DispatchEnv) -> None:
+        """The distance tables: one shared (fixed field) or one slot per env (regenerated)."""
+        n_envs, k = self.num_envs, self._k
+        self._regenerate = self.config.field.regenerate
+        shape = self.config.field.sample().shape
+        self._width = int(shape[1])
+        n_cells = int(shape[0] * shape[1])
+        self._xy = feature_xy(self.config.field.sample())
+        self._fields: list[Field | None] = [None] * n_envs
+        if not self._regenerate:
+            routes = template.sim.routes
+            assert routes is not None  # a fixed field's routes exist from __init__
+            _check_engine(routes, f"the field {routes.field!r}")
+            self._routes = routes
+            self._sampler = IncidentSampler(routes.field, self.config.incidents)
+            dist, hops = _fixed_tables(routes)
+            self._dist, self._hops = dist, hops
+            self._dist_offset = np.zeros(n_envs, dtype=np.int64)
+            self._compact = routes.oracle.free_index[None, :].copy()
+            self._free = routes.field.free_cells[None, :].astype(np.int64)
+            self._field_of = np.zeros(n_envs, dtype=np.int64)
+            self._hop_row = np.zeros((n_envs, k), dtype=np.int64)
+            self._fields = [routes.field] * n_envs
+            return
+        needed = n_envs * n_cells * n_cells * 4
+        if needed > MAX_REGENERATED_TABLE_BYTES:
+            raise ValueError(
+                f"num_envs={n_envs} regenerated {shape[0]}x{shape[1]} fields need "
+                f"{needed / 1024**3:.1f} GiB of distance tables (one per env), above "
+                f"{MAX_REGENERATED_TABLE_BYTES / 1024**3:.0f} GiB: use fewer envs"
+            )
+        self._dist = np.full((n_envs * n_cells, n_cells), np.inf, dtype=np.float32)
+        self._hops = np.full((n_envs * k, n_cells), -1, dtype=np.int32)
+        self._dist_offset = np.arange(n_envs, dtype=np.int64) * n_cells
+        self._compact = np.full((n_envs, n_cells), -1, dtype=np.int64)
+        self._free = np.zeros((n_envs, n_cells), dtype=np.int64)
+        self._field_of = np.arange(n_envs, dtype=np.int64)
+        self._hop_row = np.arange(n_envs * k, dtype=np.int64).reshape(n_envs, k)
+        self._samplers: list[IncidentSampler | None] = [None] * n_envs
+        self._routes_of: dict[int, Routes] = {}
+
+    def _allocate(self) -> None:
+        n_envs, k, n = self.num_envs, self._k, self._n
+        dim = int(np.prod(self.single_observation_space.shape or ()))
+        self._streams = (
+            np.zeros((n_envs, n)),
+            np.zeros((n_envs, n), np.int64),
+            np.zeros((n_envs, n)),
+        )
+        self._bases = np.zeros((n_envs, k), dtype=np.int64)
+        self._episode = (
+            self._bases,
+            np.zeros((n_envs, k), dtype=np.int64),  # free_cell
+            np.zeros((n_envs, k)),  # free_time
+            np.zeros((n_envs, k), dtype=np.bool_),  # pending
+            np.zeros((n_envs, k), dtype=np.int64),  # uav_cells
+            np.zeros((n_envs, k)),  # ready
+            np.zeros((n_envs, k)),  # distances to the incident
+            np.zeros((n_envs, k)),  # etas
+            np.zeros(n_envs, dtype=np.int64),  # index
+            np.zeros(n_envs),  # time
+            np.zeros(n_envs, dtype=np.int64),  # incident
+        )
+        self._logs = (
+            np.full((n_envs, n), np.inf),
+            np.full((n_envs, n), np.inf),
+            np.full((n_envs, n), -1, dtype=np.int64),
+        )
+        self._out = (
+            np.zeros((n_envs, dim), dtype=np.float32),
+            np.zeros((n_envs, k), dtype=np.bool_),  # idle
+            np.zeros((n_envs, k), dtype=np.bool_),  # mask
+            np.zeros(n_envs),  # reward
+            np.zeros(n_envs, dtype=np.bool_),  # terminated
+            np.zeros(n_envs),  # response time
+            np.zeros(n_envs, dtype=np.bool_),  # dropped
+        )
+        self._elapsed = np.zeros(n_envs, dtype=np.int64)
+        self._autoreset = np.zeros(n_envs, dtype=np.bool_)
+
+    # ------------------------------------------------------------------ episodes
+    def _new_episode(self, i: int) -> None:
+        """Draw env ``i``'s next episode from its generator (as ``DispatchSimulator.reset``)."""
+        rng = self._rngs[i]
+        if rng is None:
+            rng = self._rngs[i] = seeding.np_random(None)[0]
+        field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
+        cfg = self.config
+        if self._regenerate:
+            sampler = self._use_field(i, cfg.field.build(field_rng))
+        else:
+            sampler = self._sampler
+        field = sampler.field
+        bases = cfg.uavs.draw_bases(field, base_rng)
+        stream = sampler.draw(incident_rng)
+        times, cells, service = self._streams
+        times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
+        bases_, free_cell, free_time, pending = self._episode[:4]
+        bases_[i] = bases
+        free_cell[i] = bases
+        free_time[i] = 0.0
+        pending[i] = False
+        self._episode[8][i] = 0
+        for log, fill in zip(self._logs, (np.inf, np.inf, -1), strict=True):
+            log[i] = fill
+        if self._regenerate:
+            self._set_base_hops(i, bases)
+        else:
+            self._hop_row[i] = self._routes.oracle.free_index[bases]
+
+    def _use_field(self, i: int, field: Field) -> IncidentSampler:
+        """Env ``i``'s new field: its oracle (cached per field, as the single env's) and its
+        tables in slot ``i``."""
+        if field is self._fields[i]:
+            sampler = self._samplers[i]
+            assert sampler is not None
+            return sampler
+        self.config.uavs.check_field(field)
+        routes = routes_for_config(self.config.field, field)
+        _check_engine(routes, f"the regenerated field {field!r}")
+        oracle = routes.oracle
+        free = field.free_cells
+        rows = slice(int(self._dist_offset[i]), int(self._dist_offset[i]) + free.size)
+        self._dist[rows, : free.size] = np.stack([oracle.free_distances_to(int(c)) for c in free])
+        self._compact[i] = oracle.free_index
+        self._free[i, : free.size] = free
+        self._fields[i] = field
+        self._routes_of[i] = routes
+        sampler = IncidentSampler(field, self.config.incidents)
+        self._samplers[i] = sampler
+        return sampler
+
+    def _set_base_hops(self, i: int, bases: np.ndarray) -> None:
+        oracle = self._routes_of[i].oracle
+        free = oracle.field.free_cells
+        for k, base in enumerate(bases.tolist()):
+            row = self._hop_row[i, k]
+            self._hops[row, : free.size] = _compact_hops(
+                oracle.next_hops(base)[free], oracle.free_index
+            )
+
+    def _run_kernel(self, starting: np.ndarray, actions: np.ndarray) -> None:
+        tables = (
+            self._dist,
+            self._dist_offset,
+            self._hops,
+            self._hop_row,
+            self._compact,
+            self._free,
+            self._field_of,
+            self._xy,
+            self._width,
+        )
+        batch.step_batch(
+            starting, actions, tables, self._fleet, self._streams, self._episode, self._logs,
+            self._out,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every env; an int ``seed`` seeds env ``i`` with ``seed + i`` (a list: one
+        seed per env); ``options`` takes no keys."""
+        if options:
+            check_keys(options, [], "reset options")
+        for i, s in enumerate(self._seeds(seed)):
+            if s is not None or self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random(s)[0]
+        starting = np.ones(self.num_envs, dtype=np.bool_)
+        for i in range(self.num_envs):
+            self._new_episode(i)
+        self._run_kernel(starting, np.zeros(self.num_envs, dtype=np.int64))
+        self._elapsed[:] = 0
+        self._autoreset[:] = False
+        self._started = True
+        return self._out[0].copy(), self._info(None)
+
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, Integral) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(self.num_envs)]
+        if isinstance(seed, Sequence) and len(seed) == self.num_envs:
+            return list(seed)
+        raise ValueError(
+            f"seed must be None, an integer or {self.num_envs} seeds (one per env), got {seed!r}"
+        )
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Give each env's pending incident to UAV ``actions[i]`` (envs that ended on the last
+        step are reset instead: NEXT_STEP autoreset)."""
+        if not self._started:
+            raise RuntimeError("DispatchVectorEnv.step() called before reset(); call reset() first")
+        checked = self._check_actions(actions)
+        starting = self._autoreset.copy()
+        for i in np.flatnonzero(starting).tolist():
+            self._new_episode(i)
+        self._run_kernel(starting, checked)
+        obs, _, _, reward, terminated, _, _ = self._out
+        self._elapsed += 1
+        self._elapsed[starting] = 0
+        terminated = terminated & ~starting
+        truncated = np.zeros(self.num_envs, dtype=np.bool_)
+        if self.max_episode_steps is not None:
+            truncated = ~starting & (self._elapsed >= self.max_episode_steps)
+        info = self._info(~starting, terminated)
+        self._autoreset = terminated | truncated
+        return obs.copy(), reward.copy(), terminated, truncated, info
+
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        """int64 ``(N,)`` UAV indices, or a ``TypeError``/``ValueError`` naming the env."""
+        k = int(self.single_action_space.n)
+        array = np.asarray(actions)
+        if array.shape != (self.num_envs,):
+            raise ValueError(
+                f"actions must have shape ({self.num_envs},) (one UAV index per env), "
+                f"got shape {array.shape}"
+            )
+        if array.dtype == np.bool_ or not np.issubdtype(array.dtype, np.integer):
+            raise TypeError(
+                f"actions must be integer UAV indices (Discrete({k}) per env), "
+                f"got dtype {array.dtype} (env 0: {array[0]!r})"
+            )
+        bad = (array < 0) | (array >= k)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"actions[{i}]={int(array[i])} (env {i}) is outside Discrete({k}): "
+                f"UAV indices are 0..{k - 1}"
+            )
+        return array.astype(np.int64)
+
+    # ------------------------------------------------------------------ info
+    def _info(self, stepped: np.ndarray | None, terminated: np.ndarray | None = None) -> dict:
+        """The batched info; ``stepped``: envs that decided an incident (``None``: reset)."""
+        _, _, _, _, uav_cells, ready, _, etas, _, clock, incident = self._episode
+        _, idle, mask, _, _, response, dropped = self._out
+        every = np.ones(self.num_envs, dtype=np.bool_)
+        info: dict[str, Any] = {}
+        arrays = {
+            "etas": etas,
+            "action_mask": mask,
+            "incident": incident,
+            "uav_cells": uav_cells,
+            "ready_times": ready,
+            "speeds": np.broadcast_to(self._speeds, etas.shape),
+            "time": clock,
+            "idle": idle,
+        }
+        for key, value in arrays.items():
+            info[key], info[f"_{key}"] = np.array(value), every.copy()
+        if stepped is None or not stepped.any():
+            return info  # as SyncVectorEnv: a key no env has is absent
+        for key, value in (("response_time", response), ("dropped", dropped)):
+            info[key] = np.where(stepped, value, np.zeros_like(value))
+            info[f"_{key}"] = stepped.copy()
+        assert terminated is not None
+        for i in np.flatnonzero(terminated).tolist():
+            response_log, flown_log, assigned_log = (log[i] for log in self._logs)
+            metrics = episode_metrics(response_log, flown_log, assigned_log, self._k)
+            info = self._add_info(info, {"metrics": metrics}, i)
+        return info
+
+    # ------------------------------------------------------------------ public state
+    def action_masks(self) -> np.ndarray:
+        """bool ``(N, K)``: the current ``info["action_mask"]`` (sb3-contrib's MaskablePPO)."""
+        return self._out[2].copy()
+
+    @property
+    def etas(self) -> np.ndarray:
+        """float64 ``(N, K)``: the current ``info["etas"]`` (a copy)."""
+        return self._episode[7].copy()
+
+    @property
+    def tie_rtol(self) -> float:
+        """The oracle's ETA tie tolerance (``Oracle.tie_rtol`` of its float32 tables)."""
+        return float(TIE_RTOL[np.dtype(np.float32)])
+
+    def oracle_actions(self) -> np.ndarray:
+        """int64 ``(N,)``: the oracle policy's choice in every env (the soonest UAV, ties to
+        the lowest index within :attr:`tie_rtol`; 0 where none can reach the incident)."""
+        return soonest_rows(self._episode[7], self.tie_rtol)
+
+    @property
+    def fields(self) -> list[Field | None]:
+        """Each env's current field (``None`` before the first reset of a regenerated one)."""
+        return list(self._fields)
+
+    def render(self) -> None:
+        """Not supported: raises ``NotImplementedError`` (render a single env instead)."""
+        raise NotImplementedError(
+            "DispatchVectorEnv does not render; render a single "
+            "gymnasium.make('uav_dispatch/Dispatch-v0', render_mode='rgb_array') env"
+        )
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Drop the per-env tables."""
+        self._streams = self._logs = ()  # type: ignore[assignment]

@@ -1,0 +1,206 @@
+"""The batched dispatch simulator: N episodes stepped by one compiled call.
+
+:func:`step_batch` does for every episode of a batch what
+:meth:`~uav_dispatch.sim.simulator.DispatchSimulator.decide` and
+:meth:`~uav_dispatch.sim.timelines.UavTimelines.ready_state` do for one: queue the pending
+incident on the chosen UAV, advance to the next arrival, compute where and when each UAV next
+becomes free, the distances to the new incident (a gather from the all-pairs table), the ETAs,
+the observation vector and the action mask (:func:`~uav_dispatch.sim.kernels.
+decision_features_into`, the single env's own code). Episodes flagged ``starting`` only
+prepare their first decision (their state was just reset by the caller).
+
+State per UAV is ``free_cell``, ``free_time`` and ``pending`` (a return home follows the
+queued work). The single simulator stores a planned return as waypoints and times; here the
+return is walked along the table's next hops each time it is needed, with the same
+arithmetic (:func:`~uav_dispatch.sim.kernels.path_lengths`: centre-to-centre lengths, the
+last one pinned to the table distance), so the times are bit for bit the same. The slow
+twins of this module are the single env (``tests/envs/test_dispatch_vector_env.py`` compares
+whole trajectories) and, for :func:`return_state`, a plain-Python scan of the planned return
+in the same test file.
+
+Tables (float32 distances and int32 next hops over the free cells, as the oracle's
+Floyd-Warshall engine holds them): distances to free cell ``t`` of episode ``i``'s field
+are row ``dist_offset[i] + compact[f, t]`` of ``dist`` (``f = field_of[i]``); the next hop
+of compact cell ``u`` toward UAV ``k``'s base is ``hops[hop_row[i, k], u]``, a compact index.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from uav_dispatch.sim.kernels import decision_features_into
+
+
+@numba.njit(cache=True)
+def return_state(
+    t: float,
+    cell: int,
+    start: float,
+    base: int,
+    speed: float,
+    total: float,
+    hop: np.ndarray,
+    compact: np.ndarray,
+    free: np.ndarray,
+    width: int,
+) -> tuple[int, float, bool, float]:
+    """Where and when a UAV on its way home (since ``start``, from ``cell``) becomes free.
+
+    ``hop``: compact next hop toward ``base`` of every compact cell; ``total``: the table
+    distance from ``cell`` to ``base``. Returns ``(ready_cell, ready_time, home, home_time)``:
+    the first waypoint reached at or after ``t`` and when, or ``home`` (the return is over by
+    ``t``; ``home_time`` is when it ended).
+    """
+    u = cell
+    cumulative = 0.0
+    for _ in range(free.size + 1):
+        last = u == base
+        time = start + (total if last else cumulative) / speed
+        if time >= t:
+            if not last or time > t:
+                return u, max(time, t), False, 0.0
+            return base, t, True, time
+        if last:
+            return base, t, True, time
+        nxt = free[hop[compact[u]]]
+        dr = nxt // width - u // width
+        dc = nxt % width - u % width
+        cumulative = cumulative + np.sqrt(dr * dr + dc * dc)
+        u = nxt
+    raise RuntimeError("next-hop table has a cycle")
+
+
+@numba.njit(cache=True)
+def _prepare(
+    i: int,
+    t: float,
+    target: int,
+    f: int,
+    dist: np.ndarray,
+    dist_offset: np.ndarray,
+    hops: np.ndarray,
+    hop_row: np.ndarray,
+    compact: np.ndarray,
+    free: np.ndarray,
+    width: int,
+    speeds: np.ndarray,
+    state: tuple,
+) -> None:
+    """The pending decision of episode ``i`` at time ``t`` for an incident at ``target``."""
+    bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas = state
+    comp = compact[f]
+    for k in range(speeds.size):
+        if free_time[i, k] > t:
+            uav_cells[i, k] = free_cell[i, k]
+            ready[i, k] = free_time[i, k]
+        elif pending[i, k]:
+            base = bases[i, k]
+            row = dist_offset[i] + comp[base]
+            total = np.float64(dist[row, comp[free_cell[i, k]]])
+            cell, when, home, home_time = return_state(
+                t, free_cell[i, k], free_time[i, k], base, speeds[k], total,
+                hops[hop_row[i, k]], comp, free[f], width,
+            )  # fmt: skip
+            if home:
+                free_cell[i, k] = base
+                free_time[i, k] = home_time
+                pending[i, k] = False
+            uav_cells[i, k] = cell
+            ready[i, k] = when
+        else:
+            uav_cells[i, k] = free_cell[i, k]
+            ready[i, k] = t
+    for k in range(speeds.size):
+        if target < 0:
+            dist_now[i, k] = np.inf
+        else:
+            d = dist[dist_offset[i] + comp[target], comp[uav_cells[i, k]]]
+            dist_now[i, k] = np.float64(d)
+        etas[i, k] = ready[i, k] + dist_now[i, k] / speeds[k]
+
+
+@numba.njit(cache=True)
+def step_batch(
+    starting: np.ndarray,
+    actions: np.ndarray,
+    tables: tuple,
+    fleet: tuple,
+    streams: tuple,
+    episode: tuple,
+    logs: tuple,
+    out: tuple,
+) -> None:
+    """Decide the pending incident of every episode not ``starting`` (UAV ``actions[i]``),
+    advance it to its next incident; prepare the first decision of the ``starting`` ones.
+
+    Args:
+        starting: bool ``(N,)``.
+        actions: int64 ``(N,)``, valid UAV indices (checked by the caller).
+        tables: ``(dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width)``.
+        fleet: ``(speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty)``.
+        streams: ``(times, cells, service)``, ``(N, n)`` each.
+        episode: ``(bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas,
+            index, time, incident)``, updated in place.
+        logs: ``(response, flown, assigned)`` ``(N, n)``: per incident, updated in place.
+        out: ``(obs, idle, mask, reward, terminated, response_time, dropped)``, written.
+    """
+    dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width = tables
+    speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty = fleet
+    times, cells, service = streams
+    (
+        bases,
+        free_cell,
+        free_time,
+        pending,
+        uav_cells,
+        ready,
+        dist_now,
+        etas,
+        index,
+        clock,
+        incident,
+    ) = episode
+    response_log, flown_log, assigned_log = logs
+    obs, idle, mask, reward, terminated, response_time, dropped = out
+    state = (bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas)
+    n = times.shape[1]
+    for i in range(starting.size):
+        f = field_of[i]
+        reward[i] = 0.0
+        response_time[i] = np.inf
+        dropped[i] = False
+        if starting[i]:
+            t, target = times[i, 0], cells[i, 0]
+        else:
+            j = index[i]
+            k = actions[i]
+            d = dist_now[i, k]
+            if d != np.inf:
+                arrival = ready[i, k] + d / speeds[k]
+                target = incident[i]
+                free_cell[i, k] = target
+                free_time[i, k] = arrival + service[i, j]
+                pending[i, k] = returns and target != bases[i, k]
+                response_time[i] = arrival - clock[i]
+                response_log[i, j] = response_time[i]
+                flown_log[i, j] = d
+                assigned_log[i, j] = k
+                reward[i] = -reward_scale * response_time[i]
+            else:
+                dropped[i] = True
+                reward[i] = -drop_penalty
+            index[i] = j + 1
+            if j + 1 < n:
+                t, target = times[i, j + 1], cells[i, j + 1]
+            else:
+                t, target = clock[i], -1
+        clock[i] = t
+        incident[i] = target
+        _prepare(i, t, target, f, dist, dist_offset, hops, hop_row, compact, free, width,
+                 speeds, state)  # fmt: skip
+        terminated[i] = index[i] >= n
+        decision_features_into(
+            obs[i], idle[i], mask[i], xy, uav_cells[i], ready[i], etas[i], t, tau,
+            speed_feature, with_eta, target, index[i] / n,
+        )  # fmt: skip
