@@ -174,6 +174,8 @@ def step_batch(
             t, target = times[i, 0], cells[i, 0]
         else:
             j = index[i]
+            if j >= n:  # the caller resets finished episodes first; never read past a stream
+                raise ValueError("step_batch: an episode has no incident left (reset it)")
             k = actions[i]
             d = dist_now[i, k]
             if d != np.inf:
