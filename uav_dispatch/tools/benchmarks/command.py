@@ -8,8 +8,9 @@
   ``summary.md`` into the folder; see :mod:`uav_dispatch.tools.benchmarks.study.timing`.
 - ``uav-dispatch bench full --out results/`` is the README measurement in one command: the
   planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
-- ``uav-dispatch bench env [--config SCENARIO] [--duration S]``: dispatch env decisions per
-  second and reset times; see :mod:`uav_dispatch.tools.benchmarks.env`.
+- ``uav-dispatch bench env [--config SCENARIO] [--duration S] [--num-envs N]``: dispatch env
+  decisions per second and reset times, then the native vector env beside ``SyncVectorEnv``
+  (N envs, default 512); see :mod:`uav_dispatch.tools.benchmarks.env`.
 - ``uav-dispatch bench fleet [--config SCENARIO] [--duration S]``: fleet env steps per
   second; see :mod:`uav_dispatch.tools.benchmarks.fleet`.
 - ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
@@ -25,7 +26,7 @@ import argparse
 import math
 
 from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
-from uav_dispatch.tools.benchmarks.env import run_env_bench
+from uav_dispatch.tools.benchmarks.env import DEFAULT_NUM_ENVS, run_env_bench
 from uav_dispatch.tools.benchmarks.fleet import run_fleet_bench
 from uav_dispatch.tools.benchmarks.planner import DEFAULT_REPEATS as PLANNER_REPEATS
 from uav_dispatch.tools.benchmarks.planner import (
@@ -66,6 +67,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--duration", type=float, default=3.0, help="env / fleet: seconds per measurement"
+    )
+    parser.add_argument(
+        "--num-envs",
+        type=int,
+        default=DEFAULT_NUM_ENVS,
+        help=f"env: envs of the vector env measurements (default {DEFAULT_NUM_ENVS})",
     )
     parser.add_argument(
         "--quick",
@@ -131,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])
     elif args.what == "env":
-        run_env_bench(args.config or "paper_60x60", args.duration)
+        run_env_bench(args.config or "paper_60x60", args.duration, args.num_envs)
     elif args.what == "fleet":
         run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed)
     elif args.what == "city":

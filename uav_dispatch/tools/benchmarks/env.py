@@ -6,17 +6,24 @@ Measured as Gymnasium's ``gymnasium.utils.performance.benchmark_step`` does (a t
 runs first so the one-off distance computation (the Floyd-Warshall table of a fixed map) and
 numba compilation are excluded. Prints the hardware and library versions with the numbers.
 
+Then the vector envs, measured in the same run: decisions per second of the native batched
+``DispatchVectorEnv`` (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)
+beside gymnasium's ``SyncVectorEnv`` over the single env, both with ``--num-envs`` envs,
+under random actions and under the batched oracle (``soonest_rows`` of ``info["etas"]``, the
+same call for both), with their ratio and the machine's load (``uptime``).
+
 Usage::
 
-    uav-dispatch bench env                                 # all three measurements
+    uav-dispatch bench env                                 # all measurements
     uav-dispatch bench env --duration 2 --config paper_60x60
-    uav-dispatch bench env --threads 1                     # serial planner kernels
+    uav-dispatch bench env --num-envs 64                   # vector envs of 64
 """
 
 from __future__ import annotations
 
 import os
 import platform
+import subprocess
 import time
 from typing import Any
 
@@ -26,11 +33,17 @@ import numpy as np
 
 import uav_dispatch
 from uav_dispatch.envs import load_scenario
+from uav_dispatch.planner.rule import soonest_rows
 
 #: Targets (decisions per second on 60x60; reset times in seconds).
 STEP_TARGET = 20_000
 FIXED_RESET_TARGET = 1e-3
 REGENERATE_RESET_TARGET = 50e-3
+#: Targets of the native vector env (N=512 on 60x60): decisions/s and the ratio to sync.
+VECTOR_TARGET = 500_000
+VECTOR_RATIO_TARGET = 20.0
+#: Default number of envs of the vector measurements.
+DEFAULT_NUM_ENVS = 512
 
 
 def hardware() -> dict[str, str]:
@@ -112,10 +125,73 @@ def run_all(config: str, duration: float) -> list[tuple[str, float, str]]:
     return rows
 
 
-def run_env_bench(config: str, duration: float) -> None:
+def benchmark_vector(env: Any, policy: str, target_duration: float = 3.0, seed: int = 0) -> float:
+    """Decisions per second (steps x envs) of a Gymnasium vector env under ``policy``:
+    ``"random"`` (uniform UAV indices) or ``"oracle"`` (the batched rule on ``info["etas"]``).
+    A warm-up of a few steps first (numba, caches); autoresets are part of the timing."""
+    rng = np.random.default_rng(seed)
+    n, k = env.num_envs, int(env.single_action_space.n)
+    _, info = env.reset(seed=seed)
+
+    def act(info: dict[str, Any]) -> np.ndarray:
+        if policy == "oracle":
+            return soonest_rows(info["etas"], 1e-5)
+        return rng.integers(0, k, n)
+
+    for _ in range(3):
+        info = env.step(act(info))[4]
+    steps = 0
+    start = time.perf_counter()
+    end = start
+    while end - start < target_duration:
+        info = env.step(act(info))[4]
+        steps += 1
+        end = time.perf_counter()
+    return steps * n / (end - start)
+
+
+def uptime() -> str:
+    """The ``uptime`` line (load averages), or ``os.getloadavg`` where it is missing."""
+    try:
+        out = subprocess.run(["uptime"], capture_output=True, text=True, timeout=5, check=True)
+        return out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "load average: " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def run_vector(config: str, duration: float, num_envs: int) -> list[tuple[str, float, str]]:
+    """Native vector env beside SyncVectorEnv, random and oracle actions, with the ratios."""
+    env_id, kwargs = load_scenario(config)
+    native = gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs
+    )
+    sync = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="sync", **kwargs)
+    rows = []
+    for policy in ("random", "oracle"):
+        fast = benchmark_vector(native, policy, duration)
+        slow = benchmark_vector(sync, policy, duration)
+        label = f"{config}, N={num_envs}, {policy} actions [decisions/s]"
+        verdict = "ok" if fast >= VECTOR_TARGET else f"below {VECTOR_TARGET:,}"
+        rows.append((f"native DispatchVectorEnv, {label}", fast, verdict))
+        rows.append((f"SyncVectorEnv over the single env, {label}", slow, "peer"))
+        ratio_ok = fast / slow >= VECTOR_RATIO_TARGET
+        verdict = "ok" if ratio_ok else f"below {VECTOR_RATIO_TARGET:.0f}x"
+        rows.append((f"ratio native / sync, {policy} actions", fast / slow, verdict))
+    native.close()
+    sync.close()
+    return rows
+
+
+def run_env_bench(config: str, duration: float, num_envs: int = DEFAULT_NUM_ENVS) -> None:
     """Print hardware, versions and the measurements (``uav-dispatch bench env``)."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"--num-envs must be a positive integer, got {num_envs!r}")
     for key, text in hardware().items():
         print(f"{key:>13}: {text}")
     print("note: timings on a shared machine vary; compare numbers from one run")
+    print(f"uptime: {uptime()}")
     for name, value, verdict in run_all(config, duration):
         print(f"{value:12,.3f}  {name}  ({verdict})")
+    for name, value, verdict in run_vector(config, duration, num_envs):
+        print(f"{value:12,.3f}  {name}  ({verdict})")
+    print(f"uptime: {uptime()}")
