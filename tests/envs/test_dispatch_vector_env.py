@@ -71,16 +71,23 @@ CONFIGS: dict[str, dict[str, Any]] = {
 }
 
 
-def _pair(kwargs: dict[str, Any], n: int, max_steps: int | None = None) -> tuple[Any, Any]:
+def _pair(
+    kwargs: dict[str, Any],
+    n: int,
+    max_steps: int | None = None,
+    mode: AutoresetMode = AutoresetMode.NEXT_STEP,
+) -> tuple[Any, Any]:
     """The vector env and its twin, SyncVectorEnv over ``gymnasium.make`` single envs."""
     extra = {} if max_steps is None else {"max_episode_steps": max_steps}
     vec = gym.make_vec(
         "uav_dispatch/Dispatch-v0", num_envs=n, vectorization_mode="vector_entry_point",
-        **kwargs, **extra,
+        autoreset_mode=mode, **kwargs, **extra,
     )  # fmt: skip
     sync = gym.make_vec(
-        "uav_dispatch/Dispatch-v0", num_envs=n, vectorization_mode="sync", **kwargs, **extra
-    )
+        "uav_dispatch/Dispatch-v0", num_envs=n, vectorization_mode="sync",
+        vector_kwargs={"autoreset_mode": mode}, **kwargs, **extra,
+    )  # fmt: skip
+    assert vec.metadata["autoreset_mode"] is sync.metadata["autoreset_mode"] is mode
     return vec, sync
 
 
@@ -110,7 +117,7 @@ def _assert_same(got: Any, want: Any, where: str) -> None:
 def _run_equivalence(kwargs: dict[str, Any], n: int, steps: int, seed: int, **kw: Any) -> int:
     """Step both with the same actions (random, and the oracle's every third step); returns
     how many episodes ended."""
-    vec, sync = _pair(kwargs, n, kw.get("max_steps"))
+    vec, sync = _pair(kwargs, n, kw.get("max_steps"), kw.get("mode", AutoresetMode.NEXT_STEP))
     k = vec.unwrapped.single_action_space.n
     rng = np.random.default_rng(seed)
     got, want = vec.reset(seed=seed), sync.reset(seed=seed)
@@ -152,6 +159,19 @@ def test_trajectories_equal_single_envs(name: str) -> None:
 def test_truncation_equals_time_limit() -> None:
     ended = _run_equivalence(CONFIGS["fixed-few-incidents"], n=2, steps=25, seed=4, max_steps=4)
     assert ended >= 10
+
+
+@pytest.mark.parametrize("name", ["fixed-few-incidents", "regenerated", "split-field"])
+def test_same_step_autoreset_equals_sync(name: str) -> None:
+    mode = AutoresetMode.SAME_STEP
+    ended = _run_equivalence(CONFIGS[name], n=3, steps=30, seed=5, max_steps=7, mode=mode)
+    assert ended >= 9
+
+
+def test_autoreset_mode_is_checked() -> None:
+    assert DispatchVectorEnv(2, autoreset_mode="SameStep").autoreset_mode is AutoresetMode.SAME_STEP
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        DispatchVectorEnv(2, autoreset_mode=AutoresetMode.DISABLED)
 
 
 def test_reset_seeds_env_i_with_seed_plus_i() -> None:

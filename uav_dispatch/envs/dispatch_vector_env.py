@@ -54,6 +54,30 @@ def _compact_hops(next_cells: np.ndarray, compact: np.ndarray) -> np.ndarray:
     return np.where(next_cells >= 0, compact[np.maximum(next_cells, 0)], -1)
 
 
+def _check_autoreset(mode: AutoresetMode | str) -> AutoresetMode:
+    supported = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+    for option in supported:
+        if mode is option or mode == option.value:
+            return option
+    names = [m.value for m in supported]
+    raise ValueError(f"autoreset_mode must be one of {names} (an AutoresetMode), got {mode!r}")
+
+
+def _select(info: dict[str, Any], envs: np.ndarray) -> dict[str, Any]:
+    """The entries of a batched info that belong to ``envs`` (masks ``&`` ``envs``; keys no
+    selected env has are dropped, as ``SyncVectorEnv`` builds ``final_info``)."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        mask = info[f"_{key}"] & envs
+        if not mask.any():
+            continue
+        out[key] = _select(value, envs) if isinstance(value, dict) else value
+        out[f"_{key}"] = mask
+    return out
+
+
 def _check_engine(routes: Routes, where: str) -> None:
     if routes.oracle.engine != "floyd_warshall":
         raise ValueError(
@@ -74,11 +98,16 @@ class DispatchVectorEnv(VectorEnv):
     (``tests/envs/test_dispatch_vector_env.py``).
 
     ## Autoreset
-    ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` (``SyncVectorEnv``'s
-    default): the step on which env ``i`` terminates or truncates returns its last
-    observation; on the next :meth:`step` its action is ignored and it is reset instead,
-    returning the first observation of the new episode with reward 0, both flags false and
-    the reset info (no ``response_time``/``dropped`` for it: their ``_key`` masks are false).
+    ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` by default
+    (``SyncVectorEnv``'s default): the step on which env ``i`` terminates or truncates returns
+    its last observation; on the next :meth:`step` its action is ignored and it is reset
+    instead, returning the first observation of the new episode with reward 0, both flags
+    false and the reset info (no ``response_time``/``dropped`` for it: their ``_key`` masks
+    are false). ``autoreset_mode="SameStep"`` resets an env on the step it ends: that step
+    returns the new episode's first observation and reset info, with the step's reward and
+    flags, and the last observation and info in ``info["final_obs"]`` / ``info["final_info"]``
+    (``SyncVectorEnv(autoreset_mode=SAME_STEP)``'s layout); the SB3 adapter
+    (``uav_dispatch/tools/training/native_vec.py``) uses it.
 
     ## Spaces
     ``single_observation_space`` / ``single_action_space`` are the single env's;
@@ -105,6 +134,8 @@ class DispatchVectorEnv(VectorEnv):
         config: A :class:`DispatchConfig` or its dict; keyword arguments override it.
         max_episode_steps: Truncate an episode after this many steps (``gymnasium.make_vec``
             passes the registered value; ``None``: never).
+        autoreset_mode: ``AutoresetMode.NEXT_STEP`` (default) or ``SAME_STEP`` (or their
+            values, ``"NextStep"`` / ``"SameStep"``).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 (VectorEnv declares it an instance variable)
@@ -119,8 +150,11 @@ class DispatchVectorEnv(VectorEnv):
         *,
         config: DispatchConfig | Mapping[str, Any] | None = None,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **kwargs: Any,
     ) -> None:
+        self.autoreset_mode = _check_autoreset(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         if isinstance(num_envs, bool) or not isinstance(num_envs, Integral) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
@@ -255,6 +289,7 @@ class DispatchVectorEnv(VectorEnv):
         )
         self._elapsed = np.zeros(n_envs, dtype=np.int64)
         self._autoreset = np.zeros(n_envs, dtype=np.bool_)
+        self._no_actions = np.zeros(n_envs, dtype=np.int64)
 
     # ------------------------------------------------------------------ episodes
     def _new_episode(self, i: int) -> None:
@@ -317,7 +352,7 @@ class DispatchVectorEnv(VectorEnv):
                 oracle.next_hops(base)[free], oracle.free_index
             )
 
-    def _run_kernel(self, starting: np.ndarray, actions: np.ndarray) -> None:
+    def _run_kernel(self, mode: np.ndarray, actions: np.ndarray) -> None:
         tables = (
             self._dist,
             self._dist_offset,
@@ -330,7 +365,7 @@ class DispatchVectorEnv(VectorEnv):
             self._width,
         )
         batch.step_batch(
-            starting, actions, tables, self._fleet, self._streams, self._episode, self._logs,
+            mode, actions, tables, self._fleet, self._streams, self._episode, self._logs,
             self._out,
         )  # fmt: skip
 
@@ -348,10 +383,9 @@ class DispatchVectorEnv(VectorEnv):
         for i, s in enumerate(self._seeds(seed)):
             if s is not None or self._rngs[i] is None:
                 self._rngs[i] = seeding.np_random(s)[0]
-        starting = np.ones(self.num_envs, dtype=np.bool_)
         for i in range(self.num_envs):
             self._new_episode(i)
-        self._run_kernel(starting, np.zeros(self.num_envs, dtype=np.int64))
+        self._run_kernel(np.full(self.num_envs, batch.START, dtype=np.int8), self._no_actions)
         self._elapsed[:] = 0
         self._autoreset[:] = False
         self._started = True
@@ -371,25 +405,47 @@ class DispatchVectorEnv(VectorEnv):
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Give each env's pending incident to UAV ``actions[i]`` (envs that ended on the last
-        step are reset instead: NEXT_STEP autoreset)."""
+        """Give each env's pending incident to UAV ``actions[i]`` and advance it (see the
+        class docstring for the autoreset of the envs that end)."""
         if not self._started:
             raise RuntimeError("DispatchVectorEnv.step() called before reset(); call reset() first")
         checked = self._check_actions(actions)
-        starting = self._autoreset.copy()
-        for i in np.flatnonzero(starting).tolist():
+        for i in np.flatnonzero(self._autoreset).tolist():
             self._new_episode(i)
-        self._run_kernel(starting, checked)
-        obs, _, _, reward, terminated, _, _ = self._out
+        mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
+        self._run_kernel(mode, checked)
+        stepped = mode == batch.STEP
+        _, _, _, reward, terminated, _, _ = self._out
+        reward = reward.copy()
         self._elapsed += 1
-        self._elapsed[starting] = 0
-        terminated = terminated & ~starting
+        self._elapsed[~stepped] = 0
+        terminated = terminated & stepped
         truncated = np.zeros(self.num_envs, dtype=np.bool_)
         if self.max_episode_steps is not None:
-            truncated = ~starting & (self._elapsed >= self.max_episode_steps)
-        info = self._info(~starting, terminated)
-        self._autoreset = terminated | truncated
-        return obs.copy(), reward.copy(), terminated, truncated, info
+            truncated = stepped & (self._elapsed >= self.max_episode_steps)
+        info = self._info(stepped, terminated)
+        done = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            if done.any():
+                info = self._reset_now(done, stepped, info)
+            done = np.zeros_like(done)
+        self._autoreset = done
+        return self._out[0].copy(), reward, terminated, truncated, info
+
+    def _reset_now(self, done: np.ndarray, stepped: np.ndarray, info: dict) -> dict[str, Any]:
+        """SAME_STEP: reset the ``done`` envs now; the step's observation and info of each
+        go to ``info["final_obs"]`` / ``info["final_info"]`` (as ``SyncVectorEnv``)."""
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(done).tolist():
+            final_obs[i] = self._out[0][i].copy()
+            self._new_episode(i)
+        final_info = _select(info, done)
+        self._run_kernel(np.where(done, batch.START, batch.SKIP).astype(np.int8), self._no_actions)
+        self._elapsed[done] = 0
+        out = self._info(stepped & ~done, np.zeros_like(done))
+        out["final_obs"], out["_final_obs"] = final_obs, done.copy()
+        out["final_info"], out["_final_info"] = final_info, done.copy()
+        return out
 
     def _check_actions(self, actions: Any) -> np.ndarray:
         """int64 ``(N,)`` UAV indices, or a ``TypeError``/``ValueError`` naming the env."""

@@ -6,8 +6,9 @@
 incident on the chosen UAV, advance to the next arrival, compute where and when each UAV next
 becomes free, the distances to the new incident (a gather from the all-pairs table), the ETAs,
 the observation vector and the action mask (:func:`~uav_dispatch.sim.kernels.
-decision_features_into`, the single env's own code). Episodes flagged ``starting`` only
-prepare their first decision (their state was just reset by the caller).
+decision_features_into`, the single env's own code). Each episode's ``mode`` says what to do:
+:data:`STEP` (decide and advance), :data:`START` (prepare the first decision of an episode
+the caller has just reset) or :data:`SKIP` (leave it alone).
 
 State per UAV is ``free_cell``, ``free_time`` and ``pending`` (a return home follows the
 queued work). The single simulator stores a planned return as waypoints and times; here the
@@ -30,6 +31,9 @@ import numba
 import numpy as np
 
 from uav_dispatch.sim.kernels import decision_features_into
+
+#: ``mode`` values of :func:`step_batch`.
+STEP, START, SKIP = 0, 1, 2
 
 
 @numba.njit(cache=True)
@@ -122,7 +126,7 @@ def _prepare(
 
 @numba.njit(cache=True)
 def step_batch(
-    starting: np.ndarray,
+    mode: np.ndarray,
     actions: np.ndarray,
     tables: tuple,
     fleet: tuple,
@@ -131,11 +135,12 @@ def step_batch(
     logs: tuple,
     out: tuple,
 ) -> None:
-    """Decide the pending incident of every episode not ``starting`` (UAV ``actions[i]``),
-    advance it to its next incident; prepare the first decision of the ``starting`` ones.
+    """Decide the pending incident of every episode in mode :data:`STEP` (UAV
+    ``actions[i]``) and advance it to its next incident; prepare the first decision of those
+    in mode :data:`START`; skip those in mode :data:`SKIP`.
 
     Args:
-        starting: bool ``(N,)``.
+        mode: int8 ``(N,)``: :data:`STEP`, :data:`START` or :data:`SKIP` per episode.
         actions: int64 ``(N,)``, valid UAV indices (checked by the caller).
         tables: ``(dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width)``.
         fleet: ``(speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty)``.
@@ -165,12 +170,14 @@ def step_batch(
     obs, idle, mask, reward, terminated, response_time, dropped = out
     state = (bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas)
     n = times.shape[1]
-    for i in range(starting.size):
+    for i in range(mode.size):
+        if mode[i] == SKIP:
+            continue
         f = field_of[i]
         reward[i] = 0.0
         response_time[i] = np.inf
         dropped[i] = False
-        if starting[i]:
+        if mode[i] == START:
             t, target = times[i, 0], cells[i, 0]
         else:
             j = index[i]
