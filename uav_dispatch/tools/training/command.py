@@ -37,10 +37,12 @@ from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_m
 from uav_dispatch.tools.training.config import (
     ALGOS,
     VEC_ENVS,
+    VEC_KINDS,
     TrainSpec,
     algo_class,
     build_hyperparams,
     load_train_config,
+    vec_overrides,
 )
 from uav_dispatch.tools.training.envs import env_spaces, limit_threads, make_train_env
 from uav_dispatch.tools.training.run import Resume, TrainResult, run_training
@@ -168,7 +170,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timesteps", type=int, help="total environment steps (n_timesteps)")
     parser.add_argument("--seed", type=int, help="seed (default: the config's, else 0)")
     parser.add_argument("--n-envs", type=int, help="parallel envs (n_envs)")
-    parser.add_argument("--vec", choices=VEC_ENVS, help="vector env: dummy or subproc")
+    parser.add_argument(
+        "--vec",
+        choices=(*VEC_ENVS, *VEC_KINDS),
+        help="vector env: dummy or subproc (SB3's, over single envs; sb3: the config's), "
+        "native (the batched dispatch env, one numba call per step)",
+    )
     parser.add_argument("--out", default="runs", help="parent folder of the run (./runs)")
     parser.add_argument("--name", help="run folder name (default <algo>-<scenario>-s<seed>)")
     parser.add_argument("--resume", help="checkpoint .zip to continue (same config)")
@@ -194,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
         n_timesteps=args.timesteps,
         seed=args.seed,
         n_envs=args.n_envs,
-        vec_env=args.vec,
+        **vec_overrides(args.vec),
     )
     progress = not args.no_progress and sys.stderr.isatty()
     result = train(

@@ -53,6 +53,7 @@ RUN_KEYS: dict[str, Any] = {
     "policy": "MlpPolicy",
     "n_envs": 1,
     "vec_env": "dummy",
+    "vec": "sb3",
     "seed": 0,
     "eval_freq": 10_000,
     "n_eval_episodes": 10,
@@ -77,6 +78,9 @@ MANAGED_ARGS = (
     "_init_setup_model",
 )
 VEC_ENVS = ("dummy", "subproc")
+#: ``vec``: SB3's vector envs over single envs (``vec_env`` picks which), or the native
+#: batched env (``uav_dispatch/tools/training/native_vec.py``).
+VEC_KINDS = ("sb3", "native")
 #: Hyperparameters that may be a ``lin_<x>`` schedule.
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
 DEFAULT_ENV_ID = "uav_dispatch/Dispatch-v0"
@@ -95,6 +99,7 @@ class TrainSpec:
         policy: SB3 policy name (``MlpPolicy``, ``MultiInputPolicy``).
         n_envs: Parallel envs (fleet env: copies of the whole fleet; each agent is a slot).
         vec_env: ``dummy`` (one process) or ``subproc`` (one process per env).
+        vec: ``sb3`` (SB3's ``vec_env`` over single envs) or ``native`` (the batched env).
         seed: Seed of the model and of env ``i`` (``seed + i``); eval envs use ``seed + 10000``.
         eval_freq: Environment steps between evaluations (0: none).
         n_eval_episodes: Episodes per evaluation.
@@ -119,6 +124,7 @@ class TrainSpec:
     hyperparams: dict[str, Any]
     config_path: str
     blocks: tuple[str, ...]
+    vec: str = "sb3"
 
     @property
     def is_fleet(self) -> bool:
@@ -146,6 +152,7 @@ def _plain(value: Any) -> Any:
 def spec_from_dict(data: Mapping[str, Any]) -> TrainSpec:
     """The :class:`TrainSpec` saved by :meth:`TrainSpec.to_dict` (a run's ``config.yaml``)."""
     names = [f.name for f in dataclasses.fields(TrainSpec)]
+    data = {"vec": "sb3", **data}  # runs saved before the key existed
     missing = [n for n in names if n not in data]
     if missing:
         raise ValueError(f"run config lacks key(s) {missing}")
@@ -256,6 +263,8 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         _check_int(run[key], key, 0, path)
     if run["vec_env"] not in VEC_ENVS:
         raise ValueError(f"{path}: vec_env must be one of {VEC_ENVS}, got {run['vec_env']!r}")
+    if run["vec"] not in VEC_KINDS:
+        raise ValueError(f"{path}: vec must be one of {VEC_KINDS}, got {run['vec']!r}")
     if not isinstance(run["policy"], str):
         raise ValueError(f"{path}: policy must be an SB3 policy name, got {run['policy']!r}")
     return TrainSpec(
@@ -267,6 +276,7 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         policy=run["policy"],
         n_envs=int(run["n_envs"]),
         vec_env=run["vec_env"],
+        vec=run["vec"],
         seed=int(run["seed"]),
         eval_freq=int(run["eval_freq"]),
         n_eval_episodes=int(run["n_eval_episodes"]),
@@ -359,3 +369,15 @@ def _policy_kwargs(value: Any, where: str) -> dict[str, Any]:
             )
         out["activation_fn"] = getattr(torch.nn, ACTIVATIONS[name])
     return out
+
+
+def vec_overrides(flag: str | None) -> dict[str, str | None]:
+    """The run keys of the command line's ``--vec``: ``dummy`` / ``subproc`` (SB3's vector
+    env over single envs), ``sb3`` (the config's ``vec_env``) or ``native``."""
+    if flag is None:
+        return {"vec_env": None, "vec": None}
+    if flag in VEC_ENVS:
+        return {"vec_env": flag, "vec": "sb3"}
+    if flag in VEC_KINDS:
+        return {"vec_env": None, "vec": flag}
+    raise ValueError(f"--vec must be one of {[*VEC_ENVS, *VEC_KINDS]}, got {flag!r}")

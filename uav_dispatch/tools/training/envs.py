@@ -5,11 +5,15 @@ Dispatch envs (Gymnasium ids) go through SB3's ``make_vec_env`` (``Monitor`` per
 parameter sharing: SuperSuit's ``pettingzoo_env_to_vec_env_v1`` makes every agent a slot of a
 vector env and ``concat_vec_envs_v1(..., base_class="stable_baselines3")`` stacks copies of the
 fleet; one policy acts for every agent. ``VecMonitor`` records its episodes (one per agent).
+With ``vec: native`` a dispatch env is the batched ``DispatchVectorEnv`` (SAME_STEP autoreset)
+behind :class:`~uav_dispatch.tools.training.native_vec.NativeVecEnv` and a ``VecMonitor``;
+env ``i`` is seeded ``seed + i`` as on the SB3 path, so both see the same episodes.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import os
 from collections.abc import Iterator
@@ -18,10 +22,12 @@ from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numba
-from stable_baselines3.common.vec_env import VecEnvWrapper
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
 from uav_dispatch import fleet_v0
 from uav_dispatch.tools.training.config import TrainSpec
+from uav_dispatch.tools.training.native_vec import NativeVecEnv
 
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs
@@ -120,7 +126,23 @@ def make_train_env(
     with worker_threads(threads):
         if spec.is_fleet:
             return _fleet_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
+        if spec.vec == "native":
+            return _native_dispatch_vec_env(spec, n_envs, seed, monitor_dir)
         return _dispatch_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
+
+
+def _native_dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir) -> Any:
+    venv = gym.make_vec(
+        spec.env_id,
+        num_envs=n_envs,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        **spec.env_kwargs,
+    )
+    native = NativeVecEnv(venv)
+    native.seed(seed)
+    filename = None if monitor_dir is None else str(Path(monitor_dir) / "native")
+    return VecMonitor(native, filename=filename)
 
 
 def _dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str) -> Any:
@@ -140,7 +162,6 @@ def _dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_
 
 def _fleet_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str) -> Any:
     import supersuit
-    from stable_baselines3.common.vec_env import VecMonitor
 
     parallel = make_fleet_env(spec.env_kwargs)
     markov = supersuit.pettingzoo_env_to_vec_env_v1(parallel)
@@ -198,7 +219,9 @@ class SeededVecEnv(VecEnvWrapper):
 
 
 def make_eval_env(spec: TrainSpec, monitor_dir: str | os.PathLike[str] | None = None) -> Any:
-    """One monitored env for ``EvalCallback``, seeded apart from the training envs."""
+    """One monitored env for ``EvalCallback``, seeded apart from the training envs (always
+    the SB3 path: evaluations compare alike whichever env trained)."""
+    spec = dataclasses.replace(spec, vec="sb3")
     return make_train_env(
         spec, n_envs=1, seed=spec.seed + EVAL_SEED_OFFSET, monitor_dir=monitor_dir, vec_env="dummy"
     )
