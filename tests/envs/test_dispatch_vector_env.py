@@ -22,6 +22,7 @@ from uav_dispatch.envs.registry import CITY_IDS, ENV_SPECS
 from uav_dispatch.planner.rule import soonest, soonest_rows
 from uav_dispatch.policies.dispatch import OraclePolicy
 from uav_dispatch.sim import batch, routes_for
+from uav_dispatch.sim.simulator import sorted_quantile
 
 # A field split in two: UAVs on the other side cannot reach an incident (drops, masks).
 SPLIT = """
@@ -355,3 +356,15 @@ def test_scenarios_equal_single_envs_exhaustive(name: str) -> None:
     _, kwargs = load_scenario(name)
     steps = 2 * kwargs["incidents"]["n_incidents"] + 7
     assert _run_equivalence(kwargs, n=6, steps=steps, seed=2) >= 6
+
+
+def test_sorted_quantile_is_numpys_median_and_percentile() -> None:
+    # The metrics of every episode end (single and vector env) use it: it must be numpy's
+    # float, not a close one.
+    rng = np.random.default_rng(3)
+    for n in [*range(1, 40), 199, 200, 201]:
+        for _ in range(20):
+            values = rng.exponential(3.0, n) if n % 3 else rng.integers(0, 5, n) * 0.1
+            ordered = np.sort(values)
+            assert sorted_quantile(ordered, 0.5) == float(np.median(values))
+            assert sorted_quantile(ordered, 0.9) == float(np.percentile(values, 90))
