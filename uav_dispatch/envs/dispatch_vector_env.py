@@ -290,6 +290,7 @@ class DispatchVectorEnv(VectorEnv):
         self._elapsed = np.zeros(n_envs, dtype=np.int64)
         self._autoreset = np.zeros(n_envs, dtype=np.bool_)
         self._no_actions = np.zeros(n_envs, dtype=np.int64)
+        self._speeds_batch = np.tile(self._speeds, (n_envs, 1))
 
     # ------------------------------------------------------------------ episodes
     def _new_episode(self, i: int) -> None:
@@ -483,7 +484,7 @@ class DispatchVectorEnv(VectorEnv):
             "incident": incident,
             "uav_cells": uav_cells,
             "ready_times": ready,
-            "speeds": np.broadcast_to(self._speeds, etas.shape),
+            "speeds": self._speeds_batch,
             "time": clock,
             "idle": idle,
         }

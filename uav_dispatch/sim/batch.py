@@ -32,11 +32,14 @@ import numpy as np
 
 from uav_dispatch.sim.kernels import decision_features_into
 
+# error_model="numpy": no zero-division checks in the loops; every divisor is positive
+# (speeds, ``wait + tau``, the stream length), so the floats are the same.
+
 #: ``mode`` values of :func:`step_batch`.
 STEP, START, SKIP = 0, 1, 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def return_state(
     t: float,
     cell: int,
@@ -75,7 +78,7 @@ def return_state(
     raise RuntimeError("next-hop table has a cycle")
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _prepare(
     i: int,
     t: float,
@@ -124,7 +127,7 @@ def _prepare(
         etas[i, k] = ready[i, k] + dist_now[i, k] / speeds[k]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def step_batch(
     mode: np.ndarray,
     actions: np.ndarray,
