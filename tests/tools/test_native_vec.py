@@ -114,6 +114,11 @@ def test_vec_flag_and_train_env(tmp_path: Path) -> None:
     assert isinstance(make_eval_env(spec), DummyVecEnv)
     with pytest.raises(ValueError, match="vec must be one of"):
         load_train_config(config, vec="fast")
+    fleet = tmp_path / "fleet.yml"
+    block = {"algo": "ppo", "scenario": str(SCENARIOS_DIR / "fleet" / "tiny.yaml")}
+    fleet.write_text(json.dumps({"default": block}), encoding="utf-8")
+    with pytest.raises(ValueError, match="fleet env has none"):
+        make_train_env(load_train_config(fleet, vec="native"))
 
 
 def test_train_command_with_native_vec(tmp_path: Path, capsys) -> None:

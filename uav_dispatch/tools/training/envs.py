@@ -125,6 +125,8 @@ def make_train_env(
         Path(monitor_dir).mkdir(parents=True, exist_ok=True)
     with worker_threads(threads):
         if spec.is_fleet:
+            if spec.vec == "native":
+                raise ValueError("vec: native is the batched dispatch env; the fleet env has none")
             return _fleet_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
         if spec.vec == "native":
             return _native_dispatch_vec_env(spec, n_envs, seed, monitor_dir)
