@@ -16,7 +16,7 @@ from gymnasium.vector.utils import batch_space
 
 import uav_dispatch  # noqa: F401  (registers the ids)
 from uav_dispatch import Field
-from uav_dispatch.envs import load_scenario
+from uav_dispatch.envs import dispatch_vector_env, load_scenario
 from uav_dispatch.envs.dispatch_vector_env import DispatchVectorEnv
 from uav_dispatch.envs.registry import CITY_IDS, ENV_SPECS
 from uav_dispatch.planner.rule import soonest, soonest_rows
@@ -264,7 +264,7 @@ def _return_state_twin(t: float, path: list[int], start: float, speed: float, to
     return path[-1], t, True, times[-1]
 
 
-def test_return_state_kernel_matches_twin() -> None:
+def test_return_kernels_match_twin() -> None:
     field = Field.from_ascii(
         """
         ..........
@@ -287,10 +287,16 @@ def test_return_state_kernel_matches_twin() -> None:
         total = float(routes.distances(np.array([cell]), base)[0])
         start, speed = float(rng.uniform(0, 5)), float(rng.choice([0.5, 1.0, 2.0]))
         times = [start, start + total / speed, float(rng.uniform(start, start + 2 * total))]
+        cells, when = np.zeros(16, dtype=np.int64), np.zeros(16)
+        args = (cell, start, base, speed, total, hop, compact, free, 10)
+        n = batch.plan_return(*args, cells, when)
+        assert cells[:n].tolist() == path
+        short = len(path) - 1
+        assert batch.plan_return(*args, cells[:short].copy(), when[:short].copy()) == -1
         for t in times:
-            got = batch.return_state(t, cell, start, base, speed, total, hop, compact, free, 10)
             want = _return_state_twin(t, path, start, speed, total, 10)
-            assert got == want
+            assert batch.return_state(t, *args) == want
+            assert batch.scan_plan(t, cells, when, n) == want
             checked += 1
     assert checked == 900
 
@@ -368,3 +374,23 @@ def test_sorted_quantile_is_numpys_median_and_percentile() -> None:
             ordered = np.sort(values)
             assert sorted_quantile(ordered, 0.5) == float(np.median(values))
             assert sorted_quantile(ordered, 0.9) == float(np.percentile(values, 90))
+
+
+def test_returns_longer_than_the_plan_buffer(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Two stored waypoints: most returns overflow and are walked at every decision instead.
+    monkeypatch.setattr(dispatch_vector_env, "PLAN_WAYPOINTS", 2)
+    walls = "\n".join(["..........", ".########.", "..........", ".########.", ".........."])
+    kwargs = {
+        "n_uavs": 2,
+        "bases": [[0, 0], [4, 0]],
+        "field": {"kind": "ascii", "ascii": walls},  # returns go around the walls
+        "incidents": {"rate": 0.15, "n_incidents": 12, "service_time": 0.5},
+    }
+    vec = DispatchVectorEnv(3, **kwargs)
+    vec.reset(seed=8)
+    overflowed = 0
+    for _ in range(40):
+        vec.step(np.zeros(3, dtype=np.int64))
+        overflowed += int((vec._episode[13] == -1).sum())
+    assert overflowed > 0  # the fallback walk really runs
+    assert _run_equivalence(kwargs, n=3, steps=40, seed=8) >= 6

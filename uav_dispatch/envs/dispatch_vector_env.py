@@ -29,6 +29,8 @@ from uav_dispatch.sim.routes import Routes, routes_for_config
 from uav_dispatch.sim.simulator import episode_metrics, spawn_episode_generators
 from uav_dispatch.world import Field
 
+#: Waypoints of a planned return the kernel stores (longer ones are walked at each decision).
+PLAN_WAYPOINTS = 16
 #: Largest per-env distance tables (bytes, all envs together) of a regenerated field.
 MAX_REGENERATED_TABLE_BYTES = 4 * 1024**3
 
@@ -272,6 +274,9 @@ class DispatchVectorEnv(VectorEnv):
             np.zeros(n_envs, dtype=np.int64),  # index
             np.zeros(n_envs),  # time
             np.zeros(n_envs, dtype=np.int64),  # incident
+            np.zeros((n_envs, k, PLAN_WAYPOINTS), dtype=np.int64),  # planned returns
+            np.zeros((n_envs, k, PLAN_WAYPOINTS)),
+            np.zeros((n_envs, k), dtype=np.int64),  # their lengths (0: none)
         )
         self._logs = (
             np.full((n_envs, n), np.inf),
@@ -315,6 +320,7 @@ class DispatchVectorEnv(VectorEnv):
         free_time[i] = 0.0
         pending[i] = False
         self._episode[8][i] = 0
+        self._episode[13][i] = 0
         for log, fill in zip(self._logs, (np.inf, np.inf, -1), strict=True):
             log[i] = fill
         if self._regenerate:
@@ -474,11 +480,11 @@ class DispatchVectorEnv(VectorEnv):
     # ------------------------------------------------------------------ info
     def _info(self, stepped: np.ndarray | None, terminated: np.ndarray | None = None) -> dict:
         """The batched info; ``stepped``: envs that decided an incident (``None``: reset)."""
-        _, _, _, _, uav_cells, ready, _, etas, _, clock, incident = self._episode
+        uav_cells, ready, etas, clock, incident = (self._episode[j] for j in (4, 5, 7, 9, 10))
         _, idle, mask, _, _, response, dropped = self._out
         every = np.ones(self.num_envs, dtype=np.bool_)
         info: dict[str, Any] = {}
-        arrays = {
+        arrays: dict[str, np.ndarray] = {
             "etas": etas,
             "action_mask": mask,
             "incident": incident,
@@ -492,8 +498,8 @@ class DispatchVectorEnv(VectorEnv):
             info[key], info[f"_{key}"] = np.array(value), every.copy()
         if stepped is None or not stepped.any():
             return info  # as SyncVectorEnv: a key no env has is absent
-        for key, value in (("response_time", response), ("dropped", dropped)):
-            info[key] = np.where(stepped, value, np.zeros_like(value))
+        for key, outcome in (("response_time", response), ("dropped", dropped)):
+            info[key] = np.where(stepped, outcome, np.zeros_like(outcome))
             info[f"_{key}"] = stepped.copy()
         assert terminated is not None
         for i in np.flatnonzero(terminated).tolist():

@@ -11,13 +11,15 @@ decision_features_into`, the single env's own code). Each episode's ``mode`` say
 the caller has just reset) or :data:`SKIP` (leave it alone).
 
 State per UAV is ``free_cell``, ``free_time`` and ``pending`` (a return home follows the
-queued work). The single simulator stores a planned return as waypoints and times; here the
-return is walked along the table's next hops each time it is needed, with the same
-arithmetic (:func:`~uav_dispatch.sim.kernels.path_lengths`: centre-to-centre lengths, the
-last one pinned to the table distance), so the times are bit for bit the same. The slow
+queued work), plus the planned return. As in the single simulator a return is planned once,
+at the first decision after the work ends (:func:`plan_return`: waypoints along the table's
+next hops toward the base, with :func:`~uav_dispatch.sim.kernels.path_lengths`' arithmetic,
+centre-to-centre lengths with the last one pinned to the table distance, so the times are bit
+for bit the same) and scanned at each decision (:func:`scan_plan`); a return longer than the
+plan buffer is walked again each time instead (:func:`return_state`, the same values). The slow
 twins of this module are the single env (``tests/envs/test_dispatch_vector_env.py`` compares
-whole trajectories) and, for :func:`return_state`, a plain-Python scan of the planned return
-in the same test file.
+whole trajectories) and, for :func:`return_state`, :func:`plan_return` and :func:`scan_plan`,
+a plain-Python plan and scan of the return in the same test file.
 
 Tables (float32 distances and int32 next hops over the free cells, as the oracle's
 Floyd-Warshall engine holds them): distances to free cell ``t`` of episode ``i``'s field
@@ -79,6 +81,54 @@ def return_state(
 
 
 @numba.njit(cache=True, error_model="numpy")
+def plan_return(
+    cell: int,
+    start: float,
+    base: int,
+    speed: float,
+    total: float,
+    hop: np.ndarray,
+    compact: np.ndarray,
+    free: np.ndarray,
+    width: int,
+    plan_cells: np.ndarray,
+    plan_times: np.ndarray,
+) -> int:
+    """Write a return home (waypoints and the times they are reached, as
+    :func:`return_state` walks them) into ``plan_cells`` / ``plan_times``; returns the number
+    of waypoints, or -1 when they do not fit (the caller then walks with
+    :func:`return_state` at each decision)."""
+    u = cell
+    cumulative = 0.0
+    for j in range(plan_cells.size):
+        last = u == base
+        plan_cells[j] = u
+        plan_times[j] = start + (total if last else cumulative) / speed
+        if last:
+            return j + 1
+        nxt = free[hop[compact[u]]]
+        dr = nxt // width - u // width
+        dc = nxt % width - u % width
+        cumulative = cumulative + np.sqrt(dr * dr + dc * dc)
+        u = nxt
+    return -1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def scan_plan(
+    t: float, plan_cells: np.ndarray, plan_times: np.ndarray, n: int
+) -> tuple[int, float, bool, float]:
+    """:func:`return_state` read off a stored plan of ``n`` waypoints (the scan of
+    :func:`uav_dispatch.sim.kernels.ready_state`)."""
+    j = 0
+    while j < n and plan_times[j] < t:
+        j += 1
+    if j < n - 1 or (j == n - 1 and plan_times[j] > t):
+        return plan_cells[j], max(plan_times[j], t), False, 0.0
+    return plan_cells[n - 1], t, True, plan_times[n - 1]
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _prepare(
     i: int,
     t: float,
@@ -95,7 +145,8 @@ def _prepare(
     state: tuple,
 ) -> None:
     """The pending decision of episode ``i`` at time ``t`` for an incident at ``target``."""
-    bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas = state
+    bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas = state[:8]
+    plan_cells, plan_times, plan_len = state[8], state[9], state[10]
     comp = compact[f]
     for k in range(speeds.size):
         if free_time[i, k] > t:
@@ -103,16 +154,28 @@ def _prepare(
             ready[i, k] = free_time[i, k]
         elif pending[i, k]:
             base = bases[i, k]
-            row = dist_offset[i] + comp[base]
-            total = np.float64(dist[row, comp[free_cell[i, k]]])
-            cell, when, home, home_time = return_state(
-                t, free_cell[i, k], free_time[i, k], base, speeds[k], total,
-                hops[hop_row[i, k]], comp, free[f], width,
-            )  # fmt: skip
+            if plan_len[i, k] == 0:  # first look at this return: plan it once
+                total = np.float64(dist[dist_offset[i] + comp[base], comp[free_cell[i, k]]])
+                plan_len[i, k] = plan_return(
+                    free_cell[i, k], free_time[i, k], base, speeds[k], total,
+                    hops[hop_row[i, k]], comp, free[f], width, plan_cells[i, k],
+                    plan_times[i, k],
+                )  # fmt: skip
+            if plan_len[i, k] > 0:
+                cell, when, home, home_time = scan_plan(
+                    t, plan_cells[i, k], plan_times[i, k], plan_len[i, k]
+                )
+            else:  # longer than the plan buffer: walk it again
+                total = np.float64(dist[dist_offset[i] + comp[base], comp[free_cell[i, k]]])
+                cell, when, home, home_time = return_state(
+                    t, free_cell[i, k], free_time[i, k], base, speeds[k], total,
+                    hops[hop_row[i, k]], comp, free[f], width,
+                )  # fmt: skip
             if home:
                 free_cell[i, k] = base
                 free_time[i, k] = home_time
                 pending[i, k] = False
+                plan_len[i, k] = 0
             uav_cells[i, k] = cell
             ready[i, k] = when
         else:
@@ -149,7 +212,8 @@ def step_batch(
         fleet: ``(speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty)``.
         streams: ``(times, cells, service)``, ``(N, n)`` each.
         episode: ``(bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas,
-            index, time, incident)``, updated in place.
+            index, time, incident, plan_cells, plan_times, plan_len)``, updated in place
+            (``plan_*``: each UAV's planned return, ``(N, K, L)``; ``plan_len`` 0: none yet).
         logs: ``(response, flown, assigned)`` ``(N, n)``: per incident, updated in place.
         out: ``(obs, idle, mask, reward, terminated, response_time, dropped)``, written.
     """
@@ -168,10 +232,14 @@ def step_batch(
         index,
         clock,
         incident,
+        plan_cells,
+        plan_times,
+        plan_len,
     ) = episode
     response_log, flown_log, assigned_log = logs
     obs, idle, mask, reward, terminated, response_time, dropped = out
-    state = (bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas)
+    state = (bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas,
+             plan_cells, plan_times, plan_len)  # fmt: skip
     n = times.shape[1]
     for i in range(mode.size):
         if mode[i] == SKIP:
@@ -194,6 +262,7 @@ def step_batch(
                 free_cell[i, k] = target
                 free_time[i, k] = arrival + service[i, j]
                 pending[i, k] = returns and target != bases[i, k]
+                plan_len[i, k] = 0
                 response_time[i] = arrival - clock[i]
                 response_log[i, j] = response_time[i]
                 flown_log[i, j] = d
