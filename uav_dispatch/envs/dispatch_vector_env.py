@@ -189,6 +189,7 @@ class DispatchVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._template = template
+        self._uavs = self.config.uavs  # a property that builds and checks a new UavConfig
         self._setup_fleet(template)
         self._setup_tables(template)
         self._allocate()
@@ -310,7 +311,7 @@ class DispatchVectorEnv(VectorEnv):
         else:
             sampler = self._sampler
         field = sampler.field
-        bases = cfg.uavs.draw_bases(field, base_rng)
+        bases = self._uavs.draw_bases(field, base_rng)
         stream = sampler.draw(incident_rng)
         times, cells, service = self._streams
         times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
@@ -335,7 +336,7 @@ class DispatchVectorEnv(VectorEnv):
             sampler = self._samplers[i]
             assert sampler is not None
             return sampler
-        self.config.uavs.check_field(field)
+        self._uavs.check_field(field)
         routes = routes_for_config(self.config.field, field)
         _check_engine(routes, f"the regenerated field {field!r}")
         oracle = routes.oracle
