@@ -24,6 +24,7 @@ from uav_dispatch.planner.oracle import TIE_RTOL
 from uav_dispatch.planner.rule import soonest_rows
 from uav_dispatch.sim import batch
 from uav_dispatch.sim.checks import check_keys
+from uav_dispatch.sim.config import UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler
 from uav_dispatch.sim.routes import Routes, routes_for_config
 from uav_dispatch.sim.simulator import episode_metrics, spawn_episode_generators
@@ -189,7 +190,9 @@ class DispatchVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._template = template
-        self._uavs = self.config.uavs  # a property that builds and checks a new UavConfig
+        self._uavs: UavConfig = (
+            self.config.uavs
+        )  # a property that builds and checks a new UavConfig
         self._setup_fleet(template)
         self._setup_tables(template)
         self._allocate()

@@ -125,10 +125,14 @@ def run_all(config: str, duration: float) -> list[tuple[str, float, str]]:
     return rows
 
 
-def benchmark_vector(env: Any, policy: str, target_duration: float = 3.0, seed: int = 0) -> float:
-    """Decisions per second (steps x envs) of a Gymnasium vector env under ``policy``:
-    ``"random"`` (uniform UAV indices) or ``"oracle"`` (the batched rule on ``info["etas"]``).
-    A warm-up of a few steps first (numba, caches); autoresets are part of the timing."""
+def benchmark_vector(
+    env: Any, policy: str, target_duration: float = 3.0, seed: int = 0
+) -> tuple[float, float]:
+    """Decisions (steps x envs) per second of wall time and per second of this process's
+    CPU time, of a Gymnasium vector env under ``policy``: ``"random"`` (uniform UAV indices)
+    or ``"oracle"`` (the batched rule on ``info["etas"]``). A warm-up of a few steps first
+    (numba, caches); autoresets are part of the timing. On a shared machine the CPU-time
+    rate leaves out the time other processes held the cores (not their cache pressure)."""
     rng = np.random.default_rng(seed)
     n, k = env.num_envs, int(env.single_action_space.n)
     _, info = env.reset(seed=seed)
@@ -141,13 +145,13 @@ def benchmark_vector(env: Any, policy: str, target_duration: float = 3.0, seed: 
     for _ in range(3):
         info = env.step(act(info))[4]
     steps = 0
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     end = start
     while end - start < target_duration:
         info = env.step(act(info))[4]
         steps += 1
         end = time.perf_counter()
-    return steps * n / (end - start)
+    return steps * n / (end - start), steps * n / (time.process_time() - cpu)
 
 
 def uptime() -> str:
@@ -168,12 +172,14 @@ def run_vector(config: str, duration: float, num_envs: int) -> list[tuple[str, f
     sync = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="sync", **kwargs)
     rows = []
     for policy in ("random", "oracle"):
-        fast = benchmark_vector(native, policy, duration)
-        slow = benchmark_vector(sync, policy, duration)
+        fast, fast_cpu = benchmark_vector(native, policy, duration)
+        slow, slow_cpu = benchmark_vector(sync, policy, duration)
         label = f"{config}, N={num_envs}, {policy} actions [decisions/s]"
         verdict = "ok" if fast >= VECTOR_TARGET else f"below {VECTOR_TARGET:,}"
+        verdict += f"; {fast_cpu:,.0f} per CPU second"
         rows.append((f"native DispatchVectorEnv, {label}", fast, verdict))
-        rows.append((f"SyncVectorEnv over the single env, {label}", slow, "peer"))
+        slow_verdict = f"peer; {slow_cpu:,.0f} per CPU second"
+        rows.append((f"SyncVectorEnv over the single env, {label}", slow, slow_verdict))
         ratio_ok = fast / slow >= VECTOR_RATIO_TARGET
         verdict = "ok" if ratio_ok else f"below {VECTOR_RATIO_TARGET:.0f}x"
         rows.append((f"ratio native / sync, {policy} actions", fast / slow, verdict))
