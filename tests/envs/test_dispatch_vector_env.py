@@ -242,6 +242,7 @@ def test_soonest_rows_equals_soonest() -> None:
             want = [soonest(row, rtol) for row in etas]
             want = [0 if w is None else w for w in want]
             np.testing.assert_array_equal(soonest_rows(etas, rtol), want)
+            assert [batch.soonest_row(row, rtol) for row in etas] == want  # the kernel's
     with pytest.raises(ValueError, match=r"\(N, K\)"):
         soonest_rows(np.zeros(3))
 

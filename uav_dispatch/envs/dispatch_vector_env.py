@@ -21,7 +21,6 @@ from gymnasium.vector.utils import batch_space
 from uav_dispatch.envs.config import DispatchConfig
 from uav_dispatch.envs.dispatch_env import DispatchEnv, feature_xy
 from uav_dispatch.planner.oracle import TIE_RTOL
-from uav_dispatch.planner.rule import soonest_rows
 from uav_dispatch.sim import batch
 from uav_dispatch.sim.checks import check_keys
 from uav_dispatch.sim.config import UavConfig
@@ -214,6 +213,7 @@ class DispatchVectorEnv(VectorEnv):
             float(template._tau),
             float(cfg.reward_scale),
             float(cfg.drop_penalty),
+            self.tie_rtol,
         )
 
     def _setup_tables(self, template: DispatchEnv) -> None:
@@ -295,6 +295,7 @@ class DispatchVectorEnv(VectorEnv):
             np.zeros(n_envs, dtype=np.bool_),  # terminated
             np.zeros(n_envs),  # response time
             np.zeros(n_envs, dtype=np.bool_),  # dropped
+            np.zeros(n_envs, dtype=np.int64),  # the oracle's choice
         )
         self._elapsed = np.zeros(n_envs, dtype=np.int64)
         self._autoreset = np.zeros(n_envs, dtype=np.bool_)
@@ -426,7 +427,7 @@ class DispatchVectorEnv(VectorEnv):
         mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
         self._run_kernel(mode, checked)
         stepped = mode == batch.STEP
-        _, _, _, reward, terminated, _, _ = self._out
+        reward, terminated = self._out[3], self._out[4]
         reward = reward.copy()
         self._elapsed += 1
         self._elapsed[~stepped] = 0
@@ -485,7 +486,7 @@ class DispatchVectorEnv(VectorEnv):
     def _info(self, stepped: np.ndarray | None, terminated: np.ndarray | None = None) -> dict:
         """The batched info; ``stepped``: envs that decided an incident (``None``: reset)."""
         uav_cells, ready, etas, clock, incident = (self._episode[j] for j in (4, 5, 7, 9, 10))
-        _, idle, mask, _, _, response, dropped = self._out
+        idle, mask, response, dropped = (self._out[j] for j in (1, 2, 5, 6))
         every = np.ones(self.num_envs, dtype=np.bool_)
         info: dict[str, Any] = {}
         arrays: dict[str, np.ndarray] = {
@@ -530,7 +531,7 @@ class DispatchVectorEnv(VectorEnv):
     def oracle_actions(self) -> np.ndarray:
         """int64 ``(N,)``: the oracle policy's choice in every env (the soonest UAV, ties to
         the lowest index within :attr:`tie_rtol`; 0 where none can reach the incident)."""
-        return soonest_rows(self._episode[7], self.tie_rtol)
+        return self._out[7].copy()  # the kernel's soonest_row of each env's ETAs
 
     @property
     def fields(self) -> list[Field | None]:

@@ -129,6 +129,22 @@ def scan_plan(
 
 
 @numba.njit(cache=True, error_model="numpy")
+def soonest_row(etas: np.ndarray, tie_rtol: float) -> int:
+    """:func:`uav_dispatch.planner.rule.soonest` of one row (its twin, with the same
+    arithmetic), 0 when no ETA is finite (the oracle policy's choice then)."""
+    best = np.inf
+    for k in range(etas.size):
+        best = min(best, etas[k])
+    if not best < np.inf:
+        return 0
+    limit = best + tie_rtol * max(1.0, abs(best))
+    for k in range(etas.size):
+        if etas[k] <= limit:
+            return k
+    return 0
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _prepare(
     i: int,
     t: float,
@@ -209,16 +225,18 @@ def step_batch(
         mode: int8 ``(N,)``: :data:`STEP`, :data:`START` or :data:`SKIP` per episode.
         actions: int64 ``(N,)``, valid UAV indices (checked by the caller).
         tables: ``(dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width)``.
-        fleet: ``(speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty)``.
+        fleet: ``(speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty,
+            tie_rtol)``.
         streams: ``(times, cells, service)``, ``(N, n)`` each.
         episode: ``(bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas,
             index, time, incident, plan_cells, plan_times, plan_len)``, updated in place
             (``plan_*``: each UAV's planned return, ``(N, K, L)``; ``plan_len`` 0: none yet).
         logs: ``(response, flown, assigned)`` ``(N, n)``: per incident, updated in place.
-        out: ``(obs, idle, mask, reward, terminated, response_time, dropped)``, written.
+        out: ``(obs, idle, mask, reward, terminated, response_time, dropped, oracle)``,
+            written (``oracle``: :func:`soonest_row` of the new ETAs, 0 when none is finite).
     """
     dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width = tables
-    speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty = fleet
+    speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty, tie_rtol = fleet
     times, cells, service = streams
     (
         bases,
@@ -237,7 +255,7 @@ def step_batch(
         plan_len,
     ) = episode
     response_log, flown_log, assigned_log = logs
-    obs, idle, mask, reward, terminated, response_time, dropped = out
+    obs, idle, mask, reward, terminated, response_time, dropped, oracle = out
     state = (bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas,
              plan_cells, plan_times, plan_len)  # fmt: skip
     n = times.shape[1]
@@ -285,3 +303,4 @@ def step_batch(
             obs[i], idle[i], mask[i], xy, uav_cells[i], ready[i], etas[i], t, tau,
             speed_feature, with_eta, target, index[i] / n,
         )  # fmt: skip
+        oracle[i] = soonest_row(etas[i], tie_rtol)

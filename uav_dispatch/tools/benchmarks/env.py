@@ -9,8 +9,9 @@ numba compilation are excluded. Prints the hardware and library versions with th
 Then the vector envs, measured in the same run: decisions per second of the native batched
 ``DispatchVectorEnv`` (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)
 beside gymnasium's ``SyncVectorEnv`` over the single env, both with ``--num-envs`` envs,
-under random actions and under the batched oracle (``soonest_rows`` of ``info["etas"]``, the
-same call for both), with their ratio and the machine's load (``uptime``).
+under random actions and under the batched oracle (the native env's ``oracle_actions()``,
+``soonest_rows`` of ``info["etas"]`` for the sync env), with their ratio and the machine's
+load (``uptime``).
 
 Usage::
 
@@ -130,16 +131,20 @@ def benchmark_vector(
 ) -> tuple[float, float]:
     """Decisions (steps x envs) per second of wall time and per second of this process's
     CPU time, of a Gymnasium vector env under ``policy``: ``"random"`` (uniform UAV indices)
-    or ``"oracle"`` (the batched rule on ``info["etas"]``). A warm-up of a few steps first
-    (numba, caches); autoresets are part of the timing. On a shared machine the CPU-time
+    or ``"oracle"`` (the batched rule: the native env's ``oracle_actions()``, computed in its
+    step kernel; ``soonest_rows(info["etas"])`` for another vector env). A warm-up of a few
+    steps first (numba, caches); autoresets are part of the timing. On a shared machine the CPU-time
     rate leaves out the time other processes held the cores (not their cache pressure)."""
     rng = np.random.default_rng(seed)
     n, k = env.num_envs, int(env.single_action_space.n)
     _, info = env.reset(seed=seed)
 
+    native = getattr(env.unwrapped, "oracle_actions", None)
+
     def act(info: dict[str, Any]) -> np.ndarray:
         if policy == "oracle":
-            return soonest_rows(info["etas"], 1e-5)
+            # The native env computes the batched oracle in its step kernel.
+            return native() if native is not None else soonest_rows(info["etas"], 1e-5)
         return rng.integers(0, k, n)
 
     for _ in range(3):
