@@ -88,6 +88,7 @@ def test_attributes_methods_and_bad_input() -> None:
         NativeVecEnv(plain)
 
 
+@pytest.mark.slow  # the train command test below runs MaskablePPO on it in the fast tier
 def test_maskable_ppo_learns_on_it() -> None:
     from sb3_contrib import MaskablePPO
 
