@@ -25,6 +25,7 @@ UAVs keeps the incidents of a seed.
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -208,29 +209,10 @@ class DispatchSimulator:
         """Episode metrics so far (served incidents' response times, counts, distances)."""
         if self.timelines is None:
             raise RuntimeError("call reset() before metrics()")
-        decided = self.response_times[: self.index]
-        served = decided[np.isfinite(decided)]
-        flown = self.distances[: self.index][np.isfinite(decided)]
-
-        def stat(fn: Any, values: np.ndarray) -> float:
-            return float(fn(values)) if values.size else float("nan")
-
-        return {
-            "response_times": served.tolist(),
-            "mean_response_time": stat(np.mean, served),
-            "p50_response_time": stat(np.median, served),
-            "p90_response_time": stat(lambda v: np.percentile(v, 90), served),
-            "max_response_time": stat(np.max, served),
-            "served": int(served.size),
-            "dropped": int(self.index - served.size),
-            "n_incidents": int(self.index),
-            "mean_flight_distance": stat(np.mean, flown),
-            "total_flight_distance": float(flown.sum()),
-            "assigned_per_uav": np.bincount(
-                self.assigned_to[: self.index][self.assigned_to[: self.index] >= 0],
-                minlength=self.timelines.n_uavs,
-            ).tolist(),
-        }
+        i = self.index
+        return episode_metrics(
+            self.response_times[:i], self.distances[:i], self.assigned_to[:i], self.timelines.n_uavs
+        )
 
     # ------------------------------------------------------------------ pickling
     @property
@@ -259,3 +241,57 @@ class DispatchSimulator:
             timelines.__dict__.update(timeline_state)
             timelines.routes = self.routes
             self.timelines = timelines
+
+
+def episode_metrics(
+    response_times: np.ndarray, distances: np.ndarray, assigned_to: np.ndarray, n_uavs: int
+) -> dict[str, Any]:
+    """The metrics of the decided incidents of an episode (the vector env shares this).
+
+    Args:
+        response_times: Response time of each decided incident (``inf``: dropped).
+        distances: Distance flown to each (``inf``: dropped).
+        assigned_to: UAV of each (-1: dropped).
+        n_uavs: K.
+    """
+    finite = np.isfinite(response_times)
+    served = response_times[finite]
+    flown = distances[finite]
+    nan = float("nan")
+    ordered = np.sort(served)
+    return {
+        "response_times": served.tolist(),
+        "mean_response_time": float(served.mean()) if served.size else nan,
+        "p50_response_time": sorted_quantile(ordered, 0.5) if served.size else nan,
+        "p90_response_time": sorted_quantile(ordered, 0.9) if served.size else nan,
+        "max_response_time": float(ordered[-1]) if served.size else nan,
+        "served": int(served.size),
+        "dropped": int(response_times.size - served.size),
+        "n_incidents": int(response_times.size),
+        "mean_flight_distance": float(flown.mean()) if flown.size else nan,
+        "total_flight_distance": float(flown.sum()),
+        "assigned_per_uav": np.bincount(assigned_to[finite], minlength=n_uavs).tolist(),
+    }
+
+
+def sorted_quantile(ordered: np.ndarray, q: float) -> float:
+    """``np.percentile(values, 100 * q)`` (``"linear"``) of finite values given sorted, with
+    numpy's own arithmetic (so the same float): ``np.median`` for ``q = 0.5``, whose mean of
+    the two middle values is ``(a + b) / 2``. Twenty times cheaper than the numpy calls,
+    which dominated an episode's end in the vector env; ``tests/sim`` checks it against them.
+    """
+    n = ordered.size
+    if q == 0.5:
+        middle = n // 2
+        if n % 2:
+            return float(ordered[middle])
+        return float((ordered[middle - 1] + ordered[middle]) / 2.0)
+    virtual = (n - 1) * q
+    if virtual >= n - 1:
+        return float(ordered[-1])
+    below = math.floor(virtual)
+    gamma = virtual - below
+    a, b = float(ordered[below]), float(ordered[below + 1])
+    diff = b - a
+    # numpy's _lerp: from the nearer end, so that the interpolation is monotone.
+    return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma

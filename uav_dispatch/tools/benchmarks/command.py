@@ -8,10 +8,12 @@
   ``summary.md`` into the folder; see :mod:`uav_dispatch.tools.benchmarks.study.timing`.
 - ``uav-dispatch bench full --out results/`` is the README measurement in one command: the
   planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
-- ``uav-dispatch bench env [--config SCENARIO] [--duration S]``: dispatch env decisions per
-  second and reset times; see :mod:`uav_dispatch.tools.benchmarks.env`.
+- ``uav-dispatch bench env [--config SCENARIO] [--duration S] [--num-envs N]``: dispatch env
+  decisions per second and reset times, then the native vector env beside ``SyncVectorEnv``
+  (N envs, default 512); see :mod:`uav_dispatch.tools.benchmarks.env`.
 - ``uav-dispatch bench fleet [--config SCENARIO] [--duration S] [--num-envs N]``: fleet env
-  steps per second, single and batched; see :mod:`uav_dispatch.tools.benchmarks.fleet`.
+  steps per second, single and batched (N fleets, default 256); see
+  :mod:`uav_dispatch.tools.benchmarks.fleet`.
 - ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
   oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
   PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
@@ -33,8 +35,8 @@ import math
 import sys
 
 from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
-from uav_dispatch.tools.benchmarks.env import run_env_bench
-from uav_dispatch.tools.benchmarks.fleet import run_fleet_bench
+from uav_dispatch.tools.benchmarks.env import DEFAULT_NUM_ENVS, run_env_bench
+from uav_dispatch.tools.benchmarks.fleet import DEFAULT_FLEETS, run_fleet_bench
 from uav_dispatch.tools.benchmarks.planner import DEFAULT_REPEATS as PLANNER_REPEATS
 from uav_dispatch.tools.benchmarks.planner import (
     check_out,
@@ -89,7 +91,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--duration", type=float, default=3.0, help="env / fleet: seconds per measurement"
     )
     parser.add_argument(
-        "--num-envs", type=int, default=256, help="fleet: fleets of the batched env (256)"
+        "--num-envs",
+        type=int,
+        default=None,
+        help=f"env / fleet: envs of the vector env measurements (default {DEFAULT_NUM_ENVS} "
+        f"for env, {DEFAULT_FLEETS} for fleet)",
     )
     parser.add_argument(
         "--quick",
@@ -181,9 +187,12 @@ def run(args: argparse.Namespace) -> int:
     elif args.what in ("env", "fleet") and args.out is not None:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
-        run_env_bench(args.config or "paper_60x60", args.duration)
+        run_env_bench(
+            args.config or "paper_60x60", args.duration, args.num_envs or DEFAULT_NUM_ENVS
+        )
     elif args.what == "fleet":
-        run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed, args.num_envs)
+        fleets = args.num_envs or DEFAULT_FLEETS
+        run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed, fleets)
     elif args.what == "city":
         if args.incidents < 1:
             raise ValueError(f"--incidents must be a positive integer, got {args.incidents}")

@@ -48,6 +48,8 @@ from uav_dispatch.tools.machine import machine_info, machine_markdown
 
 #: Target: parallel-env steps per second with random actions, 10 UAVs on 60x60.
 STEP_TARGET = 5_000
+#: Fleets of the batched env measurement unless ``--num-envs`` says otherwise.
+DEFAULT_FLEETS = 256
 #: Targets of the batched env at N = 256: agent-steps per second, and its ratio to the single env.
 VECTOR_TARGET = 1_000_000
 VECTOR_RATIO_TARGET = 20.0
@@ -193,7 +195,7 @@ def _bench_aec(kwargs: dict[str, Any], duration: float, seed: int) -> tuple[int,
 
 
 def run_fleet_bench(
-    config: str | Path, duration: float, seed: int = 0, num_envs: int = 256
+    config: str | Path, duration: float, seed: int = 0, num_envs: int = DEFAULT_FLEETS
 ) -> None:
     """Print the machine record and the rows (``uav-dispatch bench fleet``)."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:

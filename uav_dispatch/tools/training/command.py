@@ -45,11 +45,12 @@ from uav_dispatch.tools.training.checkpoints import is_complete, last_checkpoint
 from uav_dispatch.tools.training.config import (
     ALGOS,
     VEC_ENVS,
-    VECS,
+    VEC_KINDS,
     TrainSpec,
     algo_class,
     build_hyperparams,
     load_train_config,
+    vec_overrides,
 )
 from uav_dispatch.tools.training.envs import env_spaces, limit_threads, make_train_env
 from uav_dispatch.tools.training.run import Resume, TrainResult, run_training
@@ -213,8 +214,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-envs", type=int, help="parallel envs (n_envs)")
     parser.add_argument(
         "--vec",
-        choices=VEC_ENVS + VECS,
-        help="vector env: dummy or subproc (SB3's), or native (the batched fleet env)",
+        choices=(*VEC_ENVS, *VEC_KINDS),
+        help="vector env: dummy or subproc (SB3's, over single envs; sb3: the config's), "
+        "native (the batched env of either kind, one numba call per step)",
     )
     parser.add_argument("--out", default="runs", help="parent folder of the run (./runs)")
     parser.add_argument("--name", help="run folder name (default <algo>-<scenario>-s<seed>)")
@@ -263,8 +265,7 @@ def run(args: argparse.Namespace) -> int:
         n_timesteps=args.timesteps,
         seed=args.seed,
         n_envs=args.n_envs,
-        vec_env=args.vec if args.vec in VEC_ENVS else None,
-        vec=args.vec if args.vec in VECS else None,
+        **vec_overrides(args.vec),
     )
     progress = not args.no_progress and sys.stderr.isatty()
     result = train(

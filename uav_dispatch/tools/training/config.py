@@ -79,9 +79,9 @@ MANAGED_ARGS = (
     "_init_setup_model",
 )
 VEC_ENVS = ("dummy", "subproc")
-#: Vector env implementations: SB3's (SuperSuit's for the fleet env) or the package's own
-#: batched env (``fleet_v0.vector_env`` through ``tools/training/fleet_vec.py``).
-VECS = ("sb3", "native")
+#: ``vec``: SB3's vector envs over single envs (``vec_env`` picks which), or the native
+#: batched env (``uav_dispatch/tools/training/native_vec.py``).
+VEC_KINDS = ("sb3", "native")
 #: Hyperparameters that may be a ``lin_<x>`` schedule.
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
 DEFAULT_ENV_ID = "uav_dispatch/Dispatch-v0"
@@ -107,8 +107,9 @@ class TrainSpec:
         hyperparams: Algorithm keyword arguments as written in the config.
         config_path: The hyperparameter file.
         blocks: The blocks merged, in order.
-        vec: ``sb3`` (SB3's vector envs; SuperSuit's for the fleet env) or ``native`` (the
-            batched ``fleet_v0.vector_env``: every agent of every fleet is one row).
+        vec: ``sb3`` (SB3's vector envs over single envs; SuperSuit's for the fleet env) or
+            ``native`` (the batched env: ``DispatchVectorEnv``, or ``fleet_v0.vector_env``
+            with every agent of every fleet one row).
     """
 
     algo: str
@@ -267,8 +268,8 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         _check_int(run[key], key, 0, path)
     if run["vec_env"] not in VEC_ENVS:
         raise ValueError(f"{path}: vec_env must be one of {VEC_ENVS}, got {run['vec_env']!r}")
-    if run["vec"] not in VECS:
-        raise ValueError(f"{path}: vec must be one of {VECS}, got {run['vec']!r}")
+    if run["vec"] not in VEC_KINDS:
+        raise ValueError(f"{path}: vec must be one of {VEC_KINDS}, got {run['vec']!r}")
     if not isinstance(run["policy"], str):
         raise ValueError(f"{path}: policy must be an SB3 policy name, got {run['policy']!r}")
     return TrainSpec(
@@ -280,6 +281,7 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         policy=run["policy"],
         n_envs=int(run["n_envs"]),
         vec_env=run["vec_env"],
+        vec=run["vec"],
         seed=int(run["seed"]),
         eval_freq=int(run["eval_freq"]),
         n_eval_episodes=int(run["n_eval_episodes"]),
@@ -287,7 +289,6 @@ def _make_spec(merged, env_id, scenario, env_kwargs, path, used) -> TrainSpec:
         hyperparams=hyperparams,
         config_path=str(path),
         blocks=used,
-        vec=run["vec"],
     )
 
 
@@ -373,3 +374,15 @@ def _policy_kwargs(value: Any, where: str) -> dict[str, Any]:
             )
         out["activation_fn"] = getattr(torch.nn, ACTIVATIONS[name])
     return out
+
+
+def vec_overrides(flag: str | None) -> dict[str, str | None]:
+    """The run keys of the command line's ``--vec``: ``dummy`` / ``subproc`` (SB3's vector
+    env over single envs), ``sb3`` (the config's ``vec_env``) or ``native``."""
+    if flag is None:
+        return {"vec_env": None, "vec": None}
+    if flag in VEC_ENVS:
+        return {"vec_env": flag, "vec": "sb3"}
+    if flag in VEC_KINDS:
+        return {"vec_env": None, "vec": flag}
+    raise ValueError(f"--vec must be one of {[*VEC_ENVS, *VEC_KINDS]}, got {flag!r}")
