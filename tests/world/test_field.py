@@ -6,6 +6,7 @@ import copy
 import hashlib
 import itertools
 import pickle
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,34 @@ def canonical(labels: np.ndarray) -> np.ndarray:
         if label >= 0:
             out[index] = seen.setdefault(label, len(seen))
     return out
+
+
+def bfs_components(obstacles: np.ndarray) -> np.ndarray:
+    """The slow twin of ``Field.components``: breadth-first search over 4-neighbours, components
+    numbered in row-major order of their first cell (the package's former implementation)."""
+    height, width = obstacles.shape
+    free = ~obstacles.ravel()
+    labels = np.full(height * width, -1, dtype=np.int32)
+    next_label = 0
+    for start in np.flatnonzero(free):
+        if labels[start] >= 0:
+            continue
+        labels[start] = next_label
+        queue = deque([int(start)])
+        while queue:
+            cell = queue.popleft()
+            row, col = divmod(cell, width)
+            for nb, ok in (
+                (cell - width, row > 0),
+                (cell + width, row < height - 1),
+                (cell - 1, col > 0),
+                (cell + 1, col < width - 1),
+            ):
+                if ok and free[nb] and labels[nb] < 0:
+                    labels[nb] = next_label
+                    queue.append(nb)
+        next_label += 1
+    return labels
 
 
 def visibility_components(grid: np.ndarray) -> np.ndarray:
@@ -292,6 +321,43 @@ def test_components_match_scipy(grid: np.ndarray) -> None:
     # Documented numbering: from 0 in row-major order of each component's first cell.
     np.testing.assert_array_equal(field.components, canonical(labels.ravel() - 1))
     assert field.components.dtype == np.int32 and not field.components.flags.writeable
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    shape=st.tuples(st.integers(1, 40), st.integers(1, 40)),
+    density=st.floats(0.0, 0.9),
+    seed=st.integers(0, 2**16),
+    stripes=st.sampled_from([None, 0, 1]),
+)
+def test_components_match_breadth_first_twin(shape, density, seed, stripes) -> None:
+    # Random fields of any density, and striped ones (many runs along one axis) so that both
+    # run orientations of the vectorised labeller are used.
+    grid = np.random.default_rng(seed).random(shape) < density
+    if stripes is not None:
+        lines = grid[:, 1::2] if stripes else grid[1::2]
+        lines |= np.random.default_rng(seed + 1).random(lines.shape) < 0.9
+    grid.flat[seed % grid.size] = False  # a field needs a free cell
+    np.testing.assert_array_equal(Field(grid).components, bfs_components(grid))
+
+
+@pytest.mark.parametrize("transpose", [False, True])
+def test_components_of_long_snakes(transpose) -> None:
+    # One corridor winding through the whole grid: the worst case for label merging rounds.
+    grid = np.zeros((61, 60), dtype=bool)
+    grid[1::2, :] = True
+    grid[1::4, -1] = False
+    grid[3::4, 0] = False
+    grid = grid.T.copy() if transpose else grid
+    field = Field(grid)
+    np.testing.assert_array_equal(field.components, bfs_components(grid))
+    assert field.n_components == 1
+
+
+def test_repr_is_cheap_and_names_the_field() -> None:
+    field = Field(np.eye(3, dtype=bool), name="diag")
+    assert repr(field) == "Field 'diag'(3x3, 3 obstacles)"
+    assert "components" not in field.__dict__  # repr did not label the field
 
 
 @SETTINGS

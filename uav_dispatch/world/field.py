@@ -8,7 +8,6 @@ of the package and depends on numpy only.
 from __future__ import annotations
 
 import os
-from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
 from numbers import Integral
@@ -312,11 +311,9 @@ class Field:
         return hash((self.shape, self.obstacles.tobytes()))
 
     def __repr__(self) -> str:
+        # No component count: a repr must stay cheap on any field (labelling is not free).
         label = f" {self.name!r}" if self.name else ""
-        return (
-            f"Field{label}({self.height}x{self.width}, {self.n_obstacles} obstacles, "
-            f"{self.n_components} component{'s' if self.n_components != 1 else ''})"
-        )
+        return f"Field{label}({self.height}x{self.width}, {self.n_obstacles} obstacles)"
 
 
 def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -357,26 +354,83 @@ def _parse_rows(
 
 
 def _label_4_connected(obstacles: np.ndarray) -> np.ndarray:
-    height, width = obstacles.shape
-    free = ~obstacles.ravel()
-    labels = np.full(height * width, -1, dtype=np.int32)
-    next_label = 0
-    for start in np.flatnonzero(free):
-        if labels[start] >= 0:
-            continue
-        labels[start] = next_label
-        queue = deque([int(start)])
-        while queue:
-            cell = queue.popleft()
-            row, col = divmod(cell, width)
-            for nb, ok in (
-                (cell - width, row > 0),
-                (cell + width, row < height - 1),
-                (cell - 1, col > 0),
-                (cell + 1, col < width - 1),
-            ):
-                if ok and free[nb] and labels[nb] < 0:
-                    labels[nb] = next_label
-                    queue.append(nb)
-        next_label += 1
+    """4-connected labels of the free cells (``-1`` on obstacles), numbered from 0 in row-major
+    order of each component's first cell; vectorised (the world layer has no numba).
+
+    The free cells are first cut into runs along the rows (or the columns, when those give far
+    fewer runs); touching runs of
+    neighbouring lines are then merged by hooking the larger root onto the smaller and pointer
+    jumping, which at least halves the number of components of each connected piece per round.
+    A breadth-first twin in ``tests/world/test_field.py`` checks it.
+    """
+    # Renumbering after a transposed labelling costs about a third of the labelling, so the
+    # columns are used only when they make far fewer runs (a field of vertical corridors).
+    transposed = 2 * _count_runs(obstacles.T) < _count_runs(obstacles)
+    grid = np.ascontiguousarray(obstacles.T) if transposed else obstacles
+    labels = _label_runs(grid)
+    if transposed:
+        labels = np.ascontiguousarray(labels.reshape(grid.shape).T).ravel()
+        labels = _number_by_first_cell(labels)
     return labels
+
+
+def _count_runs(obstacles: np.ndarray) -> int:
+    starts = int((~obstacles[:, :1]).sum())
+    return starts + int((obstacles[:, :-1] & ~obstacles[:, 1:]).sum())
+
+
+def _label_runs(obstacles: np.ndarray) -> np.ndarray:
+    """``_label_4_connected`` through horizontal runs (labels ordered by first run)."""
+    width = obstacles.shape[1]
+    free = ~obstacles
+    starts = free.copy()
+    starts[:, 1:] &= obstacles[:, :-1]
+    run = np.cumsum(starts.ravel(), dtype=np.int32) - 1
+    n_runs = int(run[-1]) + 1
+    flat = free.ravel()
+    labels = np.full(flat.size, -1, dtype=np.int32)
+    if n_runs == 0:
+        return labels
+    # One edge per segment where two runs of adjacent rows touch (its first column).
+    both = free[:-1] & free[1:]
+    first = both.copy()
+    first[:, 1:] &= ~both[:, :-1]
+    cells = np.flatnonzero(first)
+    root = _merge_roots(n_runs, run[cells], run[cells + width])
+    # Each root is its component's smallest run, so roots in order are components in order.
+    rank = np.cumsum(root == np.arange(n_runs, dtype=np.int32), dtype=np.int32) - 1
+    labels[flat] = rank[root][run[flat]]
+    return labels
+
+
+def _merge_roots(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Root (smallest vertex) of every vertex's component in the undirected graph ``a``-``b``."""
+    root = np.arange(n, dtype=np.int32)
+    while a.size:
+        ra, rb = root[a], root[b]
+        cross = ra != rb
+        a, b, ra, rb = a[cross], b[cross], ra[cross], rb[cross]
+        if not a.size:
+            break
+        # root[x] <= x always holds, so the pointers form a forest and jumping ends at roots.
+        np.minimum.at(root, np.maximum(ra, rb), np.minimum(ra, rb))
+        active = np.flatnonzero(root[root] != root)
+        while active.size:
+            root[active] = root[root[active]]
+            active = active[root[root[active]] != root[active]]
+    return root
+
+
+def _number_by_first_cell(labels: np.ndarray) -> np.ndarray:
+    """Renumber labels (``-1`` kept) from 0 in row-major order of each label's first cell."""
+    cells = np.flatnonzero(labels >= 0)
+    if not cells.size:
+        return labels
+    count = int(labels.max()) + 1
+    first = np.full(count, labels.size, dtype=np.int64)
+    np.minimum.at(first, labels[cells], cells)
+    order = np.empty(count, dtype=np.int32)
+    order[np.argsort(first)] = np.arange(count, dtype=np.int32)
+    out = np.full(labels.size, -1, dtype=np.int32)
+    out[cells] = order[labels[cells]]
+    return out
