@@ -30,6 +30,8 @@ from uav_dispatch.planner.reference import (
     path_from_intermediates,
 )
 
+_fw = importlib.import_module("uav_dispatch.planner.floyd_warshall")
+
 #: The same kernel source compiled without parallel=True (and without a cache).
 SERIAL_KERNEL = numba.njit(_fw_blocked_impl)
 
@@ -270,3 +272,47 @@ def test_bad_input_is_rejected_before_the_kernel(W, kwargs, error, match):
 def test_docstring_examples():
     module = importlib.import_module("uav_dispatch.planner.floyd_warshall")
     assert doctest.testmod(module, raise_on_error=True).attempted >= 1
+
+
+# --------------------------------------------------------------------------- micro-kernels
+def _sweep_inputs(seed: int, rows: int, b: int, n: int, dtype):
+    # Small integers with inf: many exact ties, which decide the successors.
+    rng = np.random.default_rng(seed)
+    X = rng.integers(0, 12, (rows, n)).astype(dtype)
+    X[rng.random((rows, n)) < 0.2] = np.inf
+    R = rng.integers(0, 6, (b, n)).astype(dtype)
+    R[rng.random((b, n)) < 0.2] = np.inf
+    A = rng.integers(0, 6, (rows, b)).astype(dtype)
+    A[rng.random((rows, b)) < 0.2] = np.inf
+    M = rng.integers(0, 30000, (rows, n)).astype(np.int16)
+    S = rng.integers(0, 30000, (rows, b)).astype(np.int16)
+    return X, R, A, M, S
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize(("b", "c0", "c1"), [(64, 0, 50), (7, 3, 41), (1, 0, 9), (10, 5, 5)])
+def test_micro_kernels_equal_the_two_row_sweeps(dtype, b, c0, c1):
+    X, R, A, M, S = _sweep_inputs(b + c0, 8, b, 50, dtype)
+    # The twins: the two-row sweeps, which test each pivot in order with a strict comparison.
+    Xd, Xs, Ms = X.copy(), X.copy(), M.copy()
+    for r in range(0, 8, 2):
+        _fw._sweep_distances(Xd[r], Xd[r + 1], R, A[r], A[r + 1], b, c0, c1)
+    for r in range(0, 4, 2):
+        _fw._sweep_successors(
+            Xs[r], Xs[r + 1], Ms[r], Ms[r + 1], R, A[r], A[r + 1], S[r], S[r + 1], b, c0, c1
+        )
+    X8 = X.copy()
+    _fw._sweep8_distances(*X8, R, *A, b, c0, c1)
+    np.testing.assert_array_equal(X8, Xd)
+    X4, M4 = X.copy(), M.copy()
+    _fw._sweep4_successors(*X4[:4], *M4[:4], R, *A[:4], *S[:4], b, c0, c1)
+    np.testing.assert_array_equal(X4[:4], Xs[:4])
+    np.testing.assert_array_equal(M4[:4], Ms[:4])
+    # And the textbook statement of the same update, entry by entry.
+    for r in range(4):
+        for j in range(c0, c1):
+            x, s = X[r, j], M[r, j]
+            for k in range(b):
+                if A[r, k] + R[k, j] < x:
+                    x, s = A[r, k] + R[k, j], S[r, k]
+            assert X4[r, j] == x and M4[r, j] == s

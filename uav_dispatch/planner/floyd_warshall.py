@@ -30,6 +30,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, DTypeLike
 
+from uav_dispatch.planner.threads import run_serially
+
 __all__ = [
     "CHUNK",
     "TILE",
@@ -48,6 +50,10 @@ TILE = 64
 #: float32 columns per sweep in phase 3 (half as many for float64): the TILE x CHUNK slice of the
 #: row panel (512 KiB) stays in L2 while two rows of D stream through L1. 4096 was no better.
 CHUNK = 2048
+#: Rows per micro-kernel call in phase 3, distances only and with successors (the kernels
+#: ``_sweep8_distances`` and ``_sweep4_successors`` are written for these).
+GROUP_DIST = 8
+GROUP_SUCC = 4
 #: Columns per parallel work item in phase 2: small enough to balance two threads on any n.
 PANEL_CHUNK = 256
 
@@ -242,6 +248,231 @@ def _sweep_successors(D0, D1, N0, N1, R, av0, av1, sv0, sv1, b, c0, c1):
                     M1[j] = s1
 
 
+@njit(cache=True, inline="always")
+def _lo(x, t):
+    """``t`` if it is strictly smaller, else ``x``: the textbook relaxation's test, so that ties
+    (even +0.0 against -0.0) keep the old value; it compiles to one vector minimum."""
+    return t if t < x else x
+
+
+@njit(cache=True)
+def _sweep8_distances(X0, X1, X2, X3, X4, X5, X6, X7, R, a0, a1, a2, a3, a4, a5, a6, a7, b, c0, c1):
+    """Phase 3 micro-kernel, distances only: relax columns ``c0:c1`` of eight rows through the
+    ``b`` row-panel rows, four pivots per pass over the columns.
+
+    Each pass loads an entry once, folds in four candidates ``a[kk] + R[kk, j]`` and stores it
+    once, and each loaded ``R[kk, j]`` serves eight rows: 32 relaxations share 12 loads and 8
+    stores (the two-row sweep needs 5 memory operations for every 2), so the loop is bound by
+    the vector adds and minima. The minimum of the same candidates is exact in any order, so
+    the distances equal the two-row sweep's bit for bit.
+    """
+    Y0 = X0[c0:c1]
+    Y1 = X1[c0:c1]
+    Y2 = X2[c0:c1]
+    Y3 = X3[c0:c1]
+    Y4 = X4[c0:c1]
+    Y5 = X5[c0:c1]
+    Y6 = X6[c0:c1]
+    Y7 = X7[c0:c1]
+    m = c1 - c0
+    k4 = b - b % 4
+    for kk in range(0, k4, 4):
+        R0 = R[kk + 0][c0:c1]
+        R1 = R[kk + 1][c0:c1]
+        R2 = R[kk + 2][c0:c1]
+        R3 = R[kk + 3][c0:c1]
+        p00, p01, p02, p03 = a0[kk], a0[kk + 1], a0[kk + 2], a0[kk + 3]
+        p10, p11, p12, p13 = a1[kk], a1[kk + 1], a1[kk + 2], a1[kk + 3]
+        p20, p21, p22, p23 = a2[kk], a2[kk + 1], a2[kk + 2], a2[kk + 3]
+        p30, p31, p32, p33 = a3[kk], a3[kk + 1], a3[kk + 2], a3[kk + 3]
+        p40, p41, p42, p43 = a4[kk], a4[kk + 1], a4[kk + 2], a4[kk + 3]
+        p50, p51, p52, p53 = a5[kk], a5[kk + 1], a5[kk + 2], a5[kk + 3]
+        p60, p61, p62, p63 = a6[kk], a6[kk + 1], a6[kk + 2], a6[kk + 3]
+        p70, p71, p72, p73 = a7[kk], a7[kk + 1], a7[kk + 2], a7[kk + 3]
+        for j in range(m):
+            r0 = R0[j]
+            r1 = R1[j]
+            r2 = R2[j]
+            r3 = R3[j]
+            Y0[j] = _lo(_lo(_lo(_lo(Y0[j], p00 + r0), p01 + r1), p02 + r2), p03 + r3)
+            Y1[j] = _lo(_lo(_lo(_lo(Y1[j], p10 + r0), p11 + r1), p12 + r2), p13 + r3)
+            Y2[j] = _lo(_lo(_lo(_lo(Y2[j], p20 + r0), p21 + r1), p22 + r2), p23 + r3)
+            Y3[j] = _lo(_lo(_lo(_lo(Y3[j], p30 + r0), p31 + r1), p32 + r2), p33 + r3)
+            Y4[j] = _lo(_lo(_lo(_lo(Y4[j], p40 + r0), p41 + r1), p42 + r2), p43 + r3)
+            Y5[j] = _lo(_lo(_lo(_lo(Y5[j], p50 + r0), p51 + r1), p52 + r2), p53 + r3)
+            Y6[j] = _lo(_lo(_lo(_lo(Y6[j], p60 + r0), p61 + r1), p62 + r2), p63 + r3)
+            Y7[j] = _lo(_lo(_lo(_lo(Y7[j], p70 + r0), p71 + r1), p72 + r2), p73 + r3)
+    for kk in range(k4, b):
+        Rk = R[kk][c0:c1]
+        p0 = a0[kk]
+        p1 = a1[kk]
+        p2 = a2[kk]
+        p3 = a3[kk]
+        p4 = a4[kk]
+        p5 = a5[kk]
+        p6 = a6[kk]
+        p7 = a7[kk]
+        for j in range(m):
+            r = Rk[j]
+            Y0[j] = _lo(Y0[j], p0 + r)
+            Y1[j] = _lo(Y1[j], p1 + r)
+            Y2[j] = _lo(Y2[j], p2 + r)
+            Y3[j] = _lo(Y3[j], p3 + r)
+            Y4[j] = _lo(Y4[j], p4 + r)
+            Y5[j] = _lo(Y5[j], p5 + r)
+            Y6[j] = _lo(Y6[j], p6 + r)
+            Y7[j] = _lo(Y7[j], p7 + r)
+
+
+@njit(cache=True, inline="always")
+def _lo_s(x, s, t, q):
+    """:func:`_lo` carrying the successor along: ``(t, q)`` on a strict improvement."""
+    if t < x:
+        return t, q
+    return x, s
+
+
+@njit(cache=True)
+def _sweep4_successors(
+    X0, X1, X2, X3, M0, M1, M2, M3, R, a0, a1, a2, a3, s0, s1, s2, s3, b, c0, c1
+):
+    """:func:`_sweep4_distances` also setting ``nxt[i, j] = nxt[i, k]`` on every strict
+    improvement. The four candidates of a pass are reduced as a tree (two pairs, then the
+    winners, then the entry) to shorten the dependency chain; every comparison keeps the earlier
+    pivot on a tie and the entry changes only on a strict improvement, so the result is the
+    textbook order's: the minimum, with the successor of the first pivot that reaches it."""
+    Y0 = X0[c0:c1]
+    Y1 = X1[c0:c1]
+    Y2 = X2[c0:c1]
+    Y3 = X3[c0:c1]
+    Z0 = M0[c0:c1]
+    Z1 = M1[c0:c1]
+    Z2 = M2[c0:c1]
+    Z3 = M3[c0:c1]
+    m = c1 - c0
+    k4 = b - b % 4
+    for kk in range(0, k4, 4):
+        R0 = R[kk][c0:c1]
+        R1 = R[kk + 1][c0:c1]
+        R2 = R[kk + 2][c0:c1]
+        R3 = R[kk + 3][c0:c1]
+        p00, p01, p02, p03 = a0[kk], a0[kk + 1], a0[kk + 2], a0[kk + 3]
+        p10, p11, p12, p13 = a1[kk], a1[kk + 1], a1[kk + 2], a1[kk + 3]
+        p20, p21, p22, p23 = a2[kk], a2[kk + 1], a2[kk + 2], a2[kk + 3]
+        p30, p31, p32, p33 = a3[kk], a3[kk + 1], a3[kk + 2], a3[kk + 3]
+        q00, q01, q02, q03 = s0[kk], s0[kk + 1], s0[kk + 2], s0[kk + 3]
+        q10, q11, q12, q13 = s1[kk], s1[kk + 1], s1[kk + 2], s1[kk + 3]
+        q20, q21, q22, q23 = s2[kk], s2[kk + 1], s2[kk + 2], s2[kk + 3]
+        q30, q31, q32, q33 = s3[kk], s3[kk + 1], s3[kk + 2], s3[kk + 3]
+        for j in range(m):
+            r0 = R0[j]
+            r1 = R1[j]
+            r2 = R2[j]
+            r3 = R3[j]
+            x, s = _lo_s(p00 + r0, q00, p01 + r1, q01)
+            y, z = _lo_s(p02 + r2, q02, p03 + r3, q03)
+            x, s = _lo_s(x, s, y, z)
+            Y0[j], Z0[j] = _lo_s(Y0[j], Z0[j], x, s)
+            x, s = _lo_s(p10 + r0, q10, p11 + r1, q11)
+            y, z = _lo_s(p12 + r2, q12, p13 + r3, q13)
+            x, s = _lo_s(x, s, y, z)
+            Y1[j], Z1[j] = _lo_s(Y1[j], Z1[j], x, s)
+            x, s = _lo_s(p20 + r0, q20, p21 + r1, q21)
+            y, z = _lo_s(p22 + r2, q22, p23 + r3, q23)
+            x, s = _lo_s(x, s, y, z)
+            Y2[j], Z2[j] = _lo_s(Y2[j], Z2[j], x, s)
+            x, s = _lo_s(p30 + r0, q30, p31 + r1, q31)
+            y, z = _lo_s(p32 + r2, q32, p33 + r3, q33)
+            x, s = _lo_s(x, s, y, z)
+            Y3[j], Z3[j] = _lo_s(Y3[j], Z3[j], x, s)
+    for kk in range(k4, b):
+        Rk = R[kk][c0:c1]
+        p0, p1, p2, p3 = a0[kk], a1[kk], a2[kk], a3[kk]
+        q0, q1, q2, q3 = s0[kk], s1[kk], s2[kk], s3[kk]
+        for j in range(m):
+            r = Rk[j]
+            Y0[j], Z0[j] = _lo_s(Y0[j], Z0[j], p0 + r, q0)
+            Y1[j], Z1[j] = _lo_s(Y1[j], Z1[j], p1 + r, q1)
+            Y2[j], Z2[j] = _lo_s(Y2[j], Z2[j], p2 + r, q2)
+            Y3[j], Z3[j] = _lo_s(Y3[j], Z3[j], p3 + r, q3)
+
+
+@njit(cache=True)
+def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
+    """Phase 3 for the ``GROUP_DIST`` (distances) or ``GROUP_SUCC`` (successors) rows outside
+    the block that come ``t0``-th and on, through the micro-kernels."""
+    n = D.shape[0]
+    succ = N.shape[0] > 0
+    g = GROUP_SUCC if succ else GROUP_DIST
+    rows = np.empty(g, np.int64)
+    for r in range(g):
+        t = t0 + r
+        rows[r] = t if t < k0 else t + b
+    no_row = N.reshape(-1)[:0]
+    for r in range(g):
+        i = rows[r]
+        _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], SV[i])
+    for c0 in range(0, n, chunk):
+        c1 = min(c0 + chunk, n)
+        if succ:
+            i0, i1, i2, i3 = rows[0], rows[1], rows[2], rows[3]
+            _sweep4_successors(
+                D[i0],
+                D[i1],
+                D[i2],
+                D[i3],
+                N[i0],
+                N[i1],
+                N[i2],
+                N[i3],
+                R,
+                AV[i0],
+                AV[i1],
+                AV[i2],
+                AV[i3],
+                SV[i0],
+                SV[i1],
+                SV[i2],
+                SV[i3],
+                b,
+                c0,
+                c1,
+            )
+        else:
+            i0, i1, i2, i3, i4, i5, i6, i7 = (
+                rows[0],
+                rows[1],
+                rows[2],
+                rows[3],
+                rows[4],
+                rows[5],
+                rows[6],
+                rows[7],
+            )
+            _sweep8_distances(
+                D[i0],
+                D[i1],
+                D[i2],
+                D[i3],
+                D[i4],
+                D[i5],
+                D[i6],
+                D[i7],
+                R,
+                AV[i0],
+                AV[i1],
+                AV[i2],
+                AV[i3],
+                AV[i4],
+                AV[i5],
+                AV[i6],
+                AV[i7],
+                b,
+                c0,
+                c1,
+            )
+
+
 @njit(cache=True)
 def _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk):
     """Phase 3 for rows ``i0`` and ``i1`` of the block starting at ``k0`` (``i1 < 0``: i0 only)."""
@@ -299,14 +530,21 @@ def _fw_blocked_impl(D, N, tile, chunk):
             Rr = R[r]
             for j in range(n):
                 Rr[j] = Dr[j]
+        # The rows outside the block, in groups for the micro-kernels; the last group may be
+        # short and goes through the two-row sweep.
         m = n - b
-        for p in prange((m + 1) // 2):
-            t0 = 2 * p
-            i0 = t0 if t0 < k0 else t0 + b
-            i1 = -1
-            if t0 + 1 < m:
-                i1 = t0 + 1 if t0 + 1 < k0 else t0 + 1 + b
-            _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk)
+        g = GROUP_SUCC if N.shape[0] > 0 else GROUP_DIST
+        for p in prange((m + g - 1) // g):
+            t0 = g * p
+            if t0 + g <= m:
+                _outer_group(D, N, R, AV, SV, k0, b, t0, chunk)
+            else:
+                for t in range(t0, m, 2):
+                    i0 = t if t < k0 else t + b
+                    i1 = -1
+                    if t + 1 < m:
+                        i1 = t + 1 if t + 1 < k0 else t + 1 + b
+                    _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk)
 
 
 #: The parallel kernel. ``N`` of shape (0, 0) means distances only. Tests compile a serial twin
@@ -316,12 +554,21 @@ _fw_blocked = njit(parallel=True, cache=True)(_fw_blocked_impl)
 #: wake-up, and on a busy machine a sleeping worker made a 340-vertex run (a 20x20 field reset)
 #: take 60-190 ms instead of 8 ms. Results are bit-identical to the parallel kernel.
 _fw_blocked_serial = njit(parallel=False, cache=True)(_fw_blocked_impl)
-#: Below this many vertices the serial kernel runs.
+#: Below this many vertices the serial kernel runs. Re-measured with
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` (load average 7.4): serial / parallel 0.97-1.03
+#: up to 924 vertices as found, 1.11 at 1,500 and 1.21 at 2,400; with one more core kept busy
+#: 1.2 at 429-924 and 0.83-1.04 above (no free core to gain).
 SERIAL_BELOW = 1024
+#: Below this many rows the O(n^2) helpers (gather, successor set-up and remap) run their
+#: serial compiles. Measured with ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared
+#: 2-core machine (load average 7.4, and with one more core kept busy): serial / parallel was
+#: 0.84-1.06 for all three up to 924 rows in both runs (one outlier: gather 1.47 under the
+#: extra load); at 1,500-2,400 it scattered from 0.72 to 9 (memory-bound passes at the mercy of
+#: the other processes). The parallel compiles start at 2,048.
+HELPERS_SERIAL_BELOW = 2048
 
 
-@njit(parallel=True, cache=True)
-def _init_successors_kernel(D, N):
+def _init_successors_impl(D, N):
     n = D.shape[0]
     inf = np.inf
     for i in prange(n):
@@ -332,6 +579,15 @@ def _init_successors_kernel(D, N):
         Ni[i] = i
 
 
+_init_successors_kernel = njit(parallel=True, cache=True)(_init_successors_impl)
+_init_successors_serial = njit(cache=True)(_init_successors_impl)
+
+
+def _init_successors(D: np.ndarray, N: np.ndarray) -> None:
+    serial = run_serially(D.shape[0], HELPERS_SERIAL_BELOW)
+    (_init_successors_serial if serial else _init_successors_kernel)(D, N)
+
+
 @njit(cache=True)
 def _fill_row(flat, base, n, fill, r, diag):
     for c in range(n):
@@ -339,8 +595,7 @@ def _fill_row(flat, base, n, fill, r, diag):
     flat[base + r] = diag
 
 
-@njit(parallel=True, cache=True)
-def _remap_successors(N, idx):
+def _remap_successors_impl(N, idx):
     """Turn compact vertex indices in ``N`` into full ones (``-1`` stays)."""
     m = N.shape[0]
     for a in prange(m):
@@ -349,6 +604,15 @@ def _remap_successors(N, idx):
             v = Na[b]
             if v >= 0:
                 Na[b] = idx[v]
+
+
+_remap_successors_kernel = njit(parallel=True, cache=True)(_remap_successors_impl)
+_remap_successors_serial = njit(cache=True)(_remap_successors_impl)
+
+
+def _remap_successors(N: np.ndarray, idx: np.ndarray) -> None:
+    serial = run_serially(N.shape[0], HELPERS_SERIAL_BELOW)
+    (_remap_successors_serial if serial else _remap_successors_kernel)(N, idx)
 
 
 @njit(cache=True)
@@ -494,7 +758,7 @@ def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None
         assert nxt.dtype in _INT_DTYPES and nxt.flags.c_contiguous, "nxt: C-contiguous int16/32"
         N = nxt
     if D.shape[0] > 0:
-        kernel = _fw_blocked_serial if D.shape[0] < SERIAL_BELOW else _fw_blocked
+        kernel = _fw_blocked_serial if run_serially(D.shape[0], SERIAL_BELOW) else _fw_blocked
         kernel(D, N, TILE, CHUNK * 4 // D.itemsize)
 
 
@@ -511,12 +775,11 @@ def initial_successors(D: np.ndarray) -> np.ndarray:
     assert D.ndim == 2 and D.shape[0] == D.shape[1] and D.dtype in _FLOAT_DTYPES
     nxt = np.empty(D.shape, successor_dtype(D.shape[0]))
     if D.shape[0] > 0:
-        _init_successors_kernel(np.ascontiguousarray(D), nxt)
+        _init_successors(np.ascontiguousarray(D), nxt)
     return nxt
 
 
-@njit(parallel=True, cache=True)
-def _gather_kernel(W, idx, out):
+def _gather_impl(W, idx, out):
     m = idx.size
     for a in prange(m):
         Wa = W[idx[a]]
@@ -525,12 +788,17 @@ def _gather_kernel(W, idx, out):
             Oa[b] = Wa[idx[b]]
 
 
+_gather_kernel = njit(parallel=True, cache=True)(_gather_impl)
+_gather_serial = njit(cache=True)(_gather_impl)
+
+
 def _gather(W: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:
     """Copy ``W[idx][:, idx]`` into ``out`` (casting to its dtype), with no n x n temporary."""
     if idx.size == W.shape[0]:
         np.copyto(out, W)
     elif idx.size:
-        _gather_kernel(W, idx, out)
+        serial = run_serially(idx.size, HELPERS_SERIAL_BELOW)
+        (_gather_serial if serial else _gather_kernel)(W, idx, out)
 
 
 @overload
@@ -589,13 +857,13 @@ def floyd_warshall(
         nxt = np.empty((n, n), successor_dtype(n))
         Nc = nxt.reshape(-1)[: m * m].reshape(m, m)
         if m:
-            _init_successors_kernel(Dc, Nc)
+            _init_successors(Dc, Nc)
     if m:
         floyd_warshall_inplace(Dc, Nc)
     if m < n:
         _expand_inplace(dist.reshape(-1), n, idx, np.inf, False)
         if nxt is not None:
-            if m:
+            if Nc is not None and m:
                 _remap_successors(Nc, idx)
             _expand_inplace(nxt.reshape(-1), n, idx, -1, True)
     # nxt is None exactly when successors were not asked for.

@@ -11,12 +11,13 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from uav_dispatch.planner.threads import run_serially
+
 #: Rows per parallel task: the transposed reads then stay within a band of columns.
 _BAND = 64
 
 
-@nb.njit(cache=True, parallel=True)
-def _symmetrize_min(D: np.ndarray) -> None:  # pragma: no cover - compiled
+def _symmetrize_min_impl(D: np.ndarray) -> None:  # pragma: no cover - compiled
     n = D.shape[0]
     bands = (n + _BAND - 1) // _BAND
     for band in nb.prange(bands):
@@ -30,6 +31,17 @@ def _symmetrize_min(D: np.ndarray) -> None:  # pragma: no cover - compiled
                 D[j, i] = v
 
 
+_symmetrize_min = nb.njit(cache=True, parallel=True)(_symmetrize_min_impl)
+#: The same source compiled serially, for small tables.
+_symmetrize_min_serial = nb.njit(cache=True)(_symmetrize_min_impl)
+#: Below this many rows the serial compile runs. Measured with
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared 2-core machine (load average
+#: 7.4, and with one more core kept busy): serial / parallel 1.0-1.05 up to 1,500 rows as found
+#: (1.63 once at 924 under the extra load), 1.12-1.38 at 2,400. A memory-bound pass gains
+#: little from a second thread, so the parallel compile starts at 2,048.
+SYMMETRIZE_SERIAL_BELOW = 2048
+
+
 def symmetrize_min(D: np.ndarray) -> np.ndarray:
     """Replace ``D[i, j]`` and ``D[j, i]`` by their minimum, in place; returns ``D``.
 
@@ -40,7 +52,8 @@ def symmetrize_min(D: np.ndarray) -> np.ndarray:
         raise ValueError(f"D must be a square matrix, got shape {D.shape}")
     if not D.flags.c_contiguous or not D.flags.writeable:
         raise ValueError("D must be a writeable C-contiguous array")
-    _symmetrize_min(D)
+    serial = run_serially(D.shape[0], SYMMETRIZE_SERIAL_BELOW)
+    (_symmetrize_min_serial if serial else _symmetrize_min)(D)
     return D
 
 

@@ -13,6 +13,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import DTypeLike
 
+from uav_dispatch.planner.threads import run_serially
 from uav_dispatch.world import Field
 
 
@@ -127,8 +128,7 @@ def _fill_row(
             out[ib, ia] = d
 
 
-@nb.njit(cache=True, parallel=True)
-def _visibility_kernel(
+def _visibility_impl(
     tables: tuple,
     labels: np.ndarray,
     rows: np.ndarray,
@@ -147,6 +147,16 @@ def _visibility_kernel(
         _fill_row(tables, labels, rows, cols, out, out_index, p)
         if m - 1 - p != p:
             _fill_row(tables, labels, rows, cols, out, out_index, m - 1 - p)
+
+
+_visibility_kernel = nb.njit(cache=True, parallel=True)(_visibility_impl)
+#: The same source compiled serially; the twin tests compare both.
+_visibility_kernel_serial = nb.njit(cache=True)(_visibility_impl)
+#: Below this many free cells the serial compile runs. Measured with
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared 2-core machine (load average
+#: 7.4, and again with one more core kept busy): serial / parallel was 0.8-1.06 up to 924 free
+#: cells in both runs, 0.94-1.12 at 1,500, so parallel only pays above about a thousand.
+VISIBILITY_SERIAL_BELOW = 1024
 
 
 def _prefix_tables(
@@ -247,7 +257,10 @@ def visibility_graph(field: Field) -> np.ndarray:
 def _fill(field: Field, cells: np.ndarray, out: np.ndarray, out_index: np.ndarray) -> None:
     rows, cols = np.divmod(cells, field.width)
     labels = np.ascontiguousarray(field.components[cells])
-    _visibility_kernel(_prefix_tables(field.obstacles), labels, rows, cols, out, out_index)
+    kernel = _visibility_kernel
+    if run_serially(cells.shape[0], VISIBILITY_SERIAL_BELOW):
+        kernel = _visibility_kernel_serial
+    kernel(_prefix_tables(field.obstacles), labels, rows, cols, out, out_index)
 
 
 def cells_see(field: Field, a: int, b: int) -> bool:
