@@ -60,7 +60,7 @@ def test_quick_planner_bench_has_the_expected_rows(planner, capsys):
             assert math.isfinite(row["relaxations_per_s"]) and row["vs_scipy"] > 0
     statuses = {target: status for target, _, status in result["targets"]}
     assert len(statuses) == 6 and set(statuses.values()) <= {"PASS", "FAIL", "not run"}
-    assert statuses["FW 60x60 distances: >= 25x scipy and <= 2 s"] == "not run"
+    assert statuses["FW 60x60 distances: >= 35x scipy"] == "not run"
     assert statuses["visibility 60x60 < 0.5 s"] in ("PASS", "FAIL")
     assert result["machine"]["numba_num_threads"] >= 1 and result["machine"]["cpu"]
     _no_temporaries(planner.parent)

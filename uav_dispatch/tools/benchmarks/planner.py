@@ -30,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import statistics
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -163,6 +164,15 @@ def _fw_works(w32: np.ndarray, w64: np.ndarray, scipy: bool, python: bool) -> di
     return works
 
 
+def uptime() -> str:
+    """The machine's ``uptime`` line (load averages), or ``""`` where it cannot be read."""
+    try:
+        done = subprocess.run(["uptime"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return done.stdout.strip()
+
+
 def _fw_size(size: int, repeats: int, with_scipy: bool, with_python: bool) -> list[Row]:
     """The all-pairs rows of one field: this project, scipy, the Python loop, same matrix."""
     field = _field(size)
@@ -177,6 +187,8 @@ def _fw_size(size: int, repeats: int, with_scipy: bool, with_python: bool) -> li
     for key, (work, engine, seconds, runs) in timed.items():
         twin = timed.get(_SCIPY_TWIN[key])
         ratio = twin[2] / seconds if twin else None
+        if ratio is not None and engine == "this project":
+            _log(f"  {key} {size}x{size}: {ratio:.1f}x scipy ({uptime()})")
         rows.append(
             Row(f"{key}/{size}", work, engine, label, n, runs, seconds, n**3 / seconds, ratio)
         )
@@ -325,9 +337,9 @@ def evaluate_targets(rows: Sequence[Row], big: dict | None) -> list[tuple[str, s
         seconds, peak = float(big["prepare_s"]), int(big["peak_rss_bytes"])
         big_result = f"{seconds:.1f} s, peak {peak / 1e9:.2f} GB", seconds < 40 and peak < 1.5e9
     checks = {
-        "FW 60x60 distances: >= 25x scipy and <= 2 s": _fw_target(_get(rows, "fw_dist/60"), 25, 2),
-        "FW 60x60 with successors: >= 10x scipy with predecessors": _fw_target(
-            _get(rows, "fw_succ/60"), 10, None
+        "FW 60x60 distances: >= 35x scipy": _fw_target(_get(rows, "fw_dist/60"), 35, None),
+        "FW 60x60 with successors: >= 25x scipy with predecessors": _fw_target(
+            _get(rows, "fw_succ/60"), 25, None
         ),
         "100x100 via the Oracle: < 40 s and peak memory < 1.5 GB": big_result,
         "visibility 60x60 < 0.5 s": _time_target(_get(rows, "visibility_free/60"), 0.5),
@@ -378,6 +390,11 @@ def planner_markdown(result: dict) -> str:
         "|---|---|---|",
     ]
     lines += [f"| {t} | {m} | {s} |" for t, m, s in result["targets"]]
+    # The ratios come from one run on a possibly shared machine: its load goes beside them.
+    loads = result.get("uptime") or {}
+    if loads:
+        lines += ["", "Load (`uptime`) during the run:", ""]
+        lines += [f"- {when}: `{line}`" for when, line in loads.items()]
     big = result.get("oracle_100")
     if big:
         lines += [
@@ -412,8 +429,10 @@ def run_planner_bench(quick: bool = False, repeats: int = DEFAULT_REPEATS) -> di
     _log("warming up (numba compiles or loads its kernels) ...")
     _warm_up()
     rows: list[Row] = []
+    loads = {"start": uptime()}
     for size in (10, 20, 30) if quick else (10, 20, 40, 60):
         rows += _fw_size(size, repeats, with_scipy=True, with_python=size <= 20)
+    loads["after Floyd-Warshall"] = uptime()
     _log("visibility, single-target and dispatch ...")
     rows += _visibility_rows(60, repeats)
     rows.append(_dijkstra_row(60, repeats))
@@ -425,7 +444,9 @@ def run_planner_bench(quick: bool = False, repeats: int = DEFAULT_REPEATS) -> di
             f"{__name__}:oracle_step", {"size": 100, "obstacles": 100, "seed": SEED}, timeout=1200
         )
         rows.append(_big_row(big))
+    loads["end"] = uptime()
     return {
+        "uptime": loads,
         "quick": quick,
         "repeats": repeats,
         "rows": [asdict(row) for row in rows],
