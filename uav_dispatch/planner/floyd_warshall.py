@@ -45,7 +45,9 @@ __all__ = [
 #: modes; random graph, n = 6,000): 64 was 10-20 % faster than 96 or 128 and much faster than
 #: 256. Bigger tiles mean fewer passes over D, but even at n = 10,000 a pass is far from memory
 #: bound (64 relaxations per value read), while a bigger row panel and the per-row column part
-#: (TILE^2 work per row and block) cost more.
+#: (TILE^2 work per row and block) cost more. Re-measured with the micro-kernels (n = 3,500,
+#: parallel, best of 2 interleaved, load average 5-6): distances 5.00 / 5.54 / 5.20 / 5.28 s and
+#: successors 5.33 / 5.94 / 5.88 / 5.81 s for tiles 64 / 96 / 128 / 192, so 64 stays.
 TILE = 64
 #: float32 columns per sweep in phase 3 (half as many for float64): the TILE x CHUNK slice of the
 #: row panel (512 KiB) stays in L2 while two rows of D stream through L1. 4096 was no better.
