@@ -2,19 +2,17 @@
 
 numba's thread pool is sized once per process by ``NUMBA_NUM_THREADS`` (default: the CPU
 count); ``numba.set_num_threads`` may only pick a number within it. The option is checked
-while the arguments are parsed, so a bad value is one line on stderr before any work.
+while the arguments are parsed, so a bad value is one line on stderr before any work. The
+count itself is set in one place, :mod:`uav_dispatch.planner.threads`, which the kernels
+consult for their serial-or-parallel choice.
 """
 
 from __future__ import annotations
 
 import argparse
 
-import numba
-
-
-def max_threads() -> int:
-    """The most threads numba may use in this process (``NUMBA_NUM_THREADS``)."""
-    return int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+from uav_dispatch.planner import threads as kernel_threads
+from uav_dispatch.planner.threads import max_threads
 
 
 def check_threads(value: object, name: str = "--threads") -> int:
@@ -63,4 +61,4 @@ def set_threads(threads: int | None) -> None:
     """Make numba's parallel kernels in this process use ``threads`` threads (``None``: keep
     the current number); call it before the work starts."""
     if threads is not None:
-        numba.set_num_threads(check_threads(threads))
+        kernel_threads.set_threads(check_threads(threads))
