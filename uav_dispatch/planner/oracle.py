@@ -5,8 +5,10 @@
 first query:
 
 - ``"floyd_warshall"``: one all-pairs run over the free cells (the paper's planner, blocked
-  and parallel); afterwards every query is a table look-up (a dispatch to 1,000 UAVs is a
-  gather of 1,000 entries).
+  and parallel); afterwards every distance is a table look-up (a dispatch to 1,000 UAVs is a
+  gather of 1,000 entries). The run computes distances only; next hops and paths are
+  recovered from them and the visibility graph's neighbour lists
+  (:mod:`uav_dispatch.planner.hops`), one O(edges) pass per target, LRU-cached.
 - ``"dijkstra"``: one dense Dijkstra per distinct target over the stored visibility graph,
   with an LRU cache of the per-target results; no all-pairs table.
 - ``"visibility_search"``: no ``n_free x n_free`` array at all. Preparation stores what every
@@ -39,7 +41,8 @@ import numpy as np
 from numpy.typing import DTypeLike
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
-from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
+from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, successor_dtype
+from uav_dispatch.planner.hops import hops_toward, neighbour_lists, walk_toward
 from uav_dispatch.planner.rule import soonest
 from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
@@ -55,8 +58,12 @@ from uav_dispatch.world import Field
 
 Engine = Literal["auto", "floyd_warshall", "dijkstra", "visibility_search"]
 ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra", "visibility_search")
-#: Version of the :meth:`Oracle.save` file layout; files of another version are refused.
-SAVE_FORMAT_VERSION = 1
+#: Version of the :meth:`Oracle.save` file layout. Version 2 stores the Floyd-Warshall
+#: engine's neighbour lists (``nbr_offsets``, ``nbrs``) instead of its successor table
+#: (``next``); files of version 1, and version-2 files with a successor table, still load and
+#: answer from that table. Files of other versions are refused.
+SAVE_FORMAT_VERSION = 2
+READABLE_FORMAT_VERSIONS = (1, 2)
 #: Grid sides the visibility-search engine can index (its runs are int16).
 MAX_SEARCH_SIDE = 32767
 #: Landmarks of the visibility-search engine (one exact tree each at preparation, 8 bytes
@@ -108,10 +115,12 @@ class Oracle:
             :attr:`tie_rtol`, the same for every engine.
         cache_size: Number of per-target results the single-target engines keep.
         max_table_bytes: Refuse fields whose tables would exceed this many bytes: the
-            all-pairs distances and successors, the dense weight matrix, or the visibility
-            runs. The two table engines store an ``n_free x n_free`` table, so a 256x256 city
-            map (about 48,000 free cells) needs about 14 GB with Floyd-Warshall and 9 GB with
-            the dense Dijkstra; ``"visibility_search"`` needs about 50 MB there.
+            all-pairs distances and the visibility graph's neighbour lists, the dense weight
+            matrix, or the visibility runs. The two table engines store an ``n_free x n_free``
+            table, so a 256x256 city map (about 48,000 free cells) needs up to 14 GB with
+            Floyd-Warshall and 9 GB with the dense Dijkstra; ``"visibility_search"`` needs
+            about 50 MB there. ``cache_size`` also bounds the Floyd-Warshall engine's cache
+            of recovered next-hop rows.
 
     Raises:
         ValueError: A bad argument, or a field too large for ``max_table_bytes``.
@@ -166,7 +175,12 @@ class Oracle:
         # The lazy state exists before the cap check, which reads it through table_bytes().
         self._weights: np.ndarray | None = None
         self._dist: np.ndarray | None = None
-        self._next: np.ndarray | None = None
+        self._next: np.ndarray | None = None  # successor table: only from old saved files
+        # The visibility graph as neighbour lists (offsets, neighbours) and the free cells'
+        # grid coordinates: what the Floyd-Warshall engine recovers hops from.
+        self._adjacency: tuple[np.ndarray, np.ndarray] | None = None
+        self._coords: tuple[np.ndarray, np.ndarray] | None = None
+        self._hops_by_row: OrderedDict[int, np.ndarray] = OrderedDict()
         self._table: VisibilityTable | None = None
         self._labels: np.ndarray | None = None  # component of every free index, lazily
         # The last K-goal search of the visibility engine: (target, goal rows, parents,
@@ -200,8 +214,11 @@ class Oracle:
         )
 
     def table_bytes(self) -> int:
-        """Bytes of the engine's tables: distances (+ successors), the weight matrix, or the
-        visibility runs.
+        """Bytes of the engine's tables: distances and neighbour lists, the weight matrix, or
+        the visibility runs.
+
+        For ``"floyd_warshall"`` before preparation the neighbour lists are counted at their
+        bound, one index per pair (the successor table's size); afterwards the figure is exact.
 
         For ``"visibility_search"`` before preparation this is an estimate: the O(n) indexing
         plus ``height + width`` runs of ``RUN_BYTES`` per free cell (city maps need fewer,
@@ -215,9 +232,14 @@ class Oracle:
                 return self._table.nbytes
             height, width = self.field.shape
             return _index_bytes(self.field) + RUN_BYTES * m * (height + width)
+        if self.engine == "floyd_warshall" and self._dist is not None:
+            extra = self._next if self._next is not None else self._adjacency
+            assert extra is not None  # set together with the distances
+            parts = (self._dist, extra) if isinstance(extra, np.ndarray) else (self._dist, *extra)
+            return sum(int(a.nbytes) for a in parts)
         per_entry = self.dtype.itemsize
         if self.engine == "floyd_warshall":
-            per_entry += 2 if m <= 32767 else 4
+            per_entry += successor_dtype(m).itemsize
         return m * m * per_entry
 
     # ------------------------------------------------------------------ preparation
@@ -258,18 +280,77 @@ class Oracle:
             self._weights = free_visibility_graph(self.field, dtype=self.dtype)
         return self._weights
 
-    def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
-        # This block and _restore set both tables together; testing both narrows them.
-        if self._dist is None or self._next is None:
+    def _all_pairs(self) -> np.ndarray:
+        if self._dist is None:
             # The compact free-cell matrix is valid by construction: run the kernel in place
-            # on it (no second m x m copy; at 100x100 that is 400 MB saved).
+            # on it (no second m x m copy; at 100x100 that is 400 MB saved). Its edges are
+            # read off first: the hops are recovered from them, not from a successor table.
             dist = free_visibility_graph(self.field, dtype=self.dtype)
-            self._next = initial_successors(dist)
-            floyd_warshall_inplace(dist, self._next)
+            self._adjacency = neighbour_lists(dist)
+            floyd_warshall_inplace(dist)
             # Row t is then also "distances to t" (see planner/symmetry.py).
             self._dist = symmetrize_min(dist)
             self._dist.setflags(write=False)
-        return self._dist, self._next
+        return self._dist
+
+    def _free_coords(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._coords is None:
+            rows, cols = np.divmod(
+                np.asarray(self.field.free_cells, dtype=np.int64), self.field.width
+            )
+            self._coords = (np.ascontiguousarray(rows), np.ascontiguousarray(cols))
+        return self._coords
+
+    def _adjacency_lists(self) -> tuple[np.ndarray, np.ndarray]:
+        """The neighbour lists (set with the distances, or read from a version-2 file)."""
+        self._all_pairs()
+        assert self._adjacency is not None, "no successor table and no neighbour lists"
+        return self._adjacency
+
+    def _fw_hops(self, row: int) -> np.ndarray:
+        """Floyd-Warshall engine: compact next hops toward compact ``row``, LRU-cached."""
+        if self._next is not None:
+            return np.asarray(self._next[:, row], dtype=np.int64)
+        hit = self._hops_by_row.get(row)
+        if hit is not None:
+            self._hops_by_row.move_to_end(row)
+            return hit
+        dist = self._all_pairs()
+        offsets, nbrs = self._adjacency_lists()
+        rows, cols = self._free_coords()
+        hops = hops_toward(offsets, nbrs, rows, cols, dist[row], row, self.tie_rtol)
+        hops.setflags(write=False)
+        self._hops_by_row[row] = hops
+        if len(self._hops_by_row) > self.cache_size:
+            self._hops_by_row.popitem(last=False)
+        return hops
+
+    def _fw_path(self, a: int, b: int) -> list[int] | None:
+        """Floyd-Warshall engine: the compact path from ``a`` to ``b``, the walk of
+        :meth:`_fw_hops` (the successor table's walk for old files)."""
+        if self._next is not None:
+            nxt = self._next
+            return _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
+        cached = self._hops_by_row.get(b)
+        if cached is not None:
+            hops = cached
+            return _walk(lambda u: int(hops[u]), a, b, hops.shape[0])
+        dist = self._all_pairs()
+        offsets, nbrs = self._adjacency_lists()
+        rows, cols = self._free_coords()
+        path = walk_toward(offsets, nbrs, rows, cols, dist[b], a, b, self.tie_rtol)
+        if path is not None:
+            # Each hop is checked against the table; the whole length is checked too, so a
+            # path never disagrees with distance() beyond the dispatch tie tolerance.
+            free = self.field.free_cells
+            length = self.field.path_length(free[np.asarray(path, dtype=np.int64)])
+            expected = float(dist[b, a])
+            if abs(length - expected) > self.tie_rtol * expected:
+                raise RuntimeError(
+                    f"recovered path {a} -> {b} has length {length}, the table says "
+                    f"{expected}; this is a bug"
+                )
+        return path
 
     def _to_target(self, target: int) -> tuple[np.ndarray, np.ndarray]:
         """Single-target engines: compact distances to ``target`` and next hops, LRU-cached."""
@@ -369,9 +450,10 @@ class Oracle:
         except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as error:
             raise ValueError(f"{name} is not a readable oracle file: {error}") from error
         version = content.get("format_version")
-        if version is None or int(version) != SAVE_FORMAT_VERSION:
+        if version is None or int(version) not in READABLE_FORMAT_VERSIONS:
             raise ValueError(
-                f"{name} has oracle format version {version}, expected {SAVE_FORMAT_VERSION}"
+                f"{name} has oracle format version {version}, expected one of "
+                f"{READABLE_FORMAT_VERSIONS}"
             )
         try:
             stored = Field(np.asarray(content["obstacles"], dtype=bool), str(content["name"]))
@@ -385,8 +467,9 @@ class Oracle:
             raise ValueError(
                 f"{name} belongs to another field (hash {hashes[0][:12]}), not to {field!r}"
             )
-        arrays = {k: v for k, v in content.items() if k in _STATE_KEYS.get(engine, ())}
-        if engine not in _STATE_KEYS or set(arrays) != set(_STATE_KEYS[engine]):
+        layouts = _state_layouts(engine, int(version))
+        arrays = {k: v for k, v in content.items() if any(k in keys for keys in layouts)}
+        if not any(set(arrays) == set(keys) for keys in layouts):
             raise ValueError(f"{name} is corrupt: engine {engine!r} with arrays {sorted(arrays)}")
         if _arrays_hash(arrays) != hashes[1]:
             raise ValueError(f"{name} is corrupt: its tables do not match their hash")
@@ -402,8 +485,11 @@ class Oracle:
 
     def _state_arrays(self) -> dict[str, np.ndarray]:
         if self.engine == "floyd_warshall":
-            dist, nxt = self._all_pairs()
-            return {"dist": dist, "next": nxt}
+            dist = self._all_pairs()
+            if self._next is not None:  # loaded from a file with a successor table
+                return {"dist": dist, "next": self._next}
+            offsets, nbrs = self._adjacency_lists()
+            return {"dist": dist, "nbr_offsets": offsets, "nbrs": nbrs}
         if self.engine == "dijkstra":
             return {"weights": self._weight_matrix()}
         table = self._visibility_table()
@@ -424,9 +510,13 @@ class Oracle:
         if arrays[key].shape != (m, m) or arrays[key].dtype != self.dtype:
             raise ValueError(f"{name} is corrupt: a table of the wrong shape or dtype")
         if self.engine == "floyd_warshall":
-            if arrays["next"].shape != (m, m):
-                raise ValueError(f"{name} is corrupt: successors of the wrong shape")
-            self._dist, self._next = arrays["dist"], arrays["next"]
+            if "next" in arrays:
+                if arrays["next"].shape != (m, m):
+                    raise ValueError(f"{name} is corrupt: successors of the wrong shape")
+                self._next = arrays["next"]
+            else:
+                self._adjacency = _checked_adjacency(arrays, m, name)
+            self._dist = arrays["dist"]
             self._dist.setflags(write=False)
         else:
             self._weights = arrays["weights"]
@@ -471,8 +561,7 @@ class Oracle:
         """
         target = self.field.check_free(target, "target")
         if self.engine == "floyd_warshall":
-            dist, _ = self._all_pairs()
-            return dist[self._compact[target]]
+            return self._all_pairs()[self._compact[target]]
         return self._to_target(target)[0]
 
     def next_hops(self, target: int) -> np.ndarray:
@@ -488,8 +577,7 @@ class Oracle:
         target = self.field.check_free(target, "target")
         row = int(self._compact[target])
         if self.engine == "floyd_warshall":
-            _, nxt = self._all_pairs()
-            hop = np.asarray(nxt[:, row], dtype=np.int64)
+            hop = np.asarray(self._fw_hops(row), dtype=np.int64)
         else:
             hop = np.asarray(self._to_target(target)[1], dtype=np.int64)
         out = np.full(self.field.n_cells, -1, dtype=np.int64)
@@ -522,8 +610,7 @@ class Oracle:
     def _path(self, source: int, target: int) -> list[int] | None:
         a, b = int(self._compact[source]), int(self._compact[target])
         if self.engine == "floyd_warshall":
-            _, nxt = self._all_pairs()
-            hops = _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
+            hops = self._fw_path(a, b)
         elif self._walks_back(a, source, target):
             # The source's own tree: walk from the target to the source, then turn around.
             parent = self._to_target(source)[1]
@@ -576,7 +663,7 @@ class Oracle:
         """float64 distances from validated source cells to a validated target cell."""
         rows = self._compact[sources]
         if self.engine == "floyd_warshall":
-            dist, _ = self._all_pairs()
+            dist = self._all_pairs()
             # A row, not a column: contiguous, and equal by symmetry.
             return dist[self._compact[target], rows].astype(np.float64)
         if self.engine == "visibility_search" and target not in self._by_target:
@@ -705,10 +792,38 @@ def _index_bytes(field: Field) -> int:
 
 
 _STATE_KEYS: dict[str, tuple[str, ...]] = {
-    "floyd_warshall": ("dist", "next"),
+    "floyd_warshall": ("dist", "nbr_offsets", "nbrs"),
     "dijkstra": ("weights",),
     "visibility_search": ("offsets", "runs", "landmarks"),
 }
+#: The Floyd-Warshall engine's arrays in version-1 files (also accepted in version 2).
+_FW_SUCCESSOR_KEYS = ("dist", "next")
+
+
+def _state_layouts(engine: str, version: int) -> tuple[tuple[str, ...], ...]:
+    """The array key sets an oracle file of ``version`` may hold for ``engine``."""
+    if engine not in _STATE_KEYS:
+        return ()
+    if engine != "floyd_warshall":
+        return (_STATE_KEYS[engine],)
+    if version == 1:
+        return (_FW_SUCCESSOR_KEYS,)
+    return (_STATE_KEYS[engine], _FW_SUCCESSOR_KEYS)
+
+
+def _checked_adjacency(
+    arrays: dict[str, np.ndarray], m: int, name: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Neighbour lists read from a file, checked so that the hop kernels stay in bounds."""
+    offsets, nbrs = arrays["nbr_offsets"], arrays["nbrs"]
+    ok = offsets.shape == (m + 1,) and offsets.dtype == np.int64 and nbrs.ndim == 1
+    ok = ok and nbrs.dtype in (np.dtype(np.int16), np.dtype(np.int32))
+    ok = ok and int(offsets[0]) == 0 and int(offsets[-1]) == nbrs.size
+    ok = ok and bool((np.diff(offsets) >= 0).all())
+    ok = ok and (nbrs.size == 0 or (int(nbrs.min()) >= 0 and int(nbrs.max()) < m))
+    if not ok:
+        raise ValueError(f"{name} is corrupt: neighbour lists of the wrong shape or range")
+    return offsets, nbrs
 
 
 def _per_uav(values: object, default: float, k: int, name: str) -> np.ndarray:
