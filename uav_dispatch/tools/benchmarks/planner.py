@@ -12,8 +12,10 @@ times:
 - the single-target engine (``dense_dijkstra`` on the 60x60 free-cell matrix);
 - ``Oracle.dispatch`` with 1,000 UAVs once the distance table exists (median of 2,000 calls,
   each with its validation, gather and path);
-- the 100x100 field through the Oracle (visibility + Floyd-Warshall with successors) in a
-  fresh subprocess, with the peak resident memory of that step.
+- the 100x100 field through the Oracle (visibility, neighbour lists and distances-only
+  Floyd-Warshall: the Oracle recovers hops from distances) in a fresh subprocess, with the peak
+  resident memory of that step; :func:`compare_successor_free` times it against the former
+  successor-kernel stage in one process.
 
 Seconds are medians over ``--repeats`` runs after a warm-up that compiles (or loads) every
 numba kernel; a work whose first run takes over :data:`SLOW_RUN_S` runs once (the "runs"
@@ -46,14 +48,23 @@ from uav_dispatch.planner import (
     free_visibility_graph,
     visibility_graph,
 )
+from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
 from uav_dispatch.planner.reference import floyd_warshall_python
+from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.tools.benchmarks.study.engines import prepare_stages
 from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
 from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info, machine_markdown, run_isolated
 from uav_dispatch.tools.options import out_file
 
-__all__ = ["Row", "oracle_step", "planner_markdown", "run_planner_bench", "time_median"]
+__all__ = [
+    "Row",
+    "compare_successor_free",
+    "oracle_step",
+    "planner_markdown",
+    "run_planner_bench",
+    "time_median",
+]
 
 #: A work whose first run takes longer than this is not repeated.
 SLOW_RUN_S = 5.0
@@ -123,7 +134,9 @@ def _warm_up() -> None:
     floyd_warshall(weights)
     dense_dijkstra(weights, 0)
     scipy_floyd_warshall(weights.astype(np.float64), return_predecessors=True)
-    Oracle(field, engine="floyd_warshall").dispatch(field.free_cells[:3], int(field.free_cells[4]))
+    oracle = Oracle(field, engine="floyd_warshall")
+    oracle.dispatch(field.free_cells[:3], int(field.free_cells[4]))
+    oracle.next_hops(int(field.free_cells[4]))
 
 
 #: Row key -> the scipy row with the same output it is compared with.
@@ -269,7 +282,7 @@ def oracle_step(size: int, obstacles: int, seed: int) -> dict:
     """Run in a fresh process: ``Oracle(field, engine="floyd_warshall").prepare()`` on one field.
 
     Returns the seconds of the whole ``prepare``, of the visibility build inside it and of the
-    rest (the Oracle's Floyd-Warshall stage: distances + successors), and the peak resident
+    rest (the Oracle's Floyd-Warshall stage: neighbour lists + distances), and the peak resident
     memory of the ``prepare`` step (the whole process, and its increase over the resident set
     before it).
     """
@@ -292,11 +305,81 @@ def oracle_step(size: int, obstacles: int, seed: int) -> dict:
     }
 
 
+def _timed(call: Callable[[Field], object], field: Field) -> tuple[float, float, object]:
+    """Wall seconds and CPU seconds (``time.process_time``, all threads) of one call, and its
+    result."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = call(field)
+    return time.perf_counter() - wall, time.process_time() - cpu, result
+
+
+def _with_successors(field: Field) -> None:
+    """The Oracle's Floyd-Warshall stage before the successor-free path: visibility, the
+    successor kernel, the symmetric fold, and one target's next-hop column."""
+    dist = free_visibility_graph(field)
+    nxt = initial_successors(dist)
+    floyd_warshall_inplace(dist, nxt)
+    symmetrize_min(dist)
+    np.asarray(nxt[:, 0], dtype=np.int64)
+
+
+def _successor_free(field: Field) -> Oracle:
+    """The Oracle as it is now: distances only, then one target's hops and one path."""
+    oracle = Oracle(field, engine="floyd_warshall").prepare()
+    target = int(field.free_cells[0])
+    oracle.next_hops(target)
+    oracle.path(int(field.free_cells[-1]), target)
+    return oracle
+
+
+def _query_seconds(oracle: Oracle) -> tuple[float, float]:
+    """Seconds of one more target's hop row (a recovery pass, no cache hit) and of one path
+    toward a target with no cached row."""
+    free = oracle.field.free_cells
+    start = time.perf_counter()
+    oracle.next_hops(int(free[1]))
+    middle = time.perf_counter()
+    oracle.path(int(free[-2]), int(free[3]))
+    return middle - start, time.perf_counter() - middle
+
+
+def compare_successor_free(sizes: Sequence[int] = (60, 100)) -> list[dict]:
+    """The paper's fields through the Oracle's Floyd-Warshall engine, with the successor
+    kernel (as before) and distances only with hop recovery (now), in the same process, one
+    after the other; wall and CPU seconds, their ratios and ``uptime`` beside each size."""
+    _warm_up()
+    out = []
+    for size in sizes:
+        field = _field(size)
+        before = _timed(_with_successors, field)
+        load_mid = uptime()
+        after = _timed(_successor_free, field)
+        oracle = after[2]
+        assert isinstance(oracle, Oracle)
+        hops_s, path_s = _query_seconds(oracle)
+        row = {
+            "field": _label(field),
+            "n_free": field.n_free,
+            "successors_wall_s": before[0],
+            "successors_cpu_s": before[1],
+            "successor_free_wall_s": after[0],
+            "successor_free_cpu_s": after[1],
+            "wall_ratio": before[0] / after[0],
+            "cpu_ratio": before[1] / after[1],
+            "next_hops_s": hops_s,
+            "path_s": path_s,
+            "uptime": [load_mid, uptime()],
+        }
+        _log(f"  successor-free {size}x{size}: {row}")
+        out.append(row)
+    return out
+
+
 def _big_row(result: dict) -> Row:
     n = int(result["n_free"])
     return Row(
         "oracle/100",
-        "`Oracle.prepare()`: visibility + Floyd-Warshall with successors",
+        "`Oracle.prepare()`: visibility + distances-only Floyd-Warshall",
         "this project",
         result["field"],
         n,
