@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from uav_dispatch.world.memory import check_memory
+
 #: Characters read as obstacles by :meth:`Field.from_ascii`.
 ASCII_OBSTACLE_CHARS = frozenset("@#")
 #: Characters read as free cells by :meth:`Field.from_ascii`.
@@ -24,6 +26,14 @@ ASCII_FREE_CHARS = frozenset(".")
 MOVINGAI_OBSTACLE_CHARS = frozenset("@OT")
 #: MovingAI terrain characters that are passable ground, swamp or water: free for aircraft.
 MOVINGAI_FREE_CHARS = frozenset(".GSW")
+#: The MovingAI map types :meth:`Field.from_movingai` reads (the benchmark maps are octile).
+MOVINGAI_TYPES = frozenset({"octile"})
+#: Header keys of a MovingAI map, in file order; each appears exactly once.
+MOVINGAI_HEADER = ("type", "height", "width")
+#: Bytes per cell of a field and the per-cell arrays built with it (the grid and its copy,
+#: free-cell indices, component labels, the oracle's compact index): the estimate checked
+#: against the machine's memory before a field is allocated.
+FIELD_BYTES_PER_CELL = 2 + 8 + 4 + 8
 #: The MovingAI benchmark maps shipped with the package (see ``maps/README.md`` there).
 MAPS_DIR = Path(__file__).resolve().parent / "maps"
 
@@ -50,6 +60,24 @@ def check_size(value: object, name: str, minimum: int = 1) -> int:
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
     return int(value)
+
+
+def check_shape(height: object, width: object) -> tuple[int, int]:
+    """``(height, width)`` as ints after checking both are positive integers and that a field
+    of that size (:data:`FIELD_BYTES_PER_CELL` per cell) fits the machine's memory.
+
+    Raises:
+        TypeError: A side is not an integer.
+        ValueError: A side is < 1, or the field needs more memory than is available
+            (:class:`~uav_dispatch.world.memory.MemoryLimitError`).
+    """
+    rows, cols = check_size(height, "height"), check_size(width, "width")
+    check_memory(
+        rows * cols * FIELD_BYTES_PER_CELL,
+        f"field {rows}x{cols} (its grid and per-cell arrays)",
+        hint="use a smaller field",
+    )
+    return rows, cols
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,8 +133,7 @@ class Field:
             seed: An integer seed (reproducible across runs and machines) or a
                 ``numpy.random.Generator`` to draw from (an environment's ``np_random``).
         """
-        height = check_size(height, "height")
-        width = check_size(width, "width")
+        height, width = check_shape(height, width)
         n_obstacles = check_size(n_obstacles, "n_obstacles", minimum=0)
         n_cells = height * width
         if n_obstacles >= n_cells:
@@ -137,36 +164,33 @@ class Field:
 
     @classmethod
     def from_movingai(cls, path: str | os.PathLike[str]) -> Field:
-        """Load a MovingAI ``.map`` file (``@``, ``O`` and ``T`` are obstacles)."""
+        """Load a MovingAI ``.map`` file (``@``, ``O`` and ``T`` are obstacles).
+
+        The file is ASCII: a header of ``type octile``, ``height H`` and ``width W`` (each
+        exactly once), a ``map`` line, then H rows of W characters. A leading UTF-8
+        byte-order mark (left by some Windows editors) is skipped; any other byte outside
+        ASCII is an error naming the file and line, and so are a ``type`` other than those of
+        :data:`MOVINGAI_TYPES`, a repeated or missing header line and rows that do not match
+        the header.
+
+        Raises:
+            OSError: The file cannot be read (missing, a folder, ...).
+            ValueError: The file is not a valid MovingAI map (file and line named).
+        """
         path = Path(path)
-        lines = path.read_text(encoding="ascii", errors="strict").splitlines()
-        header: dict[str, str] = {}
-        start = None
-        for number, line in enumerate(lines):
-            stripped = line.strip()
-            if stripped == "map":
-                start = number + 1
-                break
-            key, _, value = stripped.partition(" ")
-            if key not in {"type", "height", "width"} or not value:
-                raise ValueError(f"{path}: line {number + 1}: unexpected header line {line!r}")
-            header[key] = value.strip()
-        if start is None:
-            raise ValueError(f"{path}: no 'map' line")
-        for key in ("height", "width"):
-            if key not in header:
-                raise ValueError(f"{path}: header has no {key!r} line")
-            if not header[key].isdigit() or int(header[key]) < 1:
-                raise ValueError(f"{path}: {key} must be a positive integer, got {header[key]!r}")
-        height, width = int(header["height"]), int(header["width"])
-        rows = [line.rstrip("\r\n") for line in lines[start:]]
+        lines = _ascii_lines(path.read_bytes(), path)
+        header, start = _movingai_header(lines, path)
+        height, width = check_shape(header["height"], header["width"])
+        rows = lines[start:]
         while rows and not rows[-1].strip():
             rows.pop()
         if len(rows) != height:
             raise ValueError(f"{path}: header says height {height}, found {len(rows)} map rows")
         grid = _parse_rows(rows, MOVINGAI_OBSTACLE_CHARS, MOVINGAI_FREE_CHARS, str(path))
         if grid.shape[1] != width:
-            raise ValueError(f"{path}: header says width {width}, rows have {grid.shape[1]}")
+            raise ValueError(
+                f"{path}: line {start + 1}: header says width {width}, rows have {grid.shape[1]}"
+            )
         return cls(grid, name=path.stem)
 
     @classmethod
@@ -332,6 +356,56 @@ def _check_int(value: object, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, Integral):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
     return int(value)
+
+
+def _ascii_lines(data: bytes, path: Path) -> list[str]:
+    """The lines of an ASCII file (``\\n`` or ``\\r\\n``), a leading UTF-8 BOM skipped; a
+    ``ValueError`` naming the file, line and column of the first byte outside ASCII."""
+    data = data.removeprefix(b"\xef\xbb\xbf")
+    pieces = data.split(b"\n")
+    if pieces[-1] == b"":  # the newline that ends the last line
+        pieces.pop()
+    lines = []
+    for number, raw in enumerate(pieces, 1):
+        try:
+            lines.append(raw.decode("ascii").removesuffix("\r"))
+        except UnicodeDecodeError as error:
+            raise ValueError(
+                f"{path}: line {number}, column {error.start + 1}: byte "
+                f"0x{raw[error.start]:02x} is not ASCII (a MovingAI map is ASCII text)"
+            ) from None
+    return lines
+
+
+def _movingai_header(lines: list[str], path: Path) -> tuple[dict[str, int], int]:
+    """The header of a MovingAI map (``type``, ``height``, ``width``) and the index of the
+    first map row."""
+    header: dict[str, str] = {}
+    for number, line in enumerate(lines):
+        where = f"{path}: line {number + 1}"
+        stripped = line.strip()
+        if stripped == "map":
+            break
+        key, _, value = stripped.partition(" ")
+        value = value.strip()
+        if key not in MOVINGAI_HEADER or not value:
+            raise ValueError(f"{where}: unexpected header line {line!r}")
+        if key in header:
+            raise ValueError(f"{where}: a second {key!r} line (the header gives each once)")
+        if key == "type" and value not in MOVINGAI_TYPES:
+            raise ValueError(
+                f"{where}: map type {value!r} is not supported (supported: "
+                f"{', '.join(sorted(MOVINGAI_TYPES))})"
+            )
+        if key != "type" and not (value.isascii() and value.isdigit() and int(value) >= 1):
+            raise ValueError(f"{where}: {key} must be a positive integer, got {value!r}")
+        header[key] = value
+    else:
+        raise ValueError(f"{path}: no 'map' line (the header ends with a line 'map')")
+    missing = [key for key in MOVINGAI_HEADER if key not in header]
+    if missing:
+        raise ValueError(f"{path}: the header has no {' or '.join(map(repr, missing))} line")
+    return {key: int(header[key]) for key in ("height", "width")}, number + 1
 
 
 def _parse_rows(

@@ -26,7 +26,7 @@ from typing import Literal
 
 import numpy as np
 
-from uav_dispatch.world.field import Field, as_generator, check_size
+from uav_dispatch.world.field import Field, as_generator, check_shape, check_size
 
 #: Blob shapes accepted by :func:`clustered_field`.
 CLUSTER_SHAPES = ("disc", "rect", "mixed")
@@ -92,7 +92,7 @@ def clustered_field(
         TypeError: If an argument has the wrong type.
         ValueError: If ``n_obstacles`` leaves no free cell, or ``radius`` or ``shape`` is bad.
     """
-    height, width = check_size(height, "height"), check_size(width, "width")
+    height, width = check_shape(height, width)
     n_obstacles = _check_n_obstacles(n_obstacles, height, width)
     low, high = _check_radius(radius)
     if not isinstance(shape, str):
@@ -161,7 +161,7 @@ def city_field(
         ValueError: If a size is below 1, ``park_fraction`` is outside ``[0, 1]``, or the
             grid is narrower than one street.
     """
-    height, width = check_size(height, "height"), check_size(width, "width")
+    height, width = check_shape(height, width)
     block_size = check_size(block_size, "block_size")
     street_width = check_size(street_width, "street_width")
     lot_size = check_size(lot_size, "lot_size")
@@ -231,7 +231,7 @@ def rooms_field(
         ValueError: If a size is below 1, ``extra_doors`` is outside ``[0, 1]``, or the
             border leaves no room inside.
     """
-    height, width = check_size(height, "height"), check_size(width, "width")
+    height, width = check_shape(height, width)
     room_size = check_size(room_size, "room_size")
     door_width = check_size(door_width, "door_width")
     extra_doors = _check_fraction(extra_doors, "extra_doors")
