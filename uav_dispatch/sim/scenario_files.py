@@ -20,9 +20,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from uav_dispatch.sim import checks
+from uav_dispatch.sim.yaml_io import load_yaml
 
 #: The folder of the shipped scenarios.
 SCENARIOS_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -73,10 +72,7 @@ def read_scenario(spec: str | os.PathLike[str], default_env_id: str) -> tuple[st
         ValueError: Not valid YAML, not a mapping, unknown top-level keys.
     """
     path = resolve_scenario(spec)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML ({error})") from None
+    data = load_yaml(path)
     if not isinstance(data, Mapping):
         raise ValueError(f"{path}: a scenario file must be a mapping with a 'kwargs' block")
     try:

@@ -30,7 +30,6 @@ import gymnasium
 import gymnasium as gym
 import numba
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 import uav_dispatch
@@ -39,6 +38,7 @@ from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
+from uav_dispatch.sim.yaml_io import parse_yaml
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
@@ -442,10 +442,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     parts = key.strip().split(".")
     if not sep or not all(part.strip() for part in parts):
         raise ValueError(f"--env-kwarg must look like KEY=VALUE, got {text!r}")
-    try:
-        return [part.strip() for part in parts], yaml.safe_load(value)
-    except yaml.YAMLError as error:
-        raise ValueError(f"--env-kwarg {text!r}: value is not valid YAML ({error})") from None
+    return [part.strip() for part in parts], parse_yaml(value, f"--env-kwarg {text!r}")
 
 
 def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:

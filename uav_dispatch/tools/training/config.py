@@ -33,8 +33,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from uav_dispatch.envs.config import check_dispatch_kwargs
 from uav_dispatch.envs.fleet_config import check_fleet_kwargs
 from uav_dispatch.envs.registry import ENV_IDS, PARALLEL_ENVS
@@ -42,6 +40,7 @@ from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.learned import ALGOS, algo_class
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.scenario_files import resolve_scenario
+from uav_dispatch.sim.yaml_io import load_yaml
 
 #: Keys of a block that configure the run rather than the algorithm, with their defaults.
 RUN_KEYS: dict[str, Any] = {
@@ -158,10 +157,7 @@ def read_blocks(path: Path) -> dict[str, dict[str, Any]]:
     """The blocks of a hyperparameter file (``FileNotFoundError``, ``ValueError`` when bad)."""
     if not path.is_file():
         raise FileNotFoundError(f"training config {str(path)!r} not found")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML ({error})") from None
+    data = load_yaml(path)
     if not isinstance(data, Mapping) or not data:
         raise ValueError(f"{path}: a training config is a mapping of env id / scenario -> block")
     for key, block in data.items():

@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from uav_dispatch.policies.dispatch import DispatchPolicy
 from uav_dispatch.policies.learned import SB3Policy
+from uav_dispatch.sim.yaml_io import load_yaml
 from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet, evaluate_fleet, format_fleet_table
 from uav_dispatch.tools.io import save_figure
@@ -148,9 +148,9 @@ def zoom(ax, level: float) -> None:
 def _reward_label(run_dir: Path) -> str:
     """The y label of a dispatch curve, with the reward scale the run trained with."""
     try:
-        config = yaml.safe_load((run_dir / "config.yaml").read_text(encoding="utf-8"))
+        config = load_yaml(run_dir / "config.yaml")
         kwargs = config.get("env_kwargs") or {}
-    except (OSError, yaml.YAMLError, AttributeError):
+    except (OSError, ValueError, AttributeError):
         return "return per decision"
     scale, drop = kwargs.get("reward_scale", 1.0), kwargs.get("drop_penalty", 100.0)
     return f"return per decision\n(-{scale:g} x response time, -{drop:g} per drop)"

@@ -30,12 +30,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from gymnasium import spaces
 
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import DispatchPolicy, OraclePolicy, make_policy
 from uav_dispatch.policies.learned import SB3Policy
+from uav_dispatch.sim.yaml_io import load_yaml
 from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet
 from uav_dispatch.tools.io import save_figure, write_csv, write_json, write_text
@@ -67,8 +67,19 @@ def load_run(run_dir: Path) -> tuple[TrainSpec, dict[str, Any]]:
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
         raise FileNotFoundError(f"{run_dir} is not a run folder (no config.yaml)")
-    spec = spec_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text(encoding="utf-8")))
-    record = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+    data = load_yaml(run_dir / "config.yaml")
+    if not isinstance(data, dict):
+        raise ValueError(f"{run_dir / 'config.yaml'}: a run config is a mapping of its keys")
+    try:
+        spec = spec_from_dict(data)
+    except (TypeError, ValueError) as error:
+        raise type(error)(f"{run_dir / 'config.yaml'}: {error}") from None
+    try:
+        record = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{run_dir / 'run.json'}: not valid JSON ({error})") from None
+    if not isinstance(record, dict):
+        raise ValueError(f"{run_dir / 'run.json'}: a run record is a JSON object")
     if record.get("status") != "finished":
         raise ValueError(f"{run_dir}: run status is {record.get('status')!r}, not finished")
     return spec, record
