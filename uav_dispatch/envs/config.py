@@ -24,7 +24,18 @@ from typing import Any, ClassVar
 
 from uav_dispatch.envs.registry import ENV_IDS, registered_kwargs
 from uav_dispatch.sim import checks
-from uav_dispatch.sim.config import ScenarioConfig
+from uav_dispatch.sim.config import ScenarioConfig, expected_end
+from uav_dispatch.world.memory import check_memory
+
+#: Largest reward magnitude a config may produce: sums over an episode stay finite in the
+#: float32 buffers of the learners (float32 ends at 3.4e38).
+MAX_REWARD = 1e20
+#: Slack over the expected episode end for the longest response time: the end of a Poisson
+#: stream exceeds 100 times its mean with probability below e^-100.
+RESPONSE_SLACK = 100.0
+#: Bytes per image pixel (H * s x W * s): three uint8 channels in the observation, the
+#: space's low and high bounds and a copy, plus the obstacle mask and its temporary.
+IMAGE_BYTES_PER_PIXEL = 3 * 4 + 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,9 +70,38 @@ class DispatchConfig(ScenarioConfig):
         checks.check_real(self.drop_penalty, "drop_penalty", 0.0)
         checks.check_bool(self.oracle_features, "oracle_features")
         checks.check_bool(self.obstacle_image, "obstacle_image")
-        checks.check_int(self.image_scale, "image_scale", minimum=1)
+        scale = checks.check_int(self.image_scale, "image_scale", minimum=1)
         if self.time_scale is not None:
             checks.check_real(self.time_scale, "time_scale", 0.0, strict=True)
+        self._check_rewards()
+        if self.obstacle_image:
+            height, width = self.field.sample().shape
+            check_memory(
+                height * scale * width * scale * IMAGE_BYTES_PER_PIXEL,
+                f"image_scale={scale} on the {height}x{width} field (an obstacle image of "
+                f"{height * scale}x{width * scale} pixels)",
+                hint="lower image_scale",
+            )
+
+    def _check_rewards(self) -> None:
+        """``ValueError`` unless every reward stays below :data:`MAX_REWARD` in magnitude:
+        ``reward_scale`` times a bound on the response time, and ``drop_penalty``."""
+        if self.drop_penalty > MAX_REWARD:
+            raise ValueError(
+                f"drop_penalty={self.drop_penalty:g} is above {MAX_REWARD:g}: "
+                "returns would overflow float32"
+            )
+        field = self.field.sample()
+        slowest = float(self.uavs.speed_array().min())
+        # The clock at the end plus the longest path (through every cell once) at the slowest.
+        longest = RESPONSE_SLACK * expected_end(self.incidents) + 1.5 * field.n_cells / slowest
+        if self.reward_scale * longest > MAX_REWARD:
+            raise ValueError(
+                f"reward_scale={self.reward_scale:g}: response times reach about "
+                f"{longest:.3g} here, so rewards of -reward_scale * response_time would exceed "
+                f"{MAX_REWARD:g} in magnitude (returns overflow float32); use at most "
+                f"{MAX_REWARD / longest:.3g}"
+            )
 
     @property
     def resolved_time_scale(self) -> float:

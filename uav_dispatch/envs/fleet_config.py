@@ -30,10 +30,14 @@ from typing import Any, ClassVar, Literal
 
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import FlightConfig, IncidentConfig
+from uav_dispatch.world.memory import check_memory
 
 ActionType = Literal["continuous", "discrete"]
 #: The env id of the fleet environment (a PettingZoo env: not registered with Gymnasium).
 FLEET_ENV_ID = "uav_dispatch/Fleet-v0"
+#: Bytes per observed feature and agent: the float32 observation, the per-agent space's low
+#: and high bounds and the copies handed to the learner.
+OBS_BYTES_PER_FEATURE = 4 * 4
 
 
 def _default_incidents() -> IncidentConfig:
@@ -87,13 +91,33 @@ class FleetEnvConfig(FlightConfig):
         size = checks.check_int(self.patch_size, "patch_size", minimum=1)
         if size % 2 == 0:
             raise ValueError(f"patch_size must be odd (the UAV's cell in the middle), got {size}")
-        checks.check_int(self.n_neighbors, "n_neighbors", minimum=0)
+        neighbors = checks.check_int(self.n_neighbors, "n_neighbors", minimum=0)
+        self._check_observation(size, neighbors)
         checks.check_bool(self.waypoint_obs, "waypoint_obs")
         gamma = checks.check_real(self.gamma, "gamma", 0.0, strict=True)
         if gamma > 1:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         for name in ("progress_scale", "arrival_bonus", "blocked_penalty", "conflict_penalty"):
             checks.check_real(getattr(self, name), name, 0.0)
+
+    def _check_observation(self, patch_size: int, n_neighbors: int) -> None:
+        """``ValueError`` for a patch wider than any view of the field can use, or an
+        observation too large for the machine's memory."""
+        height, width = self.field.sample().shape
+        widest = 2 * max(height, width) - 1
+        if patch_size > widest:
+            raise ValueError(
+                f"patch_size={patch_size} is wider than 2 * max(height, width) - 1 = {widest} "
+                f"on the {height}x{width} field: from any cell, the patch's cells beyond that "
+                "are always outside the field"
+            )
+        features = 14 + patch_size**2 + 3 * n_neighbors
+        check_memory(
+            self.n_uavs * features * OBS_BYTES_PER_FEATURE,
+            f"the observation of n_uavs={self.n_uavs} with patch_size={patch_size} and "
+            f"n_neighbors={n_neighbors} ({features} features each)",
+            hint="lower patch_size or n_neighbors",
+        )
 
 
 def check_fleet_kwargs(kwargs: Mapping[str, Any], where: str) -> None:

@@ -310,16 +310,17 @@ class FleetEnv(UavEnvBase, ParallelEnv):
         return array
 
     def _discrete(self, values: list[Any]) -> np.ndarray:
-        array = np.array(values)
         n = len(flight.HEADINGS)
-        if array.shape != (len(values),) or array.dtype.kind not in "iu":
-            for agent, value in zip(self.possible_agents, values, strict=True):
-                value = value[()] if isinstance(value, np.ndarray) and value.shape == () else value
-                if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-                    raise TypeError(
-                        f"actions[{agent!r}] must be an integer heading in 0..{n - 1} "
-                        f"(Discrete({n})), got {type(value).__name__} {value!r}"
-                    )
+        # Each value is checked before numpy sees the list: np.array([True, 3]) would read the
+        # bool as heading 1, and a list among integers fails with no agent named.
+        for agent, value in zip(self.possible_agents, values, strict=True):
+            value = value[()] if isinstance(value, np.ndarray) and value.shape == () else value
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+                raise TypeError(
+                    f"actions[{agent!r}] must be an integer heading in 0..{n - 1} "
+                    f"(Discrete({n})), got {type(value).__name__} {value!r}"
+                )
+        array = np.array([int(np.asarray(value)) for value in values], dtype=np.int64)
         outside = (array < 0) | (array >= n)
         if outside.any():
             i = int(np.flatnonzero(outside)[0])

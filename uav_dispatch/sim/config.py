@@ -19,8 +19,9 @@ import numpy as np
 
 from uav_dispatch.planner.oracle import Engine
 from uav_dispatch.sim import checks
-from uav_dispatch.sim.flight import MAX_SIDE
+from uav_dispatch.sim.flight import LATTICE, MAX_SIDE
 from uav_dispatch.world import GENERATORS, Field, make_field
+from uav_dispatch.world.memory import check_memory
 
 FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai", "map"]
 #: Loaded kinds -> the attribute that holds their source.
@@ -29,6 +30,15 @@ AfterService = Literal["return", "stay"]
 ServiceDistribution = Literal["constant", "exponential", "uniform"]
 CellSpec = int | tuple[int, int]
 
+#: Bytes per incident of an episode: the drawn stream and the simulators' per-incident arrays
+#: (times, cells, service, assignment, response, distance, flight legs).
+INCIDENT_BYTES = 128
+#: Bytes per UAV and cell of the flight simulator: each UAV's distance field and next hops.
+FLIGHT_BYTES_PER_UAV_CELL = 16
+#: Share of the shortest flight time (one cell at the fastest speed) that the float64 spacing
+#: of times near the episode's expected end may reach: beyond, adding a flight time to the
+#: clock loses it (at t = 1e300 a flight of 10 time units changes nothing).
+TIME_RESOLUTION = 1e-6
 #: Field used when ``field.params`` is omitted for ``kind="uniform"``: the paper's small field.
 PAPER_SMALL_FIELD = {"height": 10, "width": 10, "n_obstacles": 20}
 
@@ -282,8 +292,9 @@ class Hotspot(ConfigMixin):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "cell", checks.check_cell_spec(self.cell, "hotspot.cell"))
-        checks.check_real(self.radius, "hotspot.radius", 0.0)
-        checks.check_real(self.weight, "hotspot.weight", 0.0)
+        # Stored as floats: an integer weight beside float ones must not make an int array.
+        object.__setattr__(self, "radius", checks.check_real(self.radius, "hotspot.radius", 0.0))
+        object.__setattr__(self, "weight", checks.check_real(self.weight, "hotspot.weight", 0.0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -312,13 +323,21 @@ class IncidentConfig(ConfigMixin):
     background_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        checks.check_real(self.rate, "incidents.rate", 0.0, strict=True)
-        checks.check_int(self.n_incidents, "incidents.n_incidents", minimum=1)
-        checks.check_real(self.service_time, "incidents.service_time", 0.0)
+        rate = checks.check_real(self.rate, "incidents.rate", 0.0, strict=True)
+        object.__setattr__(self, "rate", rate)
+        n = checks.check_int(self.n_incidents, "incidents.n_incidents", minimum=1)
+        check_memory(
+            n * INCIDENT_BYTES,
+            f"incidents.n_incidents={n}: the incident stream",
+            hint="use fewer incidents per episode",
+        )
+        service = checks.check_real(self.service_time, "incidents.service_time", 0.0)
+        object.__setattr__(self, "service_time", service)
         checks.check_literal(
             self.service_distribution, ServiceDistribution, "incidents.service_distribution"
         )
-        checks.check_real(self.background_weight, "incidents.background_weight", 0.0)
+        background = checks.check_real(self.background_weight, "incidents.background_weight", 0.0)
+        object.__setattr__(self, "background_weight", background)
         if not isinstance(self.hotspots, (list, tuple)):
             raise TypeError(
                 f"incidents.hotspots must be a list, got {type(self.hotspots).__name__}"
@@ -338,6 +357,36 @@ class IncidentConfig(ConfigMixin):
         """Check that every hotspot centre lies inside a grid of ``shape``."""
         for i, spot in enumerate(self.hotspots):
             checks.resolve_cell(spot.cell, shape, f"incidents.hotspots[{i}].cell")
+
+
+def expected_end(incidents: IncidentConfig) -> float:
+    """The expected time of the last arrival plus one service per incident: the magnitude
+    the episode's clock reaches (``inf`` if it overflows)."""
+    with np.errstate(over="ignore"):
+        return float(
+            np.float64(incidents.n_incidents) * (1.0 / incidents.rate + incidents.service_time)
+        )
+
+
+def check_time_resolution(incidents: IncidentConfig, uavs: UavConfig) -> None:
+    """``ValueError`` unless float64 times near the episode's expected end still resolve
+    :data:`TIME_RESOLUTION` of the shortest flight (one cell at the fastest speed).
+
+    A tiny ``incidents.rate`` (or huge service times) puts the clock where float64 times are
+    spaced wider than a flight takes: every response time would come out as 0.
+    """
+    end = expected_end(incidents)
+    shortest = 1.0 / float(uavs.speed_array().max())
+    spacing = float(np.spacing(end)) if np.isfinite(end) else float("inf")
+    if spacing <= TIME_RESOLUTION * shortest:
+        return
+    raise ValueError(
+        f"incidents.rate={incidents.rate:g} (n_incidents={incidents.n_incidents}, "
+        f"service_time={incidents.service_time:g}): the episode would end near t={end:.3g}, "
+        f"where float64 times are {spacing:.3g} apart, too coarse for a flight of one cell "
+        f"({shortest:.3g} time units at the fastest speed) to register; raise the rate, "
+        "shorten the service time or use fewer incidents"
+    )
 
 
 def _as_hotspot(value: object, index: int) -> Hotspot:
@@ -395,6 +444,7 @@ class ScenarioConfig(ConfigMixin):
             )
         uavs.check_field(sample)
         incidents.check_field(sample.shape)
+        check_time_resolution(incidents, uavs)
 
     def check_field_size(self, field: Field) -> None:
         """Hook for simulators with a size limit (none here)."""
@@ -428,6 +478,32 @@ class FlightConfig(ScenarioConfig):
         checks.check_real(self.dt, "dt", 0.0, strict=True)
         checks.check_real(self.arrival_radius, "arrival_radius", 0.0, strict=True)
         checks.check_real(self.min_separation, "min_separation", 0.0)
+        field = self.field.sample()
+        check_memory(
+            self.n_uavs * field.n_cells * FLIGHT_BYTES_PER_UAV_CELL,
+            f"n_uavs={self.n_uavs} on the {field.height}x{field.width} field: the flight "
+            "simulator's distance table",
+            hint="use fewer UAVs or a smaller field",
+        )
+        self._check_step(field)
+
+    def _check_step(self, field: Field) -> None:
+        """``ValueError`` if a move can never happen: shorter than the position lattice
+        resolves, or longer at full speed than the field's diagonal (it always leaves)."""
+        speeds = self.uavs.speed_array()
+        shortest, longest = float(speeds.min()) * self.dt, float(speeds.max()) * self.dt
+        if shortest * LATTICE < 1:
+            raise ValueError(
+                f"dt={self.dt:g}: a step of speed * dt = {shortest:.3g} cells is below the "
+                f"position resolution of 1/{LATTICE} cell, the UAV would never move; raise dt"
+            )
+        diagonal = float(np.hypot(field.height, field.width))
+        if longest > diagonal:
+            raise ValueError(
+                f"dt={self.dt:g}: a step of speed * dt = {longest:.3g} cells is longer than "
+                f"the {field.height}x{field.width} field's diagonal ({diagonal:.3g} cells), so "
+                "every full-speed move leaves the field and is blocked; lower dt"
+            )
 
     def check_field_size(self, field: Field) -> None:
         """The lattice positions of the flight kernels bound the field's sides."""

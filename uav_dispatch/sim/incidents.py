@@ -48,7 +48,7 @@ def incident_weights(field: Field, config: IncidentConfig) -> np.ndarray:
         ValueError: A hotspot outside the grid, or every free cell has weight 0.
     """
     free = field.free_cells
-    weights = np.full(free.size, config.background_weight)
+    weights = np.full(free.size, config.background_weight, dtype=np.float64)
     rows, cols = np.divmod(free, field.width)
     for i, spot in enumerate(config.hotspots):
         centre = resolve_cell(spot.cell, field.shape, f"incidents.hotspots[{i}].cell")
