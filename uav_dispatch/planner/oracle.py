@@ -51,7 +51,8 @@ from uav_dispatch.planner.visibility_search import (
     count_runs,
     search,
 )
-from uav_dispatch.world import Field
+from uav_dispatch.world import Field, memory
+from uav_dispatch.world.memory import AVAILABLE_SHARE, MemoryLimitError, format_bytes
 
 Engine = Literal["auto", "floyd_warshall", "dijkstra", "visibility_search"]
 ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra", "visibility_search")
@@ -147,8 +148,7 @@ class Oracle:
             raise ValueError(f"dtype must be float32 or float64, got {resolved}")
         if isinstance(cache_size, bool) or not isinstance(cache_size, Integral) or cache_size < 1:
             raise ValueError(f"cache_size must be a positive integer, got {cache_size!r}")
-        if isinstance(max_table_bytes, bool) or not isinstance(max_table_bytes, Integral):
-            raise TypeError(f"max_table_bytes must be an integer, got {max_table_bytes!r}")
+        _check_max_table_bytes(max_table_bytes)
         self.field: Field = field
         self.dtype: np.dtype = resolved
         self.tie_rtol: float = TIE_RTOL[resolved]
@@ -184,7 +184,11 @@ class Oracle:
         return f"Oracle({self.field!r}, engine={self.engine!r}, {state})"
 
     def _check_cap(self, needed: int, kind: str) -> None:
-        if needed <= self.max_table_bytes:
+        """``ValueError`` if the tables need more than ``min(max_table_bytes, the memory the
+        machine has available)`` (:mod:`uav_dispatch.world.memory`)."""
+        available = memory.available_bytes()
+        over_cap = needed > self.max_table_bytes
+        if not over_cap and (available is None or needed <= AVAILABLE_SHARE * available):
             return
         field = self.field
         what = (
@@ -192,11 +196,19 @@ class Oracle:
             if self.engine == "visibility_search"
             else "n_free x n_free table"
         )
-        raise ValueError(
+        head = (
             f"field {field.height}x{field.width} has {field.n_free} free cells: the "
-            f"{self.engine} engine's {what} needs {kind} {needed / 1024**2:,.1f} MiB, above "
-            f"max_table_bytes={self.max_table_bytes / 1024**2:,.1f} MiB (use a smaller field, "
-            "another engine or raise the cap)"
+            f"{self.engine} engine's {what} needs {kind} {needed / 1024**2:,.1f} MiB"
+        )
+        if over_cap:
+            raise ValueError(
+                f"{head}, above max_table_bytes={self.max_table_bytes / 1024**2:,.1f} MiB "
+                "(use a smaller field, another engine or raise the cap)"
+            )
+        raise MemoryLimitError(
+            f"{head} ({format_bytes(needed)}), more than {AVAILABLE_SHARE:.0%} of the "
+            f"{format_bytes(available or 0)} this machine has available (use a smaller field "
+            "or another engine)"
         )
 
     def table_bytes(self) -> int:
@@ -362,6 +374,7 @@ class Oracle:
             ValueError: The file is not an oracle file, is corrupt, has another format
                 version, or belongs to another field.
         """
+        _check_max_table_bytes(max_table_bytes)
         name = os.fspath(path)
         try:
             with np.load(name, allow_pickle=False) as data:
@@ -734,3 +747,13 @@ def _walk(step: Callable[[int], int], a: int, b: int, n: int) -> list[int] | Non
             return None
         path.append(node)
     raise RuntimeError("next-hop table has a cycle; this is a bug in the planner")
+
+
+def _check_max_table_bytes(value: object) -> None:
+    """``TypeError`` unless ``value`` is an integer (not a bool), ``ValueError`` below 1."""
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise TypeError(
+            f"max_table_bytes must be an integer (bytes), got {type(value).__name__} {value!r}"
+        )
+    if value < 1:
+        raise ValueError(f"max_table_bytes must be >= 1, got {value}")
