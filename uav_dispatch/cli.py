@@ -42,8 +42,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
 }
 
-#: Exceptions that mean "bad input": reported in one line, exit code 2.
-USER_ERRORS = (ValueError, TypeError, KeyError, FileNotFoundError, PermissionError)
+#: Exceptions that mean "bad input": reported in one line, exit code 2. ``OSError`` covers a
+#: path that is missing, a folder, under a file (``NotADirectoryError``) or not permitted.
+#: ``MemoryError`` is a last resort: sizes are checked against the machine's memory before
+#: they are allocated (``uav_dispatch/world/memory.py``), but an estimate can fall short.
+USER_ERRORS = (ValueError, TypeError, KeyError, OSError, MemoryError)
 
 
 class CliError(Exception):
@@ -94,12 +97,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(str(error), file=sys.stderr)
         return 2
     except USER_ERRORS as error:
-        message = error.args[0] if isinstance(error, KeyError) and error.args else error
-        print(f"uav-dispatch: error: {message}", file=sys.stderr)
+        print(f"uav-dispatch: error: {error_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("uav-dispatch: interrupted", file=sys.stderr)
         return 130
+
+
+def error_line(error: BaseException) -> str:
+    """The one-line message of a user error: an ``OSError`` names its path, a ``KeyError``
+    loses its quotes, line breaks become spaces."""
+    if isinstance(error, KeyError) and error.args:
+        text = str(error.args[0])
+    elif isinstance(error, OSError) and error.filename is not None and error.strerror:
+        other = f" -> {error.filename2}" if error.filename2 is not None else ""
+        text = f"{error.filename}{other}: {error.strerror}"
+    elif isinstance(error, MemoryError):
+        text = f"out of memory ({error or 'no details'}): use smaller sizes"
+    else:
+        text = str(error) or type(error).__name__
+    return " ".join(text.split())
 
 
 def run_or_exit(argv: Sequence[str]) -> None:

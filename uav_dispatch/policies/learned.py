@@ -79,7 +79,8 @@ def detect_algorithm(path: str | Path) -> str:
     """
     path = Path(path)
     data = _model_data(path)
-    module = (data.get("policy_class") or {}).get("__module__")
+    policy = data.get("policy_class") if isinstance(data, dict) else None
+    module = policy.get("__module__") if isinstance(policy, dict) else None
     for name, key, algo in _POLICY_MODULES:
         if module == name and (key is None or key in data):
             return algo
@@ -98,10 +99,18 @@ def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> An
     found = detect_algorithm(path)
     if algo is not None and found != algo:
         raise ValueError(f"{path} is a {found} model, not {algo}")
+    cls = algo_class(found)
     try:
-        return algo_class(found).load(path, env=env, device="cpu")
+        return cls.load(path, env=env, device="cpu")
     except (ValueError, KeyError) as error:
         raise ValueError(f"{path}: cannot load ({error})".replace("\n", " ")) from None
+    except Exception as error:
+        # A damaged entry of the zip (policy.pth, pytorch_variables.pth) fails deep in torch's
+        # unpickler with RuntimeError, EOFError, UnpicklingError...: all mean a bad file.
+        raise ValueError(
+            f"{path}: cannot load the model, the file is damaged ({type(error).__name__}: "
+            f"{error})".replace("\n", " ")
+        ) from None
 
 
 def space_text(space: Any) -> str:

@@ -1,0 +1,2 @@
+algo: ppo
+blocks: [default

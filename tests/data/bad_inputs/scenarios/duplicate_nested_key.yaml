@@ -1,0 +1,3 @@
+env_id: uav_dispatch/Dispatch-v0
+kwargs:
+  incidents: {rate: 0.2, rate: 0.3}

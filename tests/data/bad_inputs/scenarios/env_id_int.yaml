@@ -1,0 +1,2 @@
+env_id: 7
+kwargs: {n_uavs: 2}

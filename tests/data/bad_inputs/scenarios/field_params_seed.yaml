@@ -1,0 +1,3 @@
+env_id: uav_dispatch/Dispatch-v0
+kwargs:
+  field: {kind: uniform, params: {height: 5, width: 5, n_obstacles: 1, seed: 3}}

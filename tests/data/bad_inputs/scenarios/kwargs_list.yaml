@@ -1,0 +1,2 @@
+env_id: uav_dispatch/Dispatch-v0
+kwargs: [1, 2]

@@ -1,0 +1,4 @@
+default:
+  algo: ppo
+  algo: dqn
+  scenario: tiny

@@ -1,0 +1,3 @@
+default:
+  algo: ppo
+  scenario: [tiny

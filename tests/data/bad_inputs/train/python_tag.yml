@@ -1,0 +1,1 @@
+default: !!python/name:os.system

@@ -1,0 +1,3 @@
+default:
+  algo: a2c
+  scenario: tiny
