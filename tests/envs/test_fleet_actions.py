@@ -1,5 +1,5 @@
-"""The fleet env's action checks: bools are not headings, a malformed action names its agent,
-and a ``dt`` at which no move could happen is refused at construction."""
+"""The fleet env's input checks: bools are not headings, a malformed action names its agent,
+a ``dt`` at which no move could happen and a render size beyond memory are refused."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from uav_dispatch import fleet_v0
+from uav_dispatch.world import memory
+from uav_dispatch.world.memory import MemoryLimitError
 
 SMALL = {
     "field": {"kind": "uniform", "params": {"height": 8, "width": 8, "n_obstacles": 10}},
@@ -66,3 +68,12 @@ def test_a_dt_that_blocks_every_move_is_refused() -> None:
     assert fleet_v0.parallel_env(**SMALL, dt=diagonal).config.dt == diagonal
     with pytest.raises(ValueError, match=r"longer than the 8x8 field's diagonal \(11\.3 cells\)"):
         fleet_v0.parallel_env(**SMALL, dt=diagonal * 1.001)
+
+
+def test_render_sizes_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(ValueError, match=r"render_size 70000x10: .* 65535 pixels a side"):
+        fleet_v0.parallel_env(**SMALL, render_size=(70000, 10))
+    monkeypatch.setattr(memory, "available_bytes", lambda: 100 * 1024**2)
+    fleet_v0.parallel_env(**SMALL, render_size=(2000, 2000))  # 38.1 MiB
+    with pytest.raises(MemoryLimitError, match=r"render_size 4000x4000 needs 152\.6 MiB"):
+        fleet_v0.parallel_env(**SMALL, render_size=(4000, 4000))

@@ -17,6 +17,12 @@ import numpy as np
 from gymnasium import logger
 
 from uav_dispatch.sim.config import ScenarioConfig
+from uav_dispatch.world.memory import check_memory
+
+#: Largest side of a rendered frame: matplotlib's Agg canvas stops below 2**16 pixels.
+MAX_RENDER_SIDE = 2**16 - 1
+#: Bytes per rendered pixel: the RGBA canvas, the RGB frame and a copy.
+RENDER_BYTES_PER_PIXEL = 4 + 3 + 3
 
 
 def check_render_args(
@@ -34,7 +40,18 @@ def check_render_args(
         isinstance(v, Integral) and not isinstance(v, bool) and v > 0 for v in size
     ):
         raise ValueError(f"render_size must be two positive integers (W, H), got {render_size!r}")
-    return render_mode, (int(size[0]), int(size[1]))
+    width, height = int(size[0]), int(size[1])
+    if max(width, height) > MAX_RENDER_SIDE:
+        raise ValueError(
+            f"render_size {width}x{height}: matplotlib draws at most {MAX_RENDER_SIDE} "
+            "pixels a side"
+        )
+    check_memory(
+        width * height * RENDER_BYTES_PER_PIXEL,
+        f"render_size {width}x{height}",
+        hint="use a smaller render_size",
+    )
+    return render_mode, (width, height)
 
 
 class UavEnvBase:
