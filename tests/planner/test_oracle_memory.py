@@ -45,11 +45,23 @@ def test_a_200x200_empty_field_is_checked_against_the_machine(
         Oracle(field, engine="floyd_warshall", max_table_bytes=2**62)
     message = str(caught.value)
     assert "field 200x200 has 40000 free cells" in message
-    assert "(11.9 GiB), more than 90% of the 6.0 GiB this machine has available" in message
+    # 12.8e9 B of tables + 40,000 x 8 B of index = 11.9 GiB.
+    assert "cache 11.9 GiB, more than 90% of the 6.0 GiB this machine has available" in message
     with pytest.raises(MemoryLimitError, match=r"dijkstra engine's n_free x n_free table"):
         Oracle(field, engine="dijkstra", max_table_bytes=2**62)  # 40000^2 x 4 B = 6.0 GiB
     monkeypatch.setattr(memory, "available_bytes", lambda: 16 * 1024**3)
-    assert Oracle(field, engine="dijkstra", max_table_bytes=2**62).table_bytes() == 6.4e9
+    dense = Oracle(field, engine="dijkstra", max_table_bytes=2**62)
+    assert dense.table_bytes() == 6.4e9
+    assert dense.working_bytes() == 40_000 * 8 + 1024 * 40_000 * 16  # 0.66 GB of cache
+
+
+def test_the_per_target_cache_counts_against_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    # visibility_search on 100x100: tiny runs, but 10^6 cached results of 160 kB would not fit.
+    monkeypatch.setattr(memory, "available_bytes", lambda: 8 * 1024**3)
+    field = empty_field(100)
+    Oracle(field, engine="visibility_search", cache_size=1024)
+    with pytest.raises(MemoryLimitError, match=r"a full per-target cache 149\.0 GiB"):
+        Oracle(field, engine="visibility_search", cache_size=10**6)
 
 
 def test_the_cap_still_wins_when_it_is_lower(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -188,7 +188,8 @@ class Oracle:
         machine has available)`` (:mod:`uav_dispatch.world.memory`)."""
         available = memory.available_bytes()
         over_cap = needed > self.max_table_bytes
-        if not over_cap and (available is None or needed <= AVAILABLE_SHARE * available):
+        total = needed + self.working_bytes()
+        if not over_cap and (available is None or total <= AVAILABLE_SHARE * available):
             return
         field = self.field
         what = (
@@ -206,10 +207,18 @@ class Oracle:
                 "(use a smaller field, another engine or raise the cap)"
             )
         raise MemoryLimitError(
-            f"{head} ({format_bytes(needed)}), more than {AVAILABLE_SHARE:.0%} of the "
+            f"{head}; with the cell index and a full per-target cache "
+            f"{format_bytes(total)}, more than {AVAILABLE_SHARE:.0%} of the "
             f"{format_bytes(available or 0)} this machine has available (use a smaller field "
             "or another engine)"
         )
+
+    def working_bytes(self) -> int:
+        """Bytes the oracle holds beside its tables at most: the cell -> row index and, for the
+        single-target engines, ``cache_size`` cached results (distances and parents, 16 bytes
+        per free cell each). Counted with :meth:`table_bytes` against the machine's memory."""
+        per_target = 16 * self.field.n_free if self.engine != "floyd_warshall" else 0
+        return 8 * self.field.n_cells + self.cache_size * per_target
 
     def table_bytes(self) -> int:
         """Bytes of the engine's tables: distances (+ successors), the weight matrix, or the
