@@ -108,6 +108,14 @@ def test_a_step_below_the_lattice_is_rejected() -> None:
     FleetEnvConfig(field=FIELD, dt=1e-6)
 
 
+def test_the_fleet_clock_must_resolve_a_step() -> None:
+    FleetEnvConfig(field=FIELD, max_cycles=10**9)  # t = 5e8: steps of 0.5 still register
+    with pytest.raises(ValueError, match=r"max_cycles=1000000000000000000 with dt=0\.5"):
+        FleetEnvConfig(field=FIELD, max_cycles=10**18)
+    end = 10.0**18 * 0.5
+    assert end + 0.5 == end  # the reason
+
+
 # ---------------------------------------------------------------------- sizes
 @pytest.fixture
 def small_machine(monkeypatch: pytest.MonkeyPatch) -> int:

@@ -28,8 +28,10 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any, ClassVar, Literal
 
+import numpy as np
+
 from uav_dispatch.sim import checks
-from uav_dispatch.sim.config import FlightConfig, IncidentConfig
+from uav_dispatch.sim.config import TIME_RESOLUTION, FlightConfig, IncidentConfig
 from uav_dispatch.world.memory import check_memory
 
 ActionType = Literal["continuous", "discrete"]
@@ -86,7 +88,14 @@ class FleetEnvConfig(FlightConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        checks.check_int(self.max_cycles, "max_cycles", minimum=1)
+        cycles = checks.check_int(self.max_cycles, "max_cycles", minimum=1)
+        end = float(cycles) * self.dt
+        if not np.spacing(end) <= TIME_RESOLUTION * self.dt:
+            raise ValueError(
+                f"max_cycles={cycles} with dt={self.dt:g}: the clock would reach t={end:.3g}, "
+                f"where float64 times are {np.spacing(end):.3g} apart, too coarse for a step "
+                "of dt to register; use fewer cycles"
+            )
         checks.check_literal(self.action_type, ActionType, "action_type")
         size = checks.check_int(self.patch_size, "patch_size", minimum=1)
         if size % 2 == 0:

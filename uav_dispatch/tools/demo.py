@@ -45,6 +45,11 @@ def _check(args: argparse.Namespace) -> Path:
         raise ValueError(f"--uavs must be at least 1, got {args.uavs}")
     if args.seed < 0:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")
+    if args.uavs >= args.size * args.size:
+        raise ValueError(
+            f"--uavs {args.uavs} and the target need {args.uavs + 1} free cells, more than the "
+            f"{args.size * args.size} cells of a {args.size}x{args.size} field"
+        )
     room = args.size * args.size - args.uavs - 1
     if not 0 <= args.obstacles <= room:
         raise ValueError(

@@ -33,6 +33,7 @@ import numpy as np
 from tqdm import tqdm
 
 import uav_dispatch
+from uav_dispatch.envs.config import check_dispatch_kwargs
 from uav_dispatch.envs.registry import registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
@@ -475,6 +476,8 @@ def run(args: argparse.Namespace) -> int:
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
+        # Checked here so that a bad value is named plainly, not inside gymnasium's wrapper.
+        check_dispatch_kwargs(env_id, env_kwargs, "--env-kwarg")
     progress = not args.no_progress and sys.stderr.isatty()
     result = evaluate(env_id, env_kwargs, policies, episodes, seed, progress=progress)
     print(format_table(result))
