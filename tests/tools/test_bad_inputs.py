@@ -24,7 +24,12 @@ ROOT = Path(__file__).resolve().parents[2]
 #: Cases that import torch and stable-baselines3 (seconds each on a busy machine): slow tier.
 SLOW_PREFIXES = ("train-", "resume-", "evaluate-sb3-", "evaluate-fleet-sb3-", "report-")
 #: Cases that also run as a separate process; the first in the default tier, the rest slow.
-SUBPROCESS_CASES = ("scenario-malformed", "map-binary", "demo-out-under-file")
+SUBPROCESS_CASES = (
+    "scenario-malformed",
+    "map-binary",
+    "demo-out-under-file",
+    "evaluate-sb3-corrupt_policy_pth",  # torch and SB3 may warn on the real stderr
+)
 
 
 def read_cases() -> list[tuple[str, str, str]]:

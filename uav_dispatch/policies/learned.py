@@ -107,9 +107,11 @@ def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> An
     except Exception as error:
         # A damaged entry of the zip (policy.pth, pytorch_variables.pth) fails deep in torch's
         # unpickler with RuntimeError, EOFError, UnpicklingError...: all mean a bad file.
+        # torch's messages run to a paragraph: its first sentence names the problem.
+        detail = " ".join(str(error).split()).split(". ")[0][:160]
         raise ValueError(
             f"{path}: cannot load the model, the file is damaged ({type(error).__name__}: "
-            f"{error})".replace("\n", " ")
+            f"{detail})"
         ) from None
 
 
