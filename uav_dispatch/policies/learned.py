@@ -110,8 +110,7 @@ def load_model(path: str | Path, algo: str | None = None, env: Any = None) -> An
         # torch's messages run to a paragraph: its first sentence names the problem.
         detail = " ".join(str(error).split()).split(". ")[0][:160]
         raise ValueError(
-            f"{path}: cannot load the model, the file is damaged ({type(error).__name__}: "
-            f"{detail})"
+            f"{path}: cannot load the model, the file is damaged ({type(error).__name__}: {detail})"
         ) from None
 
 
