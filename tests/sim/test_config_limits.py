@@ -162,3 +162,10 @@ def test_the_flight_distance_tables_are_checked(small_machine: int) -> None:
     FlightConfig(field=big, n_uavs=20)
     with pytest.raises(MemoryLimitError, match=r"n_uavs=24 on the 400x400 field.* 58\.6 MiB"):
         FlightConfig(field=big, n_uavs=24)
+
+
+def test_an_unreadable_map_path_names_the_key(tmp_path) -> None:
+    with pytest.raises(ValueError, match=r"field\.path '.*' cannot be read: Is a directory"):
+        ScenarioConfig(field={"kind": "movingai", "path": str(tmp_path)})
+    with pytest.raises(ValueError, match=r"cannot be read: No such file or directory"):
+        ScenarioConfig(field={"kind": "movingai", "path": str(tmp_path / "none.map")})

@@ -190,7 +190,12 @@ def _build_fixed(config: FieldConfig) -> Field:
     if config.kind == "ascii":
         return Field.from_ascii(config.ascii, name="ascii")  # type: ignore[arg-type]
     if config.kind == "movingai":
-        return Field.from_movingai(Path(config.path))  # type: ignore[arg-type]
+        try:
+            return Field.from_movingai(Path(config.path))  # type: ignore[arg-type]
+        except OSError as error:
+            # Named as the key to fix (a scenario file's reader adds the file).
+            reason = error.strerror or type(error).__name__
+            raise ValueError(f"field.path {config.path!r} cannot be read: {reason}") from None
     if config.kind == "map":
         return Field.from_map(config.map)  # type: ignore[arg-type]
     seed = 0 if config.regenerate else config.seed
