@@ -36,15 +36,16 @@ from typing import Any
 import gymnasium
 import numba
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 import uav_dispatch
+from uav_dispatch.envs.config import check_dispatch_kwargs
 from uav_dispatch.envs.registry import make_env, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
+from uav_dispatch.sim.yaml_io import parse_yaml
 from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
@@ -537,10 +538,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     parts = key.strip().split(".")
     if not sep or not all(part.strip() for part in parts):
         raise ValueError(f"--env-kwarg must look like KEY=VALUE, got {text!r}")
-    try:
-        return [part.strip() for part in parts], yaml.safe_load(value)
-    except yaml.YAMLError as error:
-        raise ValueError(f"--env-kwarg {text!r}: value is not valid YAML ({error})") from None
+    return [part.strip() for part in parts], parse_yaml(value, f"--env-kwarg {text!r}")
 
 
 def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
@@ -571,6 +569,8 @@ def run(args: argparse.Namespace) -> int:
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
+        # Checked here so that a bad value is named plainly, not inside gymnasium's wrapper.
+        check_dispatch_kwargs(env_id, env_kwargs, "--env-kwarg")
     out = check_output_folder(args.out)
     fingerprint = {
         "command": "evaluate",
