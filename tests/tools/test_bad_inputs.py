@@ -23,7 +23,14 @@ from uav_dispatch.cli import COMMANDS, main
 DATA = Path(__file__).resolve().parents[1] / "data" / "bad_inputs"
 ROOT = Path(__file__).resolve().parents[2]
 #: Cases that import torch and stable-baselines3 (seconds each on a busy machine): slow tier.
-SLOW_PREFIXES = ("train-", "resume-", "evaluate-sb3-", "evaluate-fleet-sb3-", "report-")
+SLOW_PREFIXES = (
+    "train-",
+    "resume-",
+    "evaluate-sb3-",
+    "evaluate-fleet-sb3-",
+    "render-sb3-",
+    "report-",
+)
 #: Cases that also run as a separate process; the first in the default tier, the rest slow.
 SUBPROCESS_CASES = (
     "scenario-malformed",
@@ -72,7 +79,7 @@ def test_the_corpus_is_large_and_covers_every_subcommand() -> None:
     assert len(names) == len(set(names)) >= 60
     used = {shlex.split(argv)[0] for _, _, argv in CASES}
     assert used <= set(COMMANDS)
-    assert {"demo", "bench", "evaluate", "evaluate-fleet", "train", "report"} <= used
+    assert set(COMMANDS) == used
     referenced = " ".join(argv for _, _, argv in CASES)
     for path in DATA.rglob("*"):
         if path.is_file() and path.name != "cases.tsv":
