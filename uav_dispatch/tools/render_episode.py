@@ -45,7 +45,7 @@ from uav_dispatch.policies.dispatch import DispatchPolicy, make_policy
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.animation import FORMATS, save_animation
 from uav_dispatch.render.frame import LEGEND_MIN_PX
-from uav_dispatch.tools.evaluation.evaluate import apply_overrides
+from uav_dispatch.tools.evaluation.evaluate import add_env_kwarg_argument, apply_overrides
 from uav_dispatch.tools.options import out_file, show_progress
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
@@ -197,13 +197,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a .gif, or a .mp4 with imageio-ffmpeg; its folder is created if missing "
         "(default ./episode.gif)",
     )
-    parser.add_argument(
-        "--env-kwarg",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
-    )
+    add_env_kwarg_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_threads_argument(parser)
 

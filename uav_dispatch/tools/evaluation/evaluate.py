@@ -507,6 +507,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy (20)")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default 0)")
     parser.add_argument("--out", default="results", help="output folder (default ./results)")
+    add_env_kwarg_argument(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_arguments(parser)
+
+
+def add_env_kwarg_argument(parser: argparse.ArgumentParser) -> None:
+    """``--env-kwarg KEY=VALUE`` (repeatable; see :func:`apply_overrides`)."""
     parser.add_argument(
         "--env-kwarg",
         action="append",
@@ -514,7 +521,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--threads``, ``--workers`` / ``--ray-address`` and ``--resume`` of a command that
+    plays episodes (``evaluate``, ``evaluate-fleet``)."""
     add_threads_argument(parser)
     add_worker_arguments(parser)
     parser.add_argument(

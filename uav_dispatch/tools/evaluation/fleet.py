@@ -34,7 +34,7 @@ from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
-from uav_dispatch.tools.evaluation.evaluate import add_worker_arguments, mean_interval, run_logged
+from uav_dispatch.tools.evaluation.evaluate import add_run_arguments, mean_interval, run_logged
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, normal, progress_path
 from uav_dispatch.tools.io import (
     check_output_folder,
@@ -43,7 +43,7 @@ from uav_dispatch.tools.io import (
     write_csv,
     write_json,
 )
-from uav_dispatch.tools.threads import add_threads_argument, set_threads
+from uav_dispatch.tools.threads import set_threads
 
 REFERENCE = "oracle_flight"
 EPISODE_FIELDS = (
@@ -292,13 +292,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0")
     parser.add_argument("--out", default="results/fleet", help="output folder")
-    add_threads_argument(parser)
-    add_worker_arguments(parser)
-    parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue an interrupted run of the same command from <out>.progress.jsonl",
-    )
+    add_run_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
