@@ -22,7 +22,7 @@ from uav_dispatch.envs.registry import CITY_IDS, ENV_SPECS
 from uav_dispatch.planner.rule import soonest, soonest_rows
 from uav_dispatch.policies.dispatch import OraclePolicy
 from uav_dispatch.sim import batch, routes_for
-from uav_dispatch.sim.simulator import sorted_quantile
+from uav_dispatch.sim.simulator import episode_metrics, sorted_quantile, spawn_episode_generators
 
 # A field split in two: UAVs on the other side cannot reach an incident (drops, masks).
 SPLIT = """
@@ -395,3 +395,56 @@ def test_returns_longer_than_the_plan_buffer(monkeypatch: pytest.MonkeyPatch) ->
         overflowed += int((vec._episode[13] == -1).sum())
     assert overflowed > 0  # the fallback walk really runs
     assert _run_equivalence(kwargs, n=3, steps=40, seed=8) >= 6
+
+
+def test_episode_generators_equal_spawn_episode_generators() -> None:
+    for seed in (0, 1, 12345, 2**40 + 7):
+        fast = dispatch_vector_env.episode_generators(np.random.default_rng(seed))
+        slow = spawn_episode_generators(np.random.default_rng(seed))
+        for a, b in zip(fast, slow, strict=True):
+            np.testing.assert_array_equal(a.random(50), b.random(50))
+            assert a.bit_generator.state == b.bit_generator.state
+
+
+def test_full_episode_metrics_equal_episode_metrics() -> None:
+    # The batched metrics of episodes that served every incident, against the per-episode
+    # function (its slow twin), value for value and type for type.
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3, 9, 128, 129, 200, 513):
+        for k in (1, 3, 8):
+            rows = int(rng.integers(1, 6))
+            response = rng.exponential(4.0, (rows, n))
+            if n > 2:
+                response[0, :2] = response[0, 2]  # ties
+            flown = rng.uniform(0.0, 30.0, (rows, n))
+            assigned = rng.integers(0, k, (rows, n))
+            got = dispatch_vector_env.full_episode_metrics(response, flown, assigned, k)
+            for j in range(rows):
+                want = episode_metrics(response[j], flown[j], assigned[j], k)
+                assert list(got) == list(want)
+                for key, value in want.items():
+                    assert got[key][j] == value, (n, k, key)
+                    assert type(got[key][j]) is type(value), (n, k, key)
+
+
+def test_metrics_mix_full_and_dropping_episodes(monkeypatch: pytest.MonkeyPatch) -> None:
+    # A one-cell pocket no base reaches: some episodes drop its incidents (the per-env
+    # fallback), the others serve all (the batched path) at the same step; the info equals
+    # SyncVectorEnv's at every episode end.
+    pocket = "\n".join([".........", ".........", ".......##", ".......#."])
+    kwargs = {
+        "n_uavs": 2,
+        "bases": [[0, 0], [1, 4]],
+        "field": {"kind": "ascii", "ascii": pocket},
+        "incidents": {"rate": 0.5, "n_incidents": 8},
+    }
+    kinds: list[bool] = []
+    metrics = DispatchVectorEnv._metrics
+
+    def spy(self: DispatchVectorEnv, ended: np.ndarray) -> dict[str, Any]:
+        kinds.extend(np.isfinite(self._logs[0][ended]).all(axis=1).tolist())
+        return metrics(self, ended)
+
+    monkeypatch.setattr(DispatchVectorEnv, "_metrics", spy)
+    assert _run_equivalence(kwargs, n=5, steps=40, seed=3) == 20
+    assert sum(kinds) >= 5 and len(kinds) - sum(kinds) >= 2  # both paths ran

@@ -8,6 +8,7 @@ vectorization_mode="vector_entry_point", **config)`` builds it (the registry's
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping, Sequence
 from numbers import Integral
 from typing import Any
@@ -26,7 +27,7 @@ from uav_dispatch.sim.checks import check_keys
 from uav_dispatch.sim.config import UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler
 from uav_dispatch.sim.routes import Routes, routes_for_config
-from uav_dispatch.sim.simulator import episode_metrics, spawn_episode_generators
+from uav_dispatch.sim.simulator import episode_metrics
 from uav_dispatch.world import Field
 
 #: Waypoints of a planned return the kernel stores (longer ones are walked at each decision).
@@ -78,6 +79,59 @@ def _select(info: dict[str, Any], envs: np.ndarray) -> dict[str, Any]:
         out[key] = _select(value, envs) if isinstance(value, dict) else value
         out[f"_{key}"] = mask
     return out
+
+
+def quantile_columns(ordered: np.ndarray, q: float) -> np.ndarray:
+    """:func:`~uav_dispatch.sim.simulator.sorted_quantile` of every row of ``ordered``
+    (rows sorted, all of one length), with its arithmetic elementwise (so the same floats)."""
+    n = ordered.shape[1]
+    if q == 0.5:
+        middle = n // 2
+        if n % 2:
+            return ordered[:, middle].copy()
+        return (ordered[:, middle - 1] + ordered[:, middle]) / 2.0
+    virtual = (n - 1) * q
+    if virtual >= n - 1:
+        return ordered[:, -1].copy()
+    below = math.floor(virtual)
+    gamma = virtual - below
+    a, b = ordered[:, below], ordered[:, below + 1]
+    diff = b - a
+    return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
+
+
+def full_episode_metrics(
+    response: np.ndarray, flown: np.ndarray, assigned: np.ndarray, n_uavs: int
+) -> dict[str, Any]:
+    """:func:`~uav_dispatch.sim.simulator.episode_metrics` of each row of ``(E, n)`` logs in
+    which every incident was served (all response times finite), in a few array calls: a
+    list per key with one entry per row, the same values (row reductions along the last,
+    contiguous axis sum as numpy sums one row)."""
+    rows, n = response.shape
+    ordered = np.sort(response, axis=1)
+    counts = (assigned[:, :, None] == np.arange(n_uavs)).sum(axis=1)
+    return {
+        "response_times": response.tolist(),
+        "mean_response_time": response.mean(axis=1).tolist(),
+        "p50_response_time": quantile_columns(ordered, 0.5).tolist(),
+        "p90_response_time": quantile_columns(ordered, 0.9).tolist(),
+        "max_response_time": ordered[:, -1].tolist(),
+        "served": [n] * rows,
+        "dropped": [0] * rows,
+        "n_incidents": [n] * rows,
+        "mean_flight_distance": flown.mean(axis=1).tolist(),
+        "total_flight_distance": flown.sum(axis=1).tolist(),
+        "assigned_per_uav": counts.tolist(),
+    }
+
+
+def episode_generators(rng: np.random.Generator) -> list[np.random.Generator]:
+    """:func:`~uav_dispatch.sim.simulator.spawn_episode_generators` without
+    ``np.random.default_rng``'s argument dispatch: ``Generator(PCG64(seed))`` is what it
+    builds from an int seed, so the streams are the same (the tests compare them); a third
+    of the cost of an episode draw."""
+    seeds = rng.integers(0, 2**63 - 1, size=3, dtype=np.int64)
+    return [np.random.Generator(np.random.PCG64(seed)) for seed in seeds.tolist()]
 
 
 def _check_engine(routes: Routes, where: str) -> None:
@@ -303,35 +357,39 @@ class DispatchVectorEnv(VectorEnv):
         self._speeds_batch = np.tile(self._speeds, (n_envs, 1))
 
     # ------------------------------------------------------------------ episodes
-    def _new_episode(self, i: int) -> None:
-        """Draw env ``i``'s next episode from its generator (as ``DispatchSimulator.reset``)."""
-        rng = self._rngs[i]
-        if rng is None:
-            rng = self._rngs[i] = seeding.np_random(None)[0]
-        field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
-        cfg = self.config
-        if self._regenerate:
-            sampler = self._use_field(i, cfg.field.build(field_rng))
-        else:
-            sampler = self._sampler
-        field = sampler.field
-        bases = self._uavs.draw_bases(field, base_rng)
-        stream = sampler.draw(incident_rng)
+    def _new_episodes(self, envs: list[int]) -> None:
+        """Draw the next episode of each env of ``envs`` from its own generator (as
+        ``DispatchSimulator.reset``: field, bases, incident stream, in that order per env);
+        the per-env state is then cleared in a few array calls for all of them."""
+        if not envs:
+            return
+        cfg, uavs, regenerate = self.config, self._uavs, self._regenerate
         times, cells, service = self._streams
-        times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
-        bases_, free_cell, free_time, pending = self._episode[:4]
-        bases_[i] = bases
-        free_cell[i] = bases
-        free_time[i] = 0.0
-        pending[i] = False
-        self._episode[8][i] = 0
-        self._episode[13][i] = 0
+        bases_ = self._bases
+        for i in envs:
+            rng = self._rngs[i]
+            if rng is None:
+                rng = self._rngs[i] = seeding.np_random(None)[0]
+            field_rng, base_rng, incident_rng = episode_generators(rng)
+            if regenerate:
+                sampler = self._use_field(i, cfg.field.build(field_rng))
+            else:
+                sampler = self._sampler
+            bases_[i] = bases = uavs.draw_bases(sampler.field, base_rng)
+            stream = sampler.draw(incident_rng)
+            times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
+            if regenerate:
+                self._set_base_hops(i, bases)
+        free_cell, free_time, pending = self._episode[1:4]
+        free_cell[envs] = bases_[envs]
+        free_time[envs] = 0.0
+        pending[envs] = False
+        self._episode[8][envs] = 0
+        self._episode[13][envs] = 0
         for log, fill in zip(self._logs, (np.inf, np.inf, -1), strict=True):
-            log[i] = fill
-        if self._regenerate:
-            self._set_base_hops(i, bases)
-        else:
-            self._hop_row[i] = self._routes.oracle.free_index[bases]
+            log[envs] = fill
+        if not regenerate:
+            self._hop_row[envs] = self._routes.oracle.free_index[bases_[envs]]
 
     def _use_field(self, i: int, field: Field) -> IncidentSampler:
         """Env ``i``'s new field: its oracle (cached per field, as the single env's) and its
@@ -395,8 +453,7 @@ class DispatchVectorEnv(VectorEnv):
         for i, s in enumerate(self._seeds(seed)):
             if s is not None or self._rngs[i] is None:
                 self._rngs[i] = seeding.np_random(s)[0]
-        for i in range(self.num_envs):
-            self._new_episode(i)
+        self._new_episodes(list(range(self.num_envs)))
         self._run_kernel(np.full(self.num_envs, batch.START, dtype=np.int8), self._no_actions)
         self._elapsed[:] = 0
         self._autoreset[:] = False
@@ -422,8 +479,7 @@ class DispatchVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("DispatchVectorEnv.step() called before reset(); call reset() first")
         checked = self._check_actions(actions)
-        for i in np.flatnonzero(self._autoreset).tolist():
-            self._new_episode(i)
+        self._new_episodes(np.flatnonzero(self._autoreset).tolist())
         mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
         self._run_kernel(mode, checked)
         stepped = mode == batch.STEP
@@ -450,7 +506,7 @@ class DispatchVectorEnv(VectorEnv):
         final_obs = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(done).tolist():
             final_obs[i] = self._out[0][i].copy()
-            self._new_episode(i)
+        self._new_episodes(np.flatnonzero(done).tolist())
         final_info = _select(info, done)
         self._run_kernel(np.where(done, batch.START, batch.SKIP).astype(np.int8), self._no_actions)
         self._elapsed[done] = 0
@@ -507,11 +563,39 @@ class DispatchVectorEnv(VectorEnv):
             info[key] = np.where(stepped, outcome, np.zeros_like(outcome))
             info[f"_{key}"] = stepped.copy()
         assert terminated is not None
-        for i in np.flatnonzero(terminated).tolist():
-            response_log, flown_log, assigned_log = (log[i] for log in self._logs)
-            metrics = episode_metrics(response_log, flown_log, assigned_log, self._k)
-            info = self._add_info(info, {"metrics": metrics}, i)
+        if terminated.any():
+            info["metrics"], info["_metrics"] = self._metrics(terminated), terminated.copy()
         return info
+
+    def _metrics(self, ended: np.ndarray) -> dict[str, Any]:
+        """``info["metrics"]`` of the ``ended`` envs, laid out as ``SyncVectorEnv``'s
+        ``_add_info`` of each env's :func:`episode_metrics` (float64 / int64 arrays, object
+        arrays for the lists, a ``_key`` mask each), computed for the envs that served every
+        incident at once (:func:`full_episode_metrics`) and per env for the others."""
+        envs = np.flatnonzero(ended)
+        response, flown, assigned = (log[envs] for log in self._logs)
+        full = np.isfinite(response).all(axis=1)
+        batched = full_episode_metrics(response[full], flown[full], assigned[full], self._k)
+        rows = envs[full].tolist()
+        others = {
+            int(envs[j]): episode_metrics(response[j], flown[j], assigned[j], self._k)
+            for j in np.flatnonzero(~full).tolist()
+        }
+        template = next(iter(others.values())) if others else None
+        out: dict[str, Any] = {}
+        for key, values in batched.items():
+            sample = values[0] if values else template[key]  # type: ignore[index]
+            if isinstance(sample, list):
+                array = np.full(self.num_envs, None, dtype=object)
+                for i, value in zip(rows, values, strict=True):
+                    array[i] = value
+            else:
+                array = np.zeros(self.num_envs, dtype=type(sample))
+                array[rows] = values
+            for i, metrics in others.items():
+                array[i] = metrics[key]
+            out[key], out[f"_{key}"] = array, ended.copy()
+        return out
 
     # ------------------------------------------------------------------ public state
     def action_masks(self) -> np.ndarray:
