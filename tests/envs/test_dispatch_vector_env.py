@@ -412,7 +412,7 @@ def test_full_episode_metrics_equal_episode_metrics() -> None:
     rng = np.random.default_rng(7)
     for n in (1, 2, 3, 9, 128, 129, 200, 513):
         for k in (1, 3, 8):
-            rows = int(rng.integers(1, 6))
+            rows = 512 if (n, k) == (200, 8) else int(rng.integers(1, 6))  # the bench's batch
             response = rng.exponential(4.0, (rows, n))
             if n > 2:
                 response[0, :2] = response[0, 2]  # ties
