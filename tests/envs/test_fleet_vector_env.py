@@ -189,40 +189,88 @@ def _free_points(field: Field, rng: np.random.Generator, n: int) -> list[tuple[i
 def test_entry_table_matches_the_reference_entry() -> None:
     field, table, _, compact = _field_and_tables()
     grid = field.obstacles.astype(np.uint8)
+    counts = flight_batch.closed_counts(grid)
     rng = np.random.default_rng(0)
-    free_blocks = 0
     for px, py in _free_points(field, rng, 150):
         target = int(rng.choice(field.free_cells))
         column = np.full(field.n_cells, np.inf)
         column[field.free_cells] = table[compact[target]].astype(np.float64)
-        free_block = flight_batch.block_free(grid, px, py)
-        free_blocks += free_block
-        got, cell = flight_batch.entry_table(
-            grid, px, py, table, compact, compact[target], free_block
-        )
+        got, cell = flight_batch.entry_table(grid, counts, px, py, table, compact, compact[target])
         assert got == pytest.approx(
             flight.entry_reference(field.obstacles, px, py, column), abs=1e-9
         )
         assert (got, cell) == flight.entry(grid, px, py, column)
-    assert 0 < free_blocks < 150
 
 
-def test_block_free_means_every_centre_is_seen() -> None:
+def test_closed_counts_reads_blocks() -> None:
+    field, *_ = _field_and_tables()
+    counts = flight_batch.closed_counts(field.obstacles)
+    rng = np.random.default_rng(3)
+    height, width = field.shape
+    for _ in range(300):
+        r0, c0 = rng.integers(-2, [height + 1, width + 1])
+        r1, c1 = r0 + rng.integers(0, 5), c0 + rng.integers(0, 5)
+        want = any(
+            not (0 <= r < height and 0 <= c < width) or field.obstacles[r, c]
+            for r in range(r0, r1 + 1)
+            for c in range(c0, c1 + 1)
+        )
+        assert flight_batch.rect_closed(counts, r0, r1, c0, c1) == want
+
+
+def _segment_ends(
+    field: Field, rng: np.random.Generator, n: int
+) -> list[tuple[int, int, int, int]]:
+    """Segments from free points to free points, cell centres, lattice lines and points
+    outside the field: long and short, steep and flat, axis-parallel and single points."""
+    height, width = field.shape
+    points = _free_points(field, rng, 2 * n)
+    ends = []
+    for i in range(n):
+        x0, y0 = points[2 * i]
+        kind = i % 6
+        if kind == 0:
+            x1, y1 = points[2 * i + 1]
+        elif kind == 1:  # a short move
+            x1, y1 = (
+                x0 + int(rng.integers(-LATTICE, LATTICE)),
+                y0 + int(rng.integers(-LATTICE, LATTICE)),
+            )
+        elif kind == 2:  # along a lattice line, through corners
+            x1, y1 = (x0 // LATTICE) * LATTICE, int(rng.integers(-1, height + 2)) * LATTICE
+            x0 = x1 if rng.random() < 0.5 else x0
+        elif kind == 3:  # exact diagonals through corners
+            t = int(rng.integers(-8, 9)) * LATTICE
+            x0, y0 = (x0 // LATTICE) * LATTICE, (y0 // LATTICE) * LATTICE
+            x1, y1 = x0 + t, y0 + t * int(rng.choice([-1, 1]))
+        elif kind == 4:  # to a point outside the field
+            x1 = int(rng.integers(-2 * LATTICE, (width + 2) * LATTICE))
+            y1 = int(rng.choice([-LATTICE // 3, (height + 1) * LATTICE, y0]))
+        else:  # a point, or the same column
+            x1, y1 = (x0, y0) if rng.random() < 0.5 else (x0, points[2 * i + 1][1])
+        ends.append((x0, y0, x1, y1))
+    return ends
+
+
+def test_segment_blocked_counts_matches_the_sweep_and_the_reference() -> None:
     field, *_ = _field_and_tables()
     grid = field.obstacles.astype(np.uint8)
-    for px, py in _free_points(field, np.random.default_rng(1), 100):
-        if not flight_batch.block_free(grid, px, py):
-            continue
-        row, col = py // LATTICE, px // LATTICE
-        for r in range(row - 1, row + 2):
-            for c in range(col - 1, col + 2):
-                cx, cy = c * LATTICE + LATTICE // 2, r * LATTICE + LATTICE // 2
-                assert not flight.segment_blocked_reference(field.obstacles, px, py, cx, cy)
+    counts = flight_batch.closed_counts(grid)
+    rng = np.random.default_rng(4)
+    blocked = 0
+    for i, (x0, y0, x1, y1) in enumerate(_segment_ends(field, rng, 3000)):
+        got = flight_batch.segment_blocked_counts(counts, x0, y0, x1, y1)
+        assert got == flight.segment_blocked(grid, x0, y0, x1, y1), (x0, y0, x1, y1)
+        if i < 300:  # the exact-fraction twin is slow
+            assert got == flight.segment_blocked_reference(field.obstacles, x0, y0, x1, y1)
+        blocked += got
+    assert 300 < blocked < 2700  # both answers are common
 
 
 def test_track_table_matches_track_waypoint() -> None:
     field, table, hops, compact = _field_and_tables()
     grid = field.obstacles.astype(np.uint8)
+    counts = flight_batch.closed_counts(grid)
     rng = np.random.default_rng(2)
     for px, py in _free_points(field, rng, 150):
         target = int(rng.choice(field.free_cells))
@@ -232,16 +280,51 @@ def test_track_table_matches_track_waypoint() -> None:
         w = int(rng.choice(field.free_cells)) if rng.random() < 0.5 else start
         replan = bool(rng.random() < 0.2)
         trow = compact[target]
-        free_block = flight_batch.block_free(grid, px, py)
         want = flight.track_waypoint(
             grid, px, py, w, replan, start, target, hops[trow].astype(np.int64), 1.0
         )
-        assert (
-            flight_batch.track_table(
-                grid, px, py, w, replan, start, target, hops, trow, 1.0, free_block
-            )
-            == want
+        got = flight_batch.track_table(
+            counts, field.width, px, py, w, replan, start, target, hops, trow, 1.0
         )
+        assert got == want
+
+
+def test_moves_and_neighbours_match_the_single_kernels() -> None:
+    """advance_counts and fill_neighbors_mask against flight.advance / fill_neighbors on
+    random fleets (blocked moves, arrivals, conflicts, ties of equal distances)."""
+    field, *_ = _field_and_tables()
+    grid = field.obstacles.astype(np.uint8)
+    counts = flight_batch.closed_counts(grid)
+    rng = np.random.default_rng(5)
+    k = 7
+    step = rng.uniform(0.3, 2.5, k)
+    for _ in range(200):
+        pos = np.array(_free_points(field, rng, k), np.int64)
+        pos[1] = pos[0] if rng.random() < 0.3 else pos[1]  # a tie of neighbours
+        actions = rng.uniform(-1.2, 1.2, (k, 2))
+        active, seeking = rng.random(k) < 0.8, rng.random(k) < 0.5
+        goal = pos + rng.integers(-LATTICE, LATTICE, (k, 2))
+        runs = []
+        for kernel, world in ((flight.advance, grid), (flight_batch.advance_counts, counts)):
+            p, out, request, totals = (
+                pos.copy(),
+                np.ones((k, 6)),
+                np.zeros((k, 2), np.int64),
+                np.ones((k, 4)),
+            )
+            pairs = kernel(
+                world, p, actions, step, active, goal, seeking, 1.0, 0.7, out, request, totals
+            )
+            runs.append((pairs, p, out, request, totals))
+        assert runs[0][0] == runs[1][0]
+        for want, got in zip(runs[0][1:], runs[1][1:], strict=True):
+            np.testing.assert_array_equal(got, want)
+        count = int(rng.choice([1, 4, k + 1]))  # k + 1: zero-padded
+        for j in range(k):
+            want, got = np.ones(3 * count), np.ones(3 * count)
+            flight.fill_neighbors(pos, j, count, 60.0 * LATTICE, want)
+            flight_batch.fill_neighbors_mask(pos, j, count, 60.0 * LATTICE, got)
+            np.testing.assert_array_equal(got, want)
 
 
 # ---------------------------------------------------------------------- API

@@ -3,9 +3,12 @@
 The simulation of :class:`~uav_dispatch.sim.flight_state.FlightState` (flight, arrivals, ends
 of service, the oracle rule's dispatch, observation) written as numba loops over ``(env, uav)``
 arrays, so that nothing of a step runs in Python. It reuses the geometric kernels of
-:mod:`uav_dispatch.sim.flight` (moves, blocking, patch, neighbours, base features) and reads
-the planner's distances and successors straight from the oracle's all-pairs tables (indexed
-by free-cell rows, ``oracle.free_index``) instead of copying a column per target.
+:mod:`uav_dispatch.sim.flight` (patch, conflicts, base features), with exact faster twins of
+the others: segment tests that skip every run of obstacle-free strips in O(1)
+(:func:`segment_blocked_counts`), the entry scan, waypoint tracker and moves built on them,
+neighbours without allocation. It reads the planner's distances and successors straight from
+the oracle's all-pairs tables (indexed by free-cell rows, ``oracle.free_index``) instead of
+copying a column per target.
 
 Its slow, obviously correct twin is the single env's simulation (``FlightState`` driven by
 ``FleetEnv``): ``tests/envs/test_fleet_vector_env.py`` checks that env ``i`` of the batch
@@ -16,8 +19,10 @@ single env's, in the same order, so the results are bitwise equal.
 Array layout (``N`` envs, ``K`` UAVs, ``I`` incidents per episode, ``S`` field slots: 1 for
 a fixed field, ``N`` for regenerated ones):
 
-- world: ``grids (S, H, W)`` uint8, ``tables (S, m, m)`` float32 distances between free
-  cells (``m`` free cells; row ``r`` is ``oracle.free_distances_to`` of free cell ``r``),
+- world: ``grids (S, H, W)`` uint8, ``counts (S, H + 1, W + 1)`` int32 their
+  :func:`closed_counts` (every segment test reads them), ``tables (S, m, m)`` float32
+  distances between free cells (``m`` free cells; row ``r`` is ``oracle.free_distances_to``
+  of free cell ``r``),
   ``hops (S, m, H*W)`` int16 (int32 above 32,767 cells; row ``r`` is ``oracle.next_hops``
   of free cell ``r``),
   ``compacts (S, H*W)`` cell -> table row (-1 on obstacles), ``slot (N,)`` each env's slot;
@@ -38,15 +43,20 @@ from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.flight import (
     ARRIVED,
     BLOCKED,
+    BLOCKED_MOVES,
     CONFLICT,
+    CONFLICT_STEPS,
+    FLOWN,
     FLOWN_ON_LEG,
     LATTICE,
+    MOVE_X,
+    MOVE_Y,
+    MOVED,
     _closed,
     _fill_base,
-    advance,
+    conflicts,
     fill_neighbors,
     fill_patch,
-    segment_blocked,
 )
 from uav_dispatch.sim.flight_state import EVENT_EPS, episode_metrics
 from uav_dispatch.sim.incidents import IncidentSampler
@@ -90,73 +100,185 @@ def _dist(
     return np.float64(table[trow, r]) if r >= 0 else np.inf
 
 
-@nb.njit(cache=True)
-def block_free(grid: np.ndarray, px: int, py: int) -> bool:  # pragma: no cover - compiled
-    """Whether the 3 x 3 cells around the point's cell are all free (inside the field).
+def closed_counts(obstacles: np.ndarray) -> np.ndarray:
+    """Summed-area table of a grid's obstacles: ``out[r, c]`` = closed cells in rows ``< r``
+    and columns ``< c``, ``(H + 1, W + 1)`` int32 (:func:`rect_closed` reads it)."""
+    height, width = obstacles.shape
+    out = np.zeros((height + 1, width + 1), np.int32)
+    out[1:, 1:] = (np.asarray(obstacles) != 0).cumsum(axis=0).cumsum(axis=1)
+    return out
 
-    Then every segment from the point to the centre of one of them is free: it stays within
-    half a cell of the point's cell, so the only closed squares it can meet are those 9.
+
+@nb.njit(cache=True, inline="always")
+def rect_closed(
+    counts: np.ndarray, r0: int, r1: int, c0: int, c1: int
+) -> bool:  # pragma: no cover - compiled
+    """Whether rows ``r0..r1`` x columns ``c0..c1`` (a non-empty block) hold a closed cell:
+    an obstacle (four reads of :func:`closed_counts`), or a cell outside the field."""
+    if r0 < 0 or c0 < 0 or r1 >= counts.shape[0] - 1 or c1 >= counts.shape[1] - 1:
+        return True
+    return counts[r1 + 1, c1 + 1] - counts[r0, c1 + 1] - counts[r1 + 1, c0] + counts[r0, c0] != 0
+
+
+@nb.njit(cache=True, inline="always")
+def _band(
+    a0: int, b0: int, a1: int, da: int, db: int, s: int
+) -> tuple[int, int]:  # pragma: no cover
+    """The squares ``lo..hi`` of strip ``s`` that ``flight._sweep`` tests (its formula, for
+    ``da > 0``)."""
+    n0 = b0 * da + (max(a0, s * LATTICE) - a0) * db
+    n1 = b0 * da + (min(a1, (s + 1) * LATTICE) - a0) * db
+    m = da * LATTICE
+    return (min(n0, n1) - 1) // m, max(n0, n1) // m
+
+
+@nb.njit(cache=True)
+def _sweep_counts(
+    counts: np.ndarray, a0: int, b0: int, a1: int, b1: int, transposed: bool
+) -> bool:  # pragma: no cover - compiled
+    """``flight._sweep`` that tests runs of strips at once.
+
+    The squares ``_sweep`` tests in strip ``s`` are ``lo(s)..hi(s)``, both monotone in ``s``,
+    so those of strips ``s..e`` lie in the block of strips ``s..e`` x squares
+    ``min(lo(s), lo(e))..max(hi(s), hi(e))``. A free block clears the whole run; a closed one
+    is halved down to a single strip, whose block is exactly ``_sweep``'s squares. So the
+    answer is ``_sweep``'s, in O(1) block reads when the segment's neighbourhood is free and
+    O(log) per closed block met otherwise.
     """
-    r0 = py // LATTICE
-    c0 = px // LATTICE
-    for r in range(r0 - 1, r0 + 2):
-        for c in range(c0 - 1, c0 + 2):
-            if _closed(grid, r, c):
-                return False
-    return True
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    da = a1 - a0
+    db = b1 - b0
+    if da == 0:  # a point (db == 0 too: a is the major axis): _sweep's da == 0 band
+        lo = (b0 - 1) // LATTICE
+        hi = b0 // LATTICE
+        s = (a0 - 1) // LATTICE
+        e = a0 // LATTICE
+        return (
+            rect_closed(counts, s, e, lo, hi) if transposed else rect_closed(counts, lo, hi, s, e)
+        )
+    s = (a0 - 1) // LATTICE
+    last = a1 // LATTICE
+    run = last - s + 1
+    while s <= last:
+        e = min(s + run - 1, last)
+        lo_s, hi_s = _band(a0, b0, a1, da, db, s)
+        lo_e, hi_e = _band(a0, b0, a1, da, db, e)
+        lo = min(lo_s, lo_e)
+        hi = max(hi_s, hi_e)
+        if transposed:
+            closed = rect_closed(counts, s, e, lo, hi)
+        else:
+            closed = rect_closed(counts, lo, hi, s, e)
+        if not closed:
+            s = e + 1
+            run *= 2
+        elif e == s:
+            return True
+        else:
+            run = (e - s + 1) // 2
+    return False
+
+
+@nb.njit(cache=True)
+def segment_blocked_counts(
+    counts: np.ndarray, x0: int, y0: int, x1: int, y1: int
+) -> bool:  # pragma: no cover - compiled
+    """:func:`uav_dispatch.sim.flight.segment_blocked` read from the grid's
+    :func:`closed_counts` (the same answer, see :func:`_sweep_counts`).
+
+    First one block read without a division: every square ``_sweep`` tests lies in the
+    segment's bounding box of squares, ``(min - 1) // L .. max // L`` on both axes (its
+    bands start at ``(b0 da - 1) // (da L) == (b0 - 1) // L`` and grow monotonically), so a
+    free box means a free segment, the common case.
+    """
+    c0 = (min(x0, x1) - 1) // LATTICE
+    c1 = max(x0, x1) // LATTICE
+    r0 = (min(y0, y1) - 1) // LATTICE
+    r1 = max(y0, y1) // LATTICE
+    if not rect_closed(counts, r0, r1, c0, c1):
+        return False
+    if abs(x1 - x0) >= abs(y1 - y0):
+        return _sweep_counts(counts, x0, y0, x1, y1, False)
+    return _sweep_counts(counts, y0, x0, y1, x1, True)
 
 
 @nb.njit(cache=True, inline="always")
 def _sees(
-    grid: np.ndarray, px: int, py: int, cell: int, free_block: bool
+    counts: np.ndarray, width: int, px: int, py: int, cell: int
 ) -> bool:  # pragma: no cover - compiled
-    """Whether the point sees the centre of ``cell``; no segment test when the cell is one
-    of a free 3 x 3 block around the point's cell (see :func:`block_free`)."""
-    width = grid.shape[1]
-    row = cell // width
-    col = cell % width
-    if free_block and abs(row - py // LATTICE) <= 1 and abs(col - px // LATTICE) <= 1:
-        return True
-    return not segment_blocked(grid, px, py, col * LATTICE + _HALF, row * LATTICE + _HALF)
+    """Whether the point sees the centre of ``cell``."""
+    cx = (cell % width) * LATTICE + _HALF
+    cy = (cell // width) * LATTICE + _HALF
+    return not segment_blocked_counts(counts, px, py, cx, cy)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def entry_table(
-    grid: np.ndarray, px: int, py: int, table: np.ndarray, compact: np.ndarray, trow: int,
-    free_block: bool,
+    grid: np.ndarray, counts: np.ndarray, px: int, py: int, table: np.ndarray,
+    compact: np.ndarray, trow: int,
 ) -> tuple[float, int]:  # pragma: no cover - compiled  # fmt: skip
     """:func:`uav_dispatch.sim.flight.entry` with the distances read from table row ``trow``
-    (the same scan; no segment test in a free block, ``free_block``: :func:`block_free`)."""
+    and the segment tests from ``counts`` (:func:`closed_counts`); the same scan, but
+
+    - when the 3 x 3 block around the point's cell is free (one block read), no segment
+      test: each segment to a centre of the block stays within half a cell of the point's
+      cell, so the only closed squares it could meet are those 9;
+    - a cell whose distance is not below the best is passed over without its ``hypot``: its
+      value ``hypot / L + d`` rounds to at least ``d`` (rounding is monotone), so it cannot
+      win (ties keep the first cell).
+    """
     width = grid.shape[1]
     r0 = py // LATTICE
     c0 = px // LATTICE
+    free = not rect_closed(counts, r0 - 1, r0 + 1, c0 - 1, c0 + 1)
     best = np.inf
     best_cell = -1
     for r in range(r0 - 1, r0 + 2):
         for c in range(c0 - 1, c0 + 2):
-            if _closed(grid, r, c):
+            if not free and _closed(grid, r, c):
                 continue
             d = np.float64(table[trow, compact[r * width + c]])
-            if not d < np.inf:
+            if not d < best:  # also inf (unreachable)
                 continue
             cx = c * LATTICE + _HALF
             cy = r * LATTICE + _HALF
             value = math.hypot(px - cx, py - cy) / LATTICE + d
-            if value < best and (free_block or not segment_blocked(grid, px, py, cx, cy)):
+            if value < best and (free or not segment_blocked_counts(counts, px, py, cx, cy)):
                 best = value
                 best_cell = r * width + c
     return best, best_cell
 
 
+@nb.njit(cache=True, inline="always")
+def entry_memo(
+    grid: np.ndarray, counts: np.ndarray, px: int, py: int, table: np.ndarray,
+    compact: np.ndarray, trow: int, key: np.ndarray, value: np.ndarray, k: int,
+) -> tuple[float, int]:  # pragma: no cover - compiled  # fmt: skip
+    """:func:`entry_table`, remembered per UAV ``k``: ``key[k]`` is ``(px, py, trow, cell)``
+    of its last call and ``value[k]`` its distance. A step asks twice for the same point and
+    target (a busy UAV's head leg in the dispatch, then its observation; a chosen idle UAV's
+    new target), a serving UAV every step; ``trow = -1`` in ``key`` forgets (a new field)."""
+    if key[k, 2] == trow and key[k, 0] == px and key[k, 1] == py:
+        return value[k], key[k, 3]
+    d, cell = entry_table(grid, counts, px, py, table, compact, trow)
+    key[k, 0] = px
+    key[k, 1] = py
+    key[k, 2] = trow
+    key[k, 3] = cell
+    value[k] = d
+    return d, cell
+
+
 @nb.njit(cache=True)
 def track_table(
-    grid: np.ndarray, px: int, py: int, w: int, replan: bool, start: int, target: int,
-    hops: np.ndarray, trow: int, reach: float, free_block: bool,
+    counts: np.ndarray, width: int, px: int, py: int, w: int, replan: bool, start: int,
+    target: int, hops: np.ndarray, trow: int, reach: float,
 ) -> int:  # pragma: no cover - compiled  # fmt: skip
     """:func:`uav_dispatch.sim.flight.track_waypoint` with the next hops of table row
-    ``trow`` (``hops[trow]`` is ``oracle.next_hops(target)``)."""
-    width = grid.shape[1]
-    if replan or w < 0 or not _sees(grid, px, py, w, free_block):
+    ``trow`` (``hops[trow]`` is ``oracle.next_hops(target)``) and the segment tests from
+    ``counts`` (:func:`closed_counts`)."""
+    if replan or w < 0 or not _sees(counts, width, px, py, w):
         w = start
     if w < 0 or w == target:
         return w
@@ -164,9 +286,98 @@ def track_table(
     cy = (w // width) * LATTICE + _HALF
     if math.hypot(px - cx, py - cy) <= reach * LATTICE:
         nxt_cell = hops[trow, w]
-        if nxt_cell >= 0 and _sees(grid, px, py, nxt_cell, free_block):
+        if nxt_cell >= 0 and _sees(counts, width, px, py, nxt_cell):
             w = nxt_cell
     return w
+
+
+@nb.njit(cache=True)
+def advance_counts(
+    counts: np.ndarray, pos: np.ndarray, actions: np.ndarray, step: np.ndarray,
+    active: np.ndarray, goal: np.ndarray, seeking: np.ndarray, radius: float,
+    separation: float, out: np.ndarray, request: np.ndarray, totals: np.ndarray,
+) -> int:  # pragma: no cover - compiled  # fmt: skip
+    """:func:`uav_dispatch.sim.flight.advance` with the moves' segment tests read from
+    ``counts`` (:func:`closed_counts`); the same expressions in the same order."""
+    r2 = (radius * LATTICE) ** 2
+    for k in range(pos.shape[0]):
+        _move_one(counts, pos, actions, step, active, k, out, request)
+        dx = pos[k, 0] - goal[k, 0]
+        dy = pos[k, 1] - goal[k, 1]
+        near = float(dx * dx + dy * dy) <= r2
+        out[k, ARRIVED] = 1.0 if seeking[k] and active[k] and near else 0.0
+    pairs = conflicts(pos, separation, out[:, CONFLICT]) if separation > 0 else 0
+    for k in range(pos.shape[0]):
+        totals[k, FLOWN] += out[k, MOVED]
+        totals[k, FLOWN_ON_LEG] += out[k, MOVED]
+        totals[k, BLOCKED_MOVES] += out[k, BLOCKED]
+        totals[k, CONFLICT_STEPS] += out[k, CONFLICT]
+    return pairs
+
+
+@nb.njit(cache=True)
+def _move_one(
+    counts: np.ndarray, pos: np.ndarray, actions: np.ndarray, step: np.ndarray,
+    active: np.ndarray, k: int, out: np.ndarray, request: np.ndarray,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """``flight._move_one`` with :func:`segment_blocked_counts`."""
+    ax = actions[k, 0]
+    ay = actions[k, 1]
+    scale = step[k] * LATTICE / max(math.hypot(ax, ay), 1.0)
+    x0 = pos[k, 0]
+    y0 = pos[k, 1]
+    x1 = x0
+    y1 = y0
+    if active[k]:
+        x1 = x0 + np.int64(math.floor(ax * scale + 0.5))
+        y1 = y0 + np.int64(math.floor(ay * scale + 0.5))
+    request[k, 0] = x1
+    request[k, 1] = y1
+    for c in range(out.shape[1]):
+        out[k, c] = 0.0
+    if x1 == x0 and y1 == y0:
+        return
+    if segment_blocked_counts(counts, x0, y0, x1, y1):
+        out[k, BLOCKED] = 1.0
+        return
+    pos[k, 0] = x1
+    pos[k, 1] = y1
+    out[k, MOVED] = math.hypot(x1 - x0, y1 - y0) / LATTICE
+    unit = step[k] * LATTICE
+    out[k, MOVE_X] = min(max((x1 - x0) / unit, -1.0), 1.0)
+    out[k, MOVE_Y] = min(max((y1 - y0) / unit, -1.0), 1.0)
+
+
+@nb.njit(cache=True)
+def fill_neighbors_mask(
+    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """:func:`uav_dispatch.sim.flight.fill_neighbors` without its allocation: the UAVs taken
+    are bits of one integer (up to 63 UAVs; more go to ``fill_neighbors``)."""
+    k_count = pos.shape[0]
+    if k_count > 63:
+        fill_neighbors(pos, k, count, scale, out)
+        return
+    used = np.int64(1) << k
+    for n in range(count):
+        best = -1
+        best_d = 0.0
+        for j in range(k_count):
+            if (used >> j) & 1:
+                continue
+            dx = float(pos[j, 0] - pos[k, 0])
+            dy = float(pos[j, 1] - pos[k, 1])
+            d = dx * dx + dy * dy
+            if best < 0 or d < best_d:
+                best = j
+                best_d = d
+        if best < 0:
+            out[3 * n] = out[3 * n + 1] = out[3 * n + 2] = 0.0
+            continue
+        used |= np.int64(1) << best
+        out[3 * n] = (pos[best, 0] - pos[k, 0]) / scale
+        out[3 * n + 1] = (pos[best, 1] - pos[k, 1]) / scale
+        out[3 * n + 2] = 1.0
 
 
 # ---------------------------------------------------------------------- one env's step
@@ -180,10 +391,10 @@ def _set_target(e, k, cell, width, targets, goal, replan) -> None:  # pragma: no
 
 @nb.njit(cache=True)
 def _events(
-    e, grid, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
+    e, grid, counts, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
     serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
     q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state,
-    inc_reached, inc_legs, inc_offset, etas, ucells,
+    inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """``FlightState.handle_events``: arrivals, ends of service, then the incidents that
     arrived by now, dispatched by the oracle rule (``planner.rule.soonest``)."""
@@ -225,9 +436,10 @@ def _events(
     while counters[e, NEXT] < n_inc[e] and inc_times[e, counters[e, NEXT]] <= t + eps:
         i = counters[e, NEXT]
         _dispatch(
-            e, i, t, grid, table, compact, speeds, fparams[4], pos, goal, targets, serving,
+            e, i, t, grid, counts, table, compact, speeds, fparams[4], pos, goal, targets, serving,
             replan, leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail,
-            counters, inc_cells, inc_service, inc_uav, inc_state, etas[e], ucells[e],
+            counters, inc_cells, inc_service, inc_uav, inc_state, etas[e], ucells[e], ekey[e],
+            evalue[e],
         )  # fmt: skip
         counters[e, NEXT] += 1
 
@@ -244,9 +456,9 @@ def _start_leg(
 
 @nb.njit(cache=True)
 def _dispatch(
-    e, i, t, grid, table, compact, speeds, tie_rtol, pos, goal, targets, serving, replan,
+    e, i, t, grid, counts, table, compact, speeds, tie_rtol, pos, goal, targets, serving, replan,
     leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail, counters, inc_cells,
-    inc_service, inc_uav, inc_state, etas, ucells,
+    inc_service, inc_uav, inc_state, etas, ucells, ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """``FlightState._dispatch`` of incident ``i`` with ``FlightState.dispatch_info``'s ETAs
     and the default dispatcher's choice (``OracleRule``: the soonest UAV, ties to the lowest)."""
@@ -257,7 +469,7 @@ def _dispatch(
     for k in range(k_count):
         if q_head[e, k] == q_tail[e, k]:  # idle: ready now, from its entry cell
             px, py = pos[e, k, 0], pos[e, k, 1]
-            d, c = entry_table(grid, px, py, table, compact, trow, block_free(grid, px, py))
+            d, c = entry_memo(grid, counts, px, py, table, compact, trow, ekey, evalue, k)
             etas[k] = t + d / speeds[k]
             ucells[k] = c
             continue
@@ -266,7 +478,7 @@ def _dispatch(
         else:
             own = compact[targets[e, k]]
             px, py = pos[e, k, 0], pos[e, k, 1]
-            head, _ = entry_table(grid, px, py, table, compact, own, block_free(grid, px, py))
+            head, _ = entry_memo(grid, counts, px, py, table, compact, own, ekey, evalue, k)
             r = t + head / speeds[k] + inc_service[e, queue[e, k, q_head[e, k]]]
         later = 0.0
         for j in range(q_head[e, k] + 1, q_tail[e, k]):
@@ -305,8 +517,8 @@ def _dispatch(
 
 @nb.njit(cache=True)
 def _observe_env(
-    e, grid, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
-    seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs,
+    e, grid, counts, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
+    seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """``FlightState.observe`` of env ``e``: ``obs[e]``, ``phi[e]``, the waypoint tracker and
     the planner distance of the legs that started this step."""
@@ -321,16 +533,15 @@ def _observe_env(
         px = p[k, 0]
         py = p[k, 1]
         trow = compact[targets[e, k]]
-        free_block = block_free(grid, px, py)
-        d, start = entry_table(grid, px, py, table, compact, trow, free_block)
+        d, start = entry_memo(grid, counts, px, py, table, compact, trow, ekey[e], evalue[e], k)
         phi[e, k] = d
         o = obs[e, k]
         _fill_base(grid, p, motion[e], speed_feature, targets[e], seeking[e], serving[e], k, d, o)
         j = len(flight.BASE_FEATURES)
         if with_wp:
             w = track_table(
-                grid, px, py, waypoint[e, k], replan[e, k], start, targets[e, k], hops, trow,
-                reach, free_block,
+                counts, width, px, py, waypoint[e, k], replan[e, k], start, targets[e, k], hops,
+                trow, reach,
             )  # fmt: skip
             waypoint[e, k] = w
             o[j] = o[j + 1] = 0.0
@@ -344,7 +555,7 @@ def _observe_env(
         replan[e, k] = False
         fill_patch(grid, py // LATTICE, px // LATTICE, patch, o[j : j + patch * patch])
         j += patch * patch
-        fill_neighbors(p, k, n_neighbors, side, o[j : j + 3 * n_neighbors])
+        fill_neighbors_mask(p, k, n_neighbors, side, o[j : j + 3 * n_neighbors])
         if leg_new[e, k]:
             leg_plan[e, k] = d
             leg_new[e, k] = False
@@ -352,35 +563,38 @@ def _observe_env(
 
 @nb.njit(cache=True)
 def _step_env(
-    e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    e, grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
+    ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """``FleetEnv.step`` of env ``e``: move, events, observe, rewards and episode end."""
     g = slot[e]
     grid = grids[g]
+    cnt = counts[g]
     table = tables[g]
     compact = compacts[g]
     k_count = pos.shape[1]
     for k in range(k_count):
         rewards[e, k] = phi[e, k]  # the potential distance before the step
         active[e, k] = not serving[e, k]
-    counters[e, PAIRS] += advance(
-        grid, pos[e], actions[e], step_len, active[e], goal[e], seeking[e], fparams[1],
+    counters[e, PAIRS] += advance_counts(
+        cnt, pos[e], actions[e], step_len, active[e], goal[e], seeking[e], fparams[1],
         fparams[2], motion[e], request[e], totals[e],
     )  # fmt: skip
     counters[e, STEPS] += 1
     _events(
-        e, grid, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
+        e, grid, cnt, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
         serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
         q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state,
-        inc_reached, inc_legs, inc_offset, etas, ucells,
+        inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
     )  # fmt: skip
     _observe_env(
-        e, grid, table, hops[g], compact, speed_feature, fparams, iparams, pos,
-        targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs,
+        e, grid, cnt, table, hops[g], compact, speed_feature, fparams, iparams, pos,
+        targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
+        evalue,
     )  # fmt: skip
     done = counters[e, FINISHED] == n_inc[e]
     terminated[e] = done
@@ -405,59 +619,62 @@ def _step_env(
 
 @nb.njit(cache=True)
 def step_batch(
-    grids, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
+    ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """One step of every env, in order (the serial path: a parallel loop over a few envs on a
     busy 2-core box costs more than it saves)."""
     for e in range(pos.shape[0]):
         _step_env(
-            e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature,
+            e, grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature,
             fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
             leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
             q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
             inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
-            truncated, active, etas, ucells,
+            truncated, active, etas, ucells, ekey, evalue,
         )  # fmt: skip
 
 
 @nb.njit(cache=True, parallel=True)
 def step_batch_parallel(
-    grids, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
+    ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """:func:`step_batch` with the envs spread over numba's threads (each env writes only
     its own rows); opt-in: on a shared 2-core machine under load it was slower than the serial
     kernel (84,000 against 142,000 agent-steps/s at N = 256, load average 10)."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
-            e, grids, tables, hops, compacts, slot, step_len, speeds, speed_feature,
+            e, grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature,
             fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
             leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
             q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
             inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
-            truncated, active, etas, ucells,
+            truncated, active, etas, ucells, ekey, evalue,
         )  # fmt: skip
 
 
 @nb.njit(cache=True)
 def observe_batch(
-    envs, grids, tables, hops, compacts, slot, speed_feature, fparams, iparams, pos,
-    targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs,
+    envs, grids, counts, tables, hops, compacts, slot, speed_feature, fparams, iparams, pos,
+    targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
+    evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """The observations of the envs ``envs`` (after their reset)."""
     for e in envs:
         g = slot[e]
         _observe_env(
-            e, grids[g], tables[g], hops[g], compacts[g], speed_feature, fparams,
+            e, grids[g], counts[g], tables[g], hops[g], compacts[g], speed_feature, fparams,
             iparams, pos, targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan,
-            motion, obs,
+            motion, obs, ekey, evalue,
         )  # fmt: skip
 
 
@@ -528,6 +745,8 @@ class FlightBatch:
         }  # fmt: skip
         self.state = {name: np.zeros(*shapes[name]) for name in STATE}
         self._scratch = (np.zeros((n, k), np.bool_), np.zeros((n, k)), np.zeros((n, k), np.int64))
+        # entry_memo's key and value per UAV (trow -1: nothing remembered).
+        self._memo = (np.full((n, k, 4), -1, np.int64), np.zeros((n, k)))
         self.fields: list[Field | None] = [None] * n
         self._samplers: list[IncidentSampler | None] = [None] * n
         self.slot = np.zeros(n, dtype=np.int64)
@@ -573,6 +792,7 @@ class FlightBatch:
         s["replan"][e] = True
         for name in ("seeking", "serving", "motion", "totals", "leg_plan", "leg_new"):
             s[name][e] = 0
+        self._memo[0][e] = -1  # a regenerated field: its entries are new
 
     def _use_field(self, e: int, field: Field) -> None:
         config = self.config
@@ -588,11 +808,11 @@ class FlightBatch:
 
     # ------------------------------------------------------------------ kernels
     def _world_arrays(self) -> tuple[np.ndarray, ...]:
-        """``(grids, tables, hops, compacts)``."""
+        """``(grids, counts, tables, hops, compacts)``."""
         if self._world is None:
             raise RuntimeError("the batch has no field yet: reset every env first")
-        grids, tables, hops, _, compacts = self._world
-        return grids, tables, hops, compacts
+        grids, tables, hops, _, compacts, counts = self._world
+        return grids, counts, tables, hops, compacts
 
     def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray,
              terminated: np.ndarray, truncated: np.ndarray) -> None:  # fmt: skip
@@ -601,7 +821,7 @@ class FlightBatch:
         args = (
             *self._world_arrays(), self.slot, self.step_len, self.speeds, self.speed_feature,
             self.fparams, self.iparams, *(self.state[name] for name in STATE), actions, obs,
-            rewards, terminated, truncated, *self._scratch,
+            rewards, terminated, truncated, *self._scratch, *self._memo,
         )  # fmt: skip
         kernel = step_batch_parallel if self.parallel else step_batch
         kernel(*args)
@@ -612,7 +832,7 @@ class FlightBatch:
                  "leg_plan", "motion")  # fmt: skip
         args = (
             envs, *self._world_arrays(), self.slot, self.speed_feature, self.fparams,
-            self.iparams, *(self.state[name] for name in names), obs,
+            self.iparams, *(self.state[name] for name in names), obs, *self._memo,
         )  # fmt: skip
         observe_batch(*args)
 
@@ -655,7 +875,7 @@ def _hop_dtype(field: Field) -> type:
 def _world_tables(
     config: FlightConfig, field: Field, slots: int, cap: int, first: int = 0
 ) -> tuple[Any, ...]:
-    """``(grids, tables, hops, tie_rtol, compacts)`` with ``slots`` slots, ``field`` in slot
+    """``(grids, tables, hops, tie_rtol, compacts, counts)`` with ``slots`` slots, ``field`` in slot
     ``first`` (one slot: a fixed field; else one per env, rows up to ``n_cells``, each filled
     when its env draws its field)."""
     n_cells = field.n_cells
@@ -671,13 +891,14 @@ def _world_tables(
     tables = np.full((slots, m, m), np.inf, np.float32)
     hops: np.ndarray = np.full((slots, m, n_cells), -1, _hop_dtype(field))
     compacts = np.full((slots, n_cells), -1, np.int64)
-    tie = _fill_slot((grids, tables, hops, 0.0, compacts), first, config, field)
-    return (grids, tables, hops, tie, compacts)
+    counts = np.zeros((slots, field.height + 1, field.width + 1), np.int32)
+    tie = _fill_slot((grids, tables, hops, 0.0, compacts, counts), first, config, field)
+    return (grids, tables, hops, tie, compacts, counts)
 
 
 def _fill_slot(world: tuple[Any, ...], e: int, config: FlightConfig, field: Field) -> float:
     """Write ``field``'s grid and tables into slot ``e``; returns the oracle's tie tolerance."""
-    grids, tables, hops, _, compacts = world
+    grids, tables, hops, _, compacts, counts = world
     if grids.shape[1:] != field.shape:
         raise ValueError(
             f"fleet_v0.vector_env: a regenerated field changed shape from {grids.shape[1:]} "
@@ -686,6 +907,7 @@ def _fill_slot(world: tuple[Any, ...], e: int, config: FlightConfig, field: Fiel
     oracle, table, hop = _oracle_tables(config, field)
     m = table.shape[0]
     grids[e] = field.obstacles
+    counts[e] = closed_counts(field.obstacles)
     tables[e] = np.inf
     tables[e, :m, :m] = table
     hops[e] = -1
