@@ -218,6 +218,18 @@ def test_closed_counts_reads_blocks() -> None:
         assert flight_batch.rect_closed(counts, r0, r1, c0, c1) == want
 
 
+@pytest.mark.parametrize("size", [1, 3, 7])
+def test_fill_patch_padded_matches_the_reference_patch(size: int) -> None:
+    field, *_ = _field_and_tables()
+    padded = flight_batch.padded_grid(field.obstacles, size // 2)
+    for row in range(field.height):
+        for col in range(field.width):
+            got = np.full(size * size, 9.0, np.float32)
+            flight_batch.fill_patch_padded(padded, row, col, size, got)
+            want = flight.patch_reference(field.obstacles, row, col, size)
+            np.testing.assert_array_equal(got, want)
+
+
 def _segment_ends(
     field: Field, rng: np.random.Generator, n: int
 ) -> list[tuple[int, int, int, int]]:

@@ -56,7 +56,6 @@ from uav_dispatch.sim.flight import (
     _fill_base,
     conflicts,
     fill_neighbors,
-    fill_patch,
 )
 from uav_dispatch.sim.flight_state import EVENT_EPS, episode_metrics
 from uav_dispatch.sim.incidents import IncidentSampler
@@ -107,6 +106,24 @@ def closed_counts(obstacles: np.ndarray) -> np.ndarray:
     out = np.zeros((height + 1, width + 1), np.int32)
     out[1:, 1:] = (np.asarray(obstacles) != 0).cumsum(axis=0).cumsum(axis=1)
     return out
+
+
+def padded_grid(obstacles: np.ndarray, pad: int) -> np.ndarray:
+    """The grid as uint8 framed by ``pad`` closed cells on every side (outside = obstacle):
+    ``out[row + pad, col + pad]`` is ``flight._closed(grid, row, col)`` for every cell within
+    ``pad`` of the field, so :func:`fill_patch_padded` needs no bounds test."""
+    return np.pad((np.asarray(obstacles) != 0).astype(np.uint8), pad, constant_values=1)
+
+
+@nb.njit(cache=True, inline="always")
+def fill_patch_padded(
+    padded: np.ndarray, row: int, col: int, size: int, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """:func:`uav_dispatch.sim.flight.fill_patch` read from :func:`padded_grid` with
+    ``pad = size // 2`` (``(row, col)`` a cell of the field)."""
+    for i in range(size):
+        for j in range(size):
+            out[i * size + j] = 1.0 if padded[row + i, col + j] != 0 else 0.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -517,7 +534,7 @@ def _dispatch(
 
 @nb.njit(cache=True)
 def _observe_env(
-    e, grid, counts, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
+    e, grid, counts, padded, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
     seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """``FlightState.observe`` of env ``e``: ``obs[e]``, ``phi[e]``, the waypoint tracker and
@@ -553,7 +570,7 @@ def _observe_env(
                 o[j + 1] = dy / shrink
             j += 2
         replan[e, k] = False
-        fill_patch(grid, py // LATTICE, px // LATTICE, patch, o[j : j + patch * patch])
+        fill_patch_padded(padded, py // LATTICE, px // LATTICE, patch, o[j : j + patch * patch])
         j += patch * patch
         fill_neighbors_mask(p, k, n_neighbors, side, o[j : j + 3 * n_neighbors])
         if leg_new[e, k]:
@@ -563,8 +580,8 @@ def _observe_env(
 
 @nb.njit(cache=True)
 def _step_env(
-    e, grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
-    iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
+    e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature,
+    fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
@@ -592,7 +609,7 @@ def _step_env(
         inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
     )  # fmt: skip
     _observe_env(
-        e, grid, cnt, table, hops[g], compact, speed_feature, fparams, iparams, pos,
+        e, grid, cnt, paddeds[g], table, hops[g], compact, speed_feature, fparams, iparams, pos,
         targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
         evalue,
     )  # fmt: skip
@@ -619,7 +636,7 @@ def _step_env(
 
 @nb.njit(cache=True)
 def step_batch(
-    grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
@@ -630,9 +647,9 @@ def step_batch(
     busy 2-core box costs more than it saves)."""
     for e in range(pos.shape[0]):
         _step_env(
-            e, grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature,
-            fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
-            leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
+            e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
+            speed_feature, fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving,
+            replan, leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
             q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
             inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
             truncated, active, etas, ucells, ekey, evalue,
@@ -641,7 +658,7 @@ def step_batch(
 
 @nb.njit(cache=True, parallel=True)
 def step_batch_parallel(
-    grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
@@ -653,9 +670,9 @@ def step_batch_parallel(
     kernel (84,000 against 142,000 agent-steps/s at N = 256, load average 10)."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
-            e, grids, counts, tables, hops, compacts, slot, step_len, speeds, speed_feature,
-            fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan,
-            leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
+            e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
+            speed_feature, fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving,
+            replan, leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
             q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
             inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
             truncated, active, etas, ucells, ekey, evalue,
@@ -664,17 +681,17 @@ def step_batch_parallel(
 
 @nb.njit(cache=True)
 def observe_batch(
-    envs, grids, counts, tables, hops, compacts, slot, speed_feature, fparams, iparams, pos,
-    targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
+    envs, grids, counts, paddeds, tables, hops, compacts, slot, speed_feature, fparams, iparams,
+    pos, targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
     evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """The observations of the envs ``envs`` (after their reset)."""
     for e in envs:
         g = slot[e]
         _observe_env(
-            e, grids[g], counts[g], tables[g], hops[g], compacts[g], speed_feature, fparams,
-            iparams, pos, targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan,
-            motion, obs, ekey, evalue,
+            e, grids[g], counts[g], paddeds[g], tables[g], hops[g], compacts[g], speed_feature,
+            fparams, iparams, pos, targets, seeking, serving, replan, leg_new, waypoint, phi,
+            leg_plan, motion, obs, ekey, evalue,
         )  # fmt: skip
 
 
@@ -725,6 +742,7 @@ class FlightBatch:
         }  # fmt: skip
         self.fparams = np.array([float(values[name]) for name in FLOAT_PARAMS])
         self.iparams = np.array([int(values[name]) for name in INT_PARAMS], dtype=np.int64)
+        self._pad = int(values["patch_size"]) // 2  # the frame of closed cells of paddeds
         i = config.incidents.n_incidents
         shapes: dict[str, tuple[tuple[int, ...], Any]] = {
             "pos": ((n, k, 2), np.int64), "goal": ((n, k, 2), np.int64),
@@ -753,7 +771,7 @@ class FlightBatch:
         self._world: tuple[Any, ...] | None = None  # regenerated: slots at the first reset
         if not config.field.regenerate:
             field = config.field.build()
-            self._world = _world_tables(config, field, 1, max_table_bytes)
+            self._world = _world_tables(config, field, 1, max_table_bytes, pad=self._pad)
             self.fields = [field] * n
             self._samplers = [IncidentSampler(field, config.incidents)] * n
             self.fparams[FLOAT_PARAMS.index("tie_rtol")] = self._world[3]
@@ -800,7 +818,9 @@ class FlightBatch:
         self.fields[e] = field
         self._samplers[e] = IncidentSampler(field, config.incidents)
         if self._world is None:
-            self._world = _world_tables(config, field, self.num_envs, self.max_table_bytes, e)
+            self._world = _world_tables(
+                config, field, self.num_envs, self.max_table_bytes, e, self._pad
+            )
             self.fparams[FLOAT_PARAMS.index("tie_rtol")] = self._world[3]
             self.slot[:] = np.arange(self.num_envs)
         else:
@@ -808,11 +828,11 @@ class FlightBatch:
 
     # ------------------------------------------------------------------ kernels
     def _world_arrays(self) -> tuple[np.ndarray, ...]:
-        """``(grids, counts, tables, hops, compacts)``."""
+        """``(grids, counts, paddeds, tables, hops, compacts)``."""
         if self._world is None:
             raise RuntimeError("the batch has no field yet: reset every env first")
-        grids, tables, hops, _, compacts, counts = self._world
-        return grids, counts, tables, hops, compacts
+        grids, tables, hops, _, compacts, counts, paddeds = self._world
+        return grids, counts, paddeds, tables, hops, compacts
 
     def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray,
              terminated: np.ndarray, truncated: np.ndarray) -> None:  # fmt: skip
@@ -873,9 +893,10 @@ def _hop_dtype(field: Field) -> type:
 
 
 def _world_tables(
-    config: FlightConfig, field: Field, slots: int, cap: int, first: int = 0
+    config: FlightConfig, field: Field, slots: int, cap: int, first: int = 0, pad: int = 0
 ) -> tuple[Any, ...]:
-    """``(grids, tables, hops, tie_rtol, compacts, counts)`` with ``slots`` slots, ``field`` in slot
+    """``(grids, tables, hops, tie_rtol, compacts, counts, paddeds)`` with ``slots`` slots
+    (``paddeds``: :func:`padded_grid` with ``pad``), ``field`` in slot
     ``first`` (one slot: a fixed field; else one per env, rows up to ``n_cells``, each filled
     when its env draws its field)."""
     n_cells = field.n_cells
@@ -892,13 +913,15 @@ def _world_tables(
     hops: np.ndarray = np.full((slots, m, n_cells), -1, _hop_dtype(field))
     compacts = np.full((slots, n_cells), -1, np.int64)
     counts = np.zeros((slots, field.height + 1, field.width + 1), np.int32)
-    tie = _fill_slot((grids, tables, hops, 0.0, compacts, counts), first, config, field)
-    return (grids, tables, hops, tie, compacts, counts)
+    paddeds = np.ones((slots, field.height + 2 * pad, field.width + 2 * pad), np.uint8)
+    world = (grids, tables, hops, 0.0, compacts, counts, paddeds)
+    tie = _fill_slot(world, first, config, field)
+    return (grids, tables, hops, tie, compacts, counts, paddeds)
 
 
 def _fill_slot(world: tuple[Any, ...], e: int, config: FlightConfig, field: Field) -> float:
     """Write ``field``'s grid and tables into slot ``e``; returns the oracle's tie tolerance."""
-    grids, tables, hops, _, compacts, counts = world
+    grids, tables, hops, _, compacts, counts, paddeds = world
     if grids.shape[1:] != field.shape:
         raise ValueError(
             f"fleet_v0.vector_env: a regenerated field changed shape from {grids.shape[1:]} "
@@ -908,6 +931,7 @@ def _fill_slot(world: tuple[Any, ...], e: int, config: FlightConfig, field: Fiel
     m = table.shape[0]
     grids[e] = field.obstacles
     counts[e] = closed_counts(field.obstacles)
+    paddeds[e] = padded_grid(field.obstacles, (paddeds.shape[1] - field.height) // 2)
     tables[e] = np.inf
     tables[e, :m, :m] = table
     hops[e] = -1
