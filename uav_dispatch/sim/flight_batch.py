@@ -666,8 +666,9 @@ def step_batch_parallel(
     ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """:func:`step_batch` with the envs spread over numba's threads (each env writes only
-    its own rows); opt-in: on a shared 2-core machine under load it was slower than the serial
-    kernel (84,000 against 142,000 agent-steps/s at N = 256, load average 10)."""
+    its own rows); opt-in: on a shared 2-core machine it was slower than the serial kernel
+    (84,000 against 142,000 agent-steps/s at N = 256, load average 10; 333,000 against
+    870,000 with ``NUMBA_NUM_THREADS=2`` at load 2.5)."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
             e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,

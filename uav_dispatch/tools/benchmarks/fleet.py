@@ -16,7 +16,8 @@ Then the batched env, ``fleet_v0.vector_env(num_envs=N)`` (``--num-envs``, defau
 with pre-drawn random actions ``(N, K, 2)``, measured right after the single env's
 pre-drawn row in the same process: both as agent-steps per second of wall time and of
 process CPU time (the CPU-time ratio is the one that other processes on a shared machine
-disturb least), with their ratio and ``uptime`` printed beside them. Its target: >= 1,000,000
+disturb least), with their ratio, the CPU-microseconds per agent-step and ``uptime`` printed
+beside them. Its target: >= 1,000,000
 agent-steps/s and >= 20x the single env at N = 256, K = 10, 60x60.
 
 Prints the machine record and library versions with the numbers (shared machines: the load
@@ -236,6 +237,7 @@ def print_vector_rows(kwargs: dict[str, Any], num_envs: int, duration: float, se
     print(
         f"\nratio vector / single: {wall / single_wall:.1f}x wall, {cpu / single_cpu:.1f}x CPU time"
     )
+    print(f"CPU-microseconds per agent-step: single {1e6 / single_cpu:.2f}, vector {1e6 / cpu:.2f}")
     print(f"after: {uptime()}")
     met = wall >= VECTOR_TARGET and wall / single_wall >= VECTOR_RATIO_TARGET
     print(
