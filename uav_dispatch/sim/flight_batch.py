@@ -578,6 +578,23 @@ def _observe_env(
             leg_new[e, k] = False
 
 
+@nb.njit(cache=True, inline="always")
+def _events_due(
+    e, fparams, motion, serving, serve_until, counters, n_inc, inc_times
+) -> bool:  # pragma: no cover - compiled  # fmt: skip
+    """Whether :func:`_events` has anything to do in env ``e``: an arrival, an end of service
+    or an incident due (else its three loops change nothing, and the call, with its dozens
+    of array arguments, is skipped)."""
+    t = counters[e, STEPS] * fparams[0]
+    eps = fparams[3]
+    if counters[e, NEXT] < n_inc[e] and inc_times[e, counters[e, NEXT]] <= t + eps:
+        return True
+    for k in range(serving.shape[1]):
+        if motion[e, k, ARRIVED] != 0.0 or (serving[e, k] and serve_until[e, k] <= t + eps):
+            return True
+    return False
+
+
 @nb.njit(cache=True)
 def _step_env(
     e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature,
@@ -602,12 +619,13 @@ def _step_env(
         fparams[2], motion[e], request[e], totals[e],
     )  # fmt: skip
     counters[e, STEPS] += 1
-    _events(
-        e, grid, cnt, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
-        serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
-        q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state,
-        inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
-    )  # fmt: skip
+    if _events_due(e, fparams, motion, serving, serve_until, counters, n_inc, inc_times):
+        _events(
+            e, grid, cnt, table, compact, speeds, fparams, iparams, pos, goal, targets, home,
+            seeking, serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue,
+            costs, q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
+            inc_state, inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
+        )  # fmt: skip
     _observe_env(
         e, grid, cnt, paddeds[g], table, hops[g], compact, speed_feature, fparams, iparams, pos,
         targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
