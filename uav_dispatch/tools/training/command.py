@@ -109,7 +109,10 @@ def _checkpoint_of(path: Path) -> tuple[Path, list[str]]:
     found, _ = last_checkpoint(path.parent)
     if not is_complete(path):
         other = f"; the last complete one there is {found}" if found else ""
-        raise ValueError(f"checkpoint {path} is incomplete (a save cut short?){other}")
+        raise ValueError(
+            f"checkpoint {path} is not a stable-baselines3 model file, or an incomplete one "
+            f"(a save cut short?){other}"
+        )
     return path, []
 
 
