@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 
 import uav_dispatch
-from uav_dispatch.tools.signals import Interrupted, handle_signals
+from uav_dispatch.tools.signals import Interrupted, handle_signals, interruption
 
 #: Subcommand name -> (module, one-line help).
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -111,10 +111,21 @@ def _main(args_list: list[str], chosen: str | None) -> int:
         print(f"uav-dispatch: error: {error_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as error:
-        stop = error if isinstance(error, Interrupted) else Interrupted()
-        hint = f": {stop.hint}" if stop.hint else ""
-        print(f"uav-dispatch: interrupted ({stop.name}){hint}", file=sys.stderr)
-        return stop.exit_code
+        return _interrupted(error)
+    except Exception as error:
+        # A signal that arrived inside a compiled kernel's callback comes wrapped.
+        stop = interruption(error)
+        if stop is None:
+            raise
+        return _interrupted(stop)
+
+
+def _interrupted(error: KeyboardInterrupt) -> int:
+    """Report an interruption in one line; its exit code."""
+    stop = error if isinstance(error, Interrupted) else Interrupted()
+    hint = f": {stop.hint}" if stop.hint else ""
+    print(f"uav-dispatch: interrupted ({stop.name}){hint}", file=sys.stderr)
+    return stop.exit_code
 
 
 def error_line(error: BaseException) -> str:

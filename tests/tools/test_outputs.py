@@ -119,6 +119,30 @@ def test_a_signal_inside_deferred_waits_for_the_block_to_end():
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
+def test_an_interruption_wrapped_by_a_kernel_callback_is_still_one(tmp_path, monkeypatch, capsys):
+    # A signal handler may run inside Python code a numba kernel calls back into; numba then
+    # raises SystemError caused by the Interrupted (seen in the kill test).
+    stop = signals.Interrupted(signal.SIGTERM)
+    wrapped = SystemError("CPUDispatcher(...) returned a result with an exception set")
+    wrapped.__cause__ = stop
+    assert signals.interruption(wrapped) is stop and signals.interruption(ValueError()) is None
+    real, calls = ev._episode, []
+
+    def episode(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise wrapped
+        return real(*args)
+
+    monkeypatch.setattr(ev, "_episode", episode)
+    out = tmp_path / "out"
+    argv = ["evaluate", "--config", "tiny", "--episodes", "2", "--no-progress", "--out", str(out)]
+    assert main([*argv, "--policies", "oracle,random"]) == 143
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "interrupted (SIGTERM): 2 episodes kept" in err[0], err
+    assert progress_path(out).exists() and not out.exists()
+
+
 # ---------------------------------------------------------------------------- progress file
 def test_episode_log_drops_a_torn_line_and_refuses_another_run(tmp_path):
     path = tmp_path / "p.jsonl"

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-__all__ = ["Interrupted", "deferred", "handle_signals", "with_hint"]
+__all__ = ["Interrupted", "deferred", "handle_signals", "interruption", "with_hint"]
 
 #: The signals turned into :class:`Interrupted`.
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -82,6 +82,22 @@ def deferred() -> Iterator[None]:
     if _State.depth == 0 and _State.pending is not None:
         signum, _State.pending = _State.pending, None
         raise Interrupted(signum)
+
+
+def interruption(error: BaseException) -> KeyboardInterrupt | None:
+    """The interruption behind ``error``: itself, or one in its ``__cause__`` /
+    ``__context__`` chain, else ``None``. A signal handler runs between any two bytecodes,
+    also inside Python code that a compiled kernel calls back into (numba unpickling a
+    constant); numba then raises a ``SystemError`` caused by the :class:`Interrupted`, and the
+    run still has to end as an interruption."""
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
 
 
 def with_hint(error: KeyboardInterrupt, hint: str) -> Interrupted:

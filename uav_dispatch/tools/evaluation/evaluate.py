@@ -56,7 +56,7 @@ from uav_dispatch.tools.io import (
     write_csv,
     write_json,
 )
-from uav_dispatch.tools.signals import with_hint
+from uav_dispatch.tools.signals import interruption, with_hint
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
@@ -615,9 +615,12 @@ def run_logged(log: EpisodeLog, work: Callable[[], Any]) -> Any:
     try:
         return work()
     except BaseException as error:
+        stop = interruption(error)
         if not log.rows:
             log.discard()
-        elif isinstance(error, KeyboardInterrupt):
+        elif stop is not None:
             hint = f"{len(log.rows)} episodes kept in {log.path}; continue with --resume"
-            raise with_hint(error, hint) from None
+            raise with_hint(stop, hint) from None
+        if stop is not None and stop is not error:
+            raise stop from None
         raise

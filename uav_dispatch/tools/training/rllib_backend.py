@@ -70,6 +70,7 @@ from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write
 from uav_dispatch.tools.evaluation.fleet import compare_fleet, format_fleet_table
 from uav_dispatch.tools.io import save_figure, write_csv, write_json
 from uav_dispatch.tools.machine import machine_info
+from uav_dispatch.tools.signals import interruption
 from uav_dispatch.tools.training.command import new_run_dir
 from uav_dispatch.tools.training.config import read_blocks
 from uav_dispatch.tools.training.envs import env_spaces, limit_threads
@@ -536,7 +537,7 @@ def _progress_row(iteration, steps, agent_steps, runners, seconds) -> dict[str, 
 
 def _fail(algo, spec, run_dir, record, error, steps, wall) -> None:
     """Record why the run stopped; an interrupted run leaves a checkpoint to resume."""
-    interrupted = isinstance(error, KeyboardInterrupt)
+    interrupted = interruption(error) is not None
     record.update(
         status="interrupted" if interrupted else "failed",
         error=repr(error)[:500],

@@ -25,6 +25,7 @@ import yaml
 
 from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info
+from uav_dispatch.tools.signals import interruption
 from uav_dispatch.tools.training.checkpoints import (
     AtomicCheckpointCallback,
     SaveBestCallback,
@@ -238,7 +239,7 @@ def _fail(
 ) -> None:
     """Record why the run stopped (``interrupted`` or ``failed``, the message, the stage), with
     a final checkpoint of ``model`` to resume from when there is one."""
-    interrupted = isinstance(error, KeyboardInterrupt)
+    interrupted = interruption(error) is not None
     record.update(
         status="interrupted" if interrupted else "failed",
         stage=stage,
@@ -259,8 +260,9 @@ def _fail(
 
 def _message(error: BaseException) -> str:
     """One line naming the error: ``SIGTERM`` for an interruption, else type and message."""
-    if isinstance(error, KeyboardInterrupt):
-        return getattr(error, "name", "SIGINT")
+    stop = interruption(error)
+    if stop is not None:
+        return getattr(stop, "name", "SIGINT")
     text = " ".join(str(error).split())
     return f"{type(error).__name__}: {text}"[:500] if text else type(error).__name__
 
