@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import importlib
+import os
+import pkgutil
+import subprocess
+import sys
 
 import numba
 import numpy as np
 import pytest
+from numba.core.registry import CPUDispatcher as Dispatcher
 
 from tests.strategies import make_graph
 from uav_dispatch.planner import free_visibility_graph, visibility_graph
@@ -58,7 +63,7 @@ def test_every_parallel_kernel_has_a_serial_compile() -> None:
             ):
                 assert module.__name__.endswith("visibility_search") or any(
                     isinstance(o, numba.core.registry.CPUDispatcher)
-                    and o.py_func is obj.py_func
+                    and o.py_func.__code__ is obj.py_func.__code__
                     and not o.targetoptions.get("parallel")
                     for o in vars(module).values()
                 ), f"{module.__name__}.{name} has no serial compile"
@@ -127,3 +132,59 @@ def test_public_results_do_not_depend_on_the_thread_count(restore_threads) -> No
     np.testing.assert_array_equal(many[0][0], one[0][0])
     np.testing.assert_array_equal(many[0][1], one[0][1])
     np.testing.assert_array_equal(many[1], one[1])
+
+
+def _package_dispatchers() -> list[tuple[str, object]]:
+    """Every numba dispatcher defined at module level in the layers that compile kernels."""
+    found = []
+    for layer in ("world", "planner", "sim", "envs", "render", "policies"):
+        package = importlib.import_module(f"uav_dispatch.{layer}")
+        for info in pkgutil.walk_packages(package.__path__, f"uav_dispatch.{layer}."):
+            module = importlib.import_module(info.name)
+            for name, value in vars(module).items():
+                if isinstance(value, Dispatcher) and value.__module__ == module.__name__:
+                    found.append((f"{info.name}.{name}", value))
+    return found
+
+
+def test_every_compile_has_its_own_disk_cache_entry() -> None:
+    # numba keys its disk cache by function name, line and bytecode, not by compile options:
+    # a serial and a parallel compile sharing one file would load each other's machine code.
+    by_index: dict[str, list[tuple[str, dict]]] = {}
+    for name, dispatcher in _package_dispatchers():
+        cache = dispatcher._cache  # type: ignore[attr-defined]
+        if hasattr(cache, "_cache_file"):
+            by_index.setdefault(cache._cache_file._index_path, []).append(
+                (name, dict(dispatcher.targetoptions))  # type: ignore[attr-defined]
+            )
+    assert len(by_index) > 50
+    twins = [fw._fw_blocked, vis._visibility_kernel, sym._symmetrize_min, fw._gather_kernel]
+    assert all(d.targetoptions.get("parallel") for d in twins)
+    for path, users in by_index.items():
+        options = {repr(sorted(o.items())) for _, o in users}
+        assert len(options) == 1, f"{[n for n, _ in users]} share the cache file {path}"
+
+
+_CALL = """
+import importlib, sys
+import numpy as np
+sym = importlib.import_module("uav_dispatch.planner.symmetry")
+kernel = sym._symmetrize_min_serial if sys.argv[1] == "serial" else sym._symmetrize_min
+kernel(np.ones((4, 4)))
+print(len(kernel.stats.cache_hits))
+"""
+
+
+def test_the_parallel_compile_never_loads_the_serial_one(tmp_path) -> None:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run(which: str) -> int:
+        done = subprocess.run(
+            [sys.executable, "-c", _CALL, which], env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        return int(done.stdout.split()[-1])
+
+    assert run("serial") == 0
+    assert run("parallel") == 0  # its own compile, not the serial code from the cache
+    assert run("parallel") == 1 and run("serial") == 1

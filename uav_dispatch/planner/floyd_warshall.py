@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, DTypeLike
 
-from uav_dispatch.planner.threads import run_serially
+from uav_dispatch.planner.threads import parallel_and_serial, run_serially
 
 __all__ = [
     "CHUNK",
@@ -549,13 +549,11 @@ def _fw_blocked_impl(D, N, tile, chunk):
                     _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk)
 
 
-#: The parallel kernel. ``N`` of shape (0, 0) means distances only. Tests compile a serial twin
-#: from ``_fw_blocked_impl`` and require bit-identical results.
-_fw_blocked = njit(parallel=True, cache=True)(_fw_blocked_impl)
-#: The same source compiled serially, for small matrices: a parallel region costs a thread
-#: wake-up, and on a busy machine a sleeping worker made a 340-vertex run (a 20x20 field reset)
-#: take 60-190 ms instead of 8 ms. Results are bit-identical to the parallel kernel.
-_fw_blocked_serial = njit(parallel=False, cache=True)(_fw_blocked_impl)
+#: The parallel kernel (``N`` of shape (0, 0) means distances only) and the same source compiled
+#: serially, for small matrices: a parallel region costs a thread wake-up, and on a busy machine
+#: a sleeping worker made a 340-vertex run (a 20x20 field reset) take 60-190 ms instead of 8 ms.
+#: Tests require bit-identical results from both and from an uncached serial twin.
+_fw_blocked, _fw_blocked_serial = parallel_and_serial(_fw_blocked_impl)
 #: Below this many vertices the serial kernel runs. Re-measured with
 #: ``uav_dispatch/tools/benchmarks/crossover.py`` (load average 7.4): serial / parallel 0.97-1.03
 #: up to 924 vertices as found, 1.11 at 1,500 and 1.21 at 2,400; with one more core kept busy
@@ -581,8 +579,7 @@ def _init_successors_impl(D, N):
         Ni[i] = i
 
 
-_init_successors_kernel = njit(parallel=True, cache=True)(_init_successors_impl)
-_init_successors_serial = njit(cache=True)(_init_successors_impl)
+_init_successors_kernel, _init_successors_serial = parallel_and_serial(_init_successors_impl)
 
 
 def _init_successors(D: np.ndarray, N: np.ndarray) -> None:
@@ -608,8 +605,7 @@ def _remap_successors_impl(N, idx):
                 Na[b] = idx[v]
 
 
-_remap_successors_kernel = njit(parallel=True, cache=True)(_remap_successors_impl)
-_remap_successors_serial = njit(cache=True)(_remap_successors_impl)
+_remap_successors_kernel, _remap_successors_serial = parallel_and_serial(_remap_successors_impl)
 
 
 def _remap_successors(N: np.ndarray, idx: np.ndarray) -> None:
@@ -790,8 +786,7 @@ def _gather_impl(W, idx, out):
             Oa[b] = Wa[idx[b]]
 
 
-_gather_kernel = njit(parallel=True, cache=True)(_gather_impl)
-_gather_serial = njit(cache=True)(_gather_impl)
+_gather_kernel, _gather_serial = parallel_and_serial(_gather_impl)
 
 
 def _gather(W: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:

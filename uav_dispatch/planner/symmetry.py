@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from uav_dispatch.planner.threads import run_serially
+from uav_dispatch.planner.threads import parallel_and_serial, run_serially
 
 #: Rows per parallel task: the transposed reads then stay within a band of columns.
 _BAND = 64
@@ -31,9 +31,8 @@ def _symmetrize_min_impl(D: np.ndarray) -> None:  # pragma: no cover - compiled
                 D[j, i] = v
 
 
-_symmetrize_min = nb.njit(cache=True, parallel=True)(_symmetrize_min_impl)
-#: The same source compiled serially, for small tables.
-_symmetrize_min_serial = nb.njit(cache=True)(_symmetrize_min_impl)
+#: The parallel kernel and the same source compiled serially, for small tables.
+_symmetrize_min, _symmetrize_min_serial = parallel_and_serial(_symmetrize_min_impl)
 #: Below this many rows the serial compile runs. Measured with
 #: ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared 2-core machine (load average
 #: 7.4, and with one more core kept busy): serial / parallel 1.0-1.05 up to 1,500 rows as found

@@ -5,15 +5,19 @@ A parallel region has to wake its worker threads; on a busy 2-core machine a sle
 made a 10x10 Floyd-Warshall run take 43.8 ms instead of 0.54 ms. Each kernel therefore runs
 its serial compile below a measured size (the ``*_SERIAL_BELOW`` constants beside the kernels,
 measured by ``uav_dispatch/tools/benchmarks/crossover.py``) and whenever one thread is set.
+:func:`parallel_and_serial` makes the two compiles.
 """
 
 from __future__ import annotations
 
+import types
+from collections.abc import Callable
 from numbers import Integral
+from typing import Any
 
 import numba
 
-__all__ = ["get_threads", "max_threads", "run_serially", "set_threads"]
+__all__ = ["get_threads", "max_threads", "parallel_and_serial", "run_serially", "set_threads"]
 
 
 def max_threads() -> int:
@@ -48,3 +52,34 @@ def run_serially(size: int, serial_below: int) -> bool:
     ``serial_below``, or when only one thread is allowed (a one-thread parallel run still pays
     for the parallel region)."""
     return size < serial_below or get_threads() == 1
+
+
+def _renamed_copy(function: Callable[..., Any], suffix: str) -> Callable[..., Any]:
+    """The same code and globals under the name ``<name><suffix>``."""
+    copy = types.FunctionType(
+        function.__code__,
+        function.__globals__,
+        function.__name__ + suffix,
+        function.__defaults__,
+        function.__closure__,
+    )
+    copy.__qualname__ = function.__qualname__ + suffix
+    copy.__doc__ = function.__doc__
+    copy.__module__ = function.__module__
+    return copy
+
+
+def parallel_and_serial(impl: Callable[..., Any]) -> tuple[Any, Any]:
+    """Compile ``impl`` twice, ``parallel=True`` and serially, both cached on disk.
+
+    Each compile gets its own renamed copy of the function (``<name>_parallel``,
+    ``<name>_serial``). numba's disk cache files a compile under the function's module,
+    qualified name and first line and keys it by the signature and the bytecode, not by the
+    compile options: two dispatchers over one function object share one cache entry, so
+    whichever compiled first was loaded by the other in every later process (measured: the
+    "parallel" Floyd-Warshall kernel ran on one thread, 1.7 s of CPU in 1.7 s at n = 3,500,
+    against 2.3 s of CPU in 1.2 s once compiled on its own).
+    """
+    parallel = numba.njit(parallel=True, cache=True)(_renamed_copy(impl, "_parallel"))
+    serial = numba.njit(cache=True)(_renamed_copy(impl, "_serial"))
+    return parallel, serial

@@ -13,7 +13,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import DTypeLike
 
-from uav_dispatch.planner.threads import run_serially
+from uav_dispatch.planner.threads import parallel_and_serial, run_serially
 from uav_dispatch.world import Field
 
 
@@ -149,9 +149,8 @@ def _visibility_impl(
             _fill_row(tables, labels, rows, cols, out, out_index, m - 1 - p)
 
 
-_visibility_kernel = nb.njit(cache=True, parallel=True)(_visibility_impl)
-#: The same source compiled serially; the twin tests compare both.
-_visibility_kernel_serial = nb.njit(cache=True)(_visibility_impl)
+#: The parallel kernel and the same source compiled serially; the twin tests compare both.
+_visibility_kernel, _visibility_kernel_serial = parallel_and_serial(_visibility_impl)
 #: Below this many free cells the serial compile runs. Measured with
 #: ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared 2-core machine (load average
 #: 7.4, and again with one more core kept busy): serial / parallel was 0.8-1.06 up to 924 free
