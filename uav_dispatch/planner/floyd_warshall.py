@@ -554,17 +554,18 @@ def _fw_blocked_impl(D, N, tile, chunk):
 #: a sleeping worker made a 340-vertex run (a 20x20 field reset) take 60-190 ms instead of 8 ms.
 #: Tests require bit-identical results from both and from an uncached serial twin.
 _fw_blocked, _fw_blocked_serial = parallel_and_serial(_fw_blocked_impl)
-#: Below this many vertices the serial kernel runs. Re-measured with
-#: ``uav_dispatch/tools/benchmarks/crossover.py`` (load average 7.4): serial / parallel 0.97-1.03
-#: up to 924 vertices as found, 1.11 at 1,500 and 1.21 at 2,400; with one more core kept busy
-#: 1.2 at 429-924 and 0.83-1.04 above (no free core to gain).
+#: Below this many vertices the serial kernel runs. Measured with
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` once each compile had its own cache entry
+#: (load average 0.8-1.4): serial / parallel 1.21 at 156 vertices, 1.34 at 429, 1.80 at 924 and
+#: 2.2-2.3 at 1,500-2,400 as found; with the other core kept busy 0.38-0.71 at every size (no
+#: free core to gain, and a sleeping worker costs milliseconds). The switch sits where the idle
+#: gain is large and a worker's wake-up is small beside the run.
 SERIAL_BELOW = 1024
 #: Below this many rows the O(n^2) helpers (gather, successor set-up and remap) run their
-#: serial compiles. Measured with ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared
-#: 2-core machine (load average 7.4, and with one more core kept busy): serial / parallel was
-#: 0.84-1.06 for all three up to 924 rows in both runs (one outlier: gather 1.47 under the
-#: extra load); at 1,500-2,400 it scattered from 0.72 to 9 (memory-bound passes at the mercy of
-#: the other processes). The parallel compiles start at 2,048.
+#: serial compiles. Measured as above: serial / parallel 1.6-2.4 at 429-924 rows and 1.7-3.7 at
+#: 1,500-2,400 as found, but 0.06-0.8 at 1,500-2,400 with the other core busy, where a
+#: memory-bound pass of a few milliseconds met a sleeping worker (about 8 ms). The parallel
+#: compiles start at 2,048, where the pass is long enough to pay for that risk.
 HELPERS_SERIAL_BELOW = 2048
 
 

@@ -34,10 +34,10 @@ def _symmetrize_min_impl(D: np.ndarray) -> None:  # pragma: no cover - compiled
 #: The parallel kernel and the same source compiled serially, for small tables.
 _symmetrize_min, _symmetrize_min_serial = parallel_and_serial(_symmetrize_min_impl)
 #: Below this many rows the serial compile runs. Measured with
-#: ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared 2-core machine (load average
-#: 7.4, and with one more core kept busy): serial / parallel 1.0-1.05 up to 1,500 rows as found
-#: (1.63 once at 924 under the extra load), 1.12-1.38 at 2,400. A memory-bound pass gains
-#: little from a second thread, so the parallel compile starts at 2,048.
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` (load average 0.8-1.4): serial / parallel
+#: 0.4-0.9 up to 429 rows, 1.09-1.31 at 924-2,400 as found, and 0.61 at 2,400 with the other
+#: core busy. A memory-bound pass gains little from a second thread, so the parallel compile
+#: starts at 2,048.
 SYMMETRIZE_SERIAL_BELOW = 2048
 
 

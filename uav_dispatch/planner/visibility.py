@@ -152,9 +152,10 @@ def _visibility_impl(
 #: The parallel kernel and the same source compiled serially; the twin tests compare both.
 _visibility_kernel, _visibility_kernel_serial = parallel_and_serial(_visibility_impl)
 #: Below this many free cells the serial compile runs. Measured with
-#: ``uav_dispatch/tools/benchmarks/crossover.py`` on the shared 2-core machine (load average
-#: 7.4, and again with one more core kept busy): serial / parallel was 0.8-1.06 up to 924 free
-#: cells in both runs, 0.94-1.12 at 1,500, so parallel only pays above about a thousand.
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` (load average 0.8-1.4): serial / parallel
+#: 1.5-1.8 from 924 free cells in both conditions (idle, and the other core kept busy); below,
+#: it won idle but lost up to 0.73 under the extra load (a sleeping worker beside a run of a
+#: few milliseconds), so parallel starts at about a thousand.
 VISIBILITY_SERIAL_BELOW = 1024
 
 
