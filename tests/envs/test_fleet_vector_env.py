@@ -11,9 +11,11 @@ import pytest
 
 from uav_dispatch import fleet_v0
 from uav_dispatch.envs.scenarios import load_fleet_scenario
+from uav_dispatch.planner.threads import get_threads, max_threads, set_threads
 from uav_dispatch.policies.flight import OracleFlightPolicy
 from uav_dispatch.sim import flight, flight_batch
 from uav_dispatch.sim.flight import LATTICE
+from uav_dispatch.sim.flight_batch import PARALLEL_MIN_AGENTS
 from uav_dispatch.sim.routes import routes_for
 from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
 from uav_dispatch.world import Field
@@ -429,9 +431,27 @@ def test_bad_arguments() -> None:
         fleet_v0.vector_env(num_envs=2, **SMALL).step(np.zeros((2, 3, 2)))
     with pytest.raises(TypeError, match="seed must be"):
         fleet_v0.vector_env(num_envs=2, **SMALL).reset(seed=[1, 2, 3])
+    with pytest.raises(TypeError, match="parallel must be True, False or None"):
+        fleet_v0.vector_env(num_envs=2, parallel="yes", **SMALL)
     big = {
         **SMALL,
         "field": {"kind": "uniform", "params": {"height": 12, "width": 12, "n_obstacles": 9}},
     }
     with pytest.raises(ValueError, match="engine"):
         fleet_v0.vector_env(num_envs=2, **{**big, "field": {**big["field"], "engine": "dijkstra"}})
+
+
+def test_the_default_steps_on_threads_from_the_measured_batch_size() -> None:
+    before = get_threads()
+    try:
+        set_threads(max_threads())
+        big = fleet_v0.vector_env(num_envs=-(-PARALLEL_MIN_AGENTS // 3), **SMALL)
+        small = fleet_v0.vector_env(num_envs=PARALLEL_MIN_AGENTS // 3 - 1, **SMALL)
+        assert big.batch.uses_threads() == (max_threads() > 1)
+        assert not small.batch.uses_threads()
+        set_threads(1)  # decided at every step, not at construction
+        assert not big.batch.uses_threads()
+        assert fleet_v0.vector_env(num_envs=2, parallel=True, **SMALL).batch.uses_threads()
+        assert not fleet_v0.vector_env(num_envs=90, parallel=False, **SMALL).batch.uses_threads()
+    finally:
+        set_threads(before)

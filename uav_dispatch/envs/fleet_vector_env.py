@@ -50,13 +50,15 @@ class FleetVectorEnv:
     ended fleet for one step). ``infos`` is ``{}`` in a step where no env ended.
 
     ## Arguments
-    ``fleet_v0.vector_env(num_envs=1, config=None, copy=True, parallel=False, **kwargs)``: the
+    ``fleet_v0.vector_env(num_envs=1, config=None, copy=True, parallel=None, **kwargs)``: the
     keywords are :class:`~uav_dispatch.envs.fleet_config.FleetEnvConfig` keys. The dispatcher
     is always the default oracle rule (it runs inside the kernel); the field's oracle must be
     the Floyd-Warshall table (fixed fields up to 4,096 free cells, regenerated ones up to 1,024).
     ``copy=False`` returns the env's observation buffer itself (overwritten by the next step).
-    ``parallel=True`` spreads the envs over numba's threads (the default is the serial
-    kernel: on a busy shared machine the threaded one was slower).
+    ``parallel=True`` spreads the envs over numba's threads, ``False`` keeps one; the default
+    ``None`` uses threads from 256 agents (envs x UAVs) when more than one numba thread is set
+    (about 2x on an idle 2-core machine; on a busy one the serial kernel is faster, so pass
+    ``False`` or call ``uav_dispatch.planner.threads.set_threads(1)``). Results are the same.
 
     ## Version History
     * v0: Initial version.
@@ -74,7 +76,7 @@ class FleetVectorEnv:
         *,
         config: FleetEnvConfig | Mapping[str, Any] | None = None,
         copy: bool = True,
-        parallel: bool = False,
+        parallel: bool | None = None,
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):

@@ -38,6 +38,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from uav_dispatch.planner.threads import run_serially
 from uav_dispatch.sim import flight
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.flight import (
@@ -661,8 +662,8 @@ def step_batch(
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
     ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """One step of every env, in order (the serial path: a parallel loop over a few envs on a
-    busy 2-core box costs more than it saves)."""
+    """One step of every env, in order (the serial path, below :data:`PARALLEL_MIN_AGENTS`
+    or with one thread: a parallel loop over a few envs costs more than it saves)."""
     for e in range(pos.shape[0]):
         _step_env(
             e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
@@ -672,6 +673,14 @@ def step_batch(
             inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
             truncated, active, etas, ucells, ekey, evalue,
         )  # fmt: skip
+
+
+#: Agents (envs x UAVs) from which ``parallel=None`` steps on threads. Measured with
+#: ``uav_dispatch/tools/benchmarks/crossover.py`` (60x60, random actions, load average 0.9-1.1,
+#: two runs): serial / parallel 1.3 at 12 agents, 1.4-1.9 at 80, 1.7-2.2 at 160 and 1.9-2.5 at
+#: 320-2,560 as found; with the other core kept busy 0.34-1.39 at every size, as for every
+#: threaded kernel here (no free core to gain). The switch sits where the idle gain is about 2x.
+PARALLEL_MIN_AGENTS = 256
 
 
 @nb.njit(cache=True, parallel=True)
@@ -684,9 +693,7 @@ def step_batch_parallel(
     ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """:func:`step_batch` with the envs spread over numba's threads (each env writes only
-    its own rows); opt-in: on a shared 2-core machine it was slower than the serial kernel
-    (84,000 against 142,000 agent-steps/s at N = 256, load average 10; 333,000 against
-    870,000 with ``NUMBA_NUM_THREADS=2`` at load 2.5)."""
+    its own rows), bit-identical to it."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
             e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
@@ -731,7 +738,10 @@ class FlightBatch:
             ``arrival_radius``, ``min_separation``, ``eps`` and ``tie_rtol``) and
             :data:`INT_PARAMS` (but ``stay``), by name.
         max_table_bytes: Refuse a batch whose distance and next-hop tables exceed this.
-        parallel: Step on numba's threads (:func:`step_batch_parallel`; default serial).
+        parallel: Step on numba's threads (:func:`step_batch_parallel`): ``True``, ``False``,
+            or ``None`` (default) for threads when the batch has at least
+            :data:`PARALLEL_MIN_AGENTS` agents and more than one numba thread is set, decided at
+            every step (so ``planner.threads.set_threads(1)`` makes it serial).
 
     Raises:
         ValueError: A field whose oracle has no all-pairs table, or tables above the cap.
@@ -743,10 +753,12 @@ class FlightBatch:
         num_envs: int,
         params: Mapping[str, float],
         max_table_bytes: int = MAX_TABLE_BYTES,
-        parallel: bool = False,
+        parallel: bool | None = None,
     ) -> None:
+        if parallel is not None and not isinstance(parallel, (bool, np.bool_)):
+            raise TypeError(f"parallel must be True, False or None, got {parallel!r}")
         self.config = config
-        self.parallel = bool(parallel)
+        self.parallel = None if parallel is None else bool(parallel)
         self.num_envs = n = num_envs
         self.max_table_bytes = max_table_bytes
         uavs = config.uavs
@@ -862,8 +874,15 @@ class FlightBatch:
             self.fparams, self.iparams, *(self.state[name] for name in STATE), actions, obs,
             rewards, terminated, truncated, *self._scratch, *self._memo,
         )  # fmt: skip
-        kernel = step_batch_parallel if self.parallel else step_batch
+        kernel = step_batch_parallel if self.uses_threads() else step_batch
         kernel(*args)
+
+    def uses_threads(self) -> bool:
+        """Whether the next :meth:`step` runs :func:`step_batch_parallel`."""
+        if self.parallel is not None:
+            return self.parallel
+        agents = self.num_envs * self.speeds.shape[0]
+        return not run_serially(agents, PARALLEL_MIN_AGENTS)
 
     def observe(self, envs: np.ndarray, obs: np.ndarray) -> None:
         """Observations of the envs ``envs`` (int64) into ``obs`` (after their reset)."""

@@ -3,8 +3,9 @@
 For each kernel and size this times the serial compile and the parallel one (median of
 ``REPEATS`` calls, same inputs, same process) and prints the ratio, once as the machine is and
 once with a busy loop (``yes > /dev/null``, started and stopped by this script) on another
-core. The ``*_SERIAL_BELOW`` constants beside the kernels are read off these tables: the
-smallest size from which the parallel compile wins in both conditions.
+core. The ``*_SERIAL_BELOW`` constants beside the kernels are read off these tables. The batched
+fleet step (``step_batch`` against ``step_batch_parallel``) gets its own table by agent count
+(envs x UAVs), from which ``flight_batch.PARALLEL_MIN_AGENTS`` was read.
 
 Usage::
 
@@ -29,7 +30,7 @@ from uav_dispatch import Field
 from uav_dispatch.planner import free_visibility_graph
 from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
 
-__all__ = ["busy_core", "crossover_rows", "main"]
+__all__ = ["busy_core", "crossover_rows", "fleet_rows", "main"]
 
 REPEATS = 7
 #: Field sides: free cells from about 50 to about 2,400.
@@ -124,6 +125,36 @@ def crossover_rows(loaded: bool) -> list[tuple[str, int, float, float]]:
     return rows
 
 
+#: (envs, UAVs per env) of the batched fleet step rows.
+FLEET_SIZES = ((1, 3), (4, 3), (8, 10), (16, 10), (32, 10), (64, 10), (256, 10))
+#: Fleet steps per timed call: 2-50 ms of work, so one descheduling does not decide a row.
+STEPS_PER_CALL = 50
+
+
+def fleet_rows(loaded: bool) -> list[tuple[str, int, float, float]]:
+    """("fleet_step", agents, serial s, parallel s): one step of ``fleet_v0.vector_env`` on
+    the paper's 60x60 fleet scenario, pre-drawn random actions, per batch size."""
+    from uav_dispatch import fleet_v0
+
+    rows = []
+    with busy_core(loaded):
+        for num_envs, n_uavs in FLEET_SIZES:
+            times = []
+            for parallel in (False, True):
+                vec = fleet_v0.vector_env(num_envs=num_envs, n_uavs=n_uavs, parallel=parallel)
+                vec.reset(seed=0)
+                pool = np.random.default_rng(0).uniform(-1, 1, (16, *vec.action_shape))
+                counter = iter(range(2**62))
+
+                def step(vec=vec, pool=pool, counter=counter) -> None:
+                    for _ in range(STEPS_PER_CALL):
+                        vec.step(pool[next(counter) % len(pool)])
+
+                times.append(_median_s(step) / STEPS_PER_CALL)
+            rows.append(("fleet_step", num_envs * n_uavs, times[0], times[1]))
+    return rows
+
+
 def _table(rows: list[tuple[str, int, float, float]], title: str) -> str:
     lines = [f"### {title}", "", "| kernel | n | serial ms | parallel ms | serial / parallel |"]
     lines.append("|---|---:|---:|---:|---:|")
@@ -138,7 +169,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     for loaded in (False,) if args.no_load else (False, True):
         uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-        rows = crossover_rows(loaded)
+        rows = crossover_rows(loaded) + fleet_rows(loaded)
         what = "one core kept busy by `yes`" if loaded else "as found"
         print(_table(rows, f"{what}; uptime before: {uptime}; cpus {os.cpu_count()}"))
         print()
