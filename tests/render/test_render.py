@@ -234,3 +234,22 @@ def test_small_frames_have_no_legend_by_default():
     assert FrameRenderer(SMALL, size_px=(64, 100), legend=True, header=False).legend_px > 0
     with pytest.raises(ValueError, match="legend"):
         FrameRenderer(SMALL, size_px=(64, 64), legend=True)
+
+
+def test_the_fleet_legend_leaves_out_the_dispatch_target():
+    from uav_dispatch import fleet_v0
+    from uav_dispatch.render.frame import _RENDERERS
+
+    _RENDERERS.clear()
+    env = fleet_v0.parallel_env(render_mode="rgb_array", render_size=(512, 512))
+    env.reset(seed=0)
+    frame = env.render()
+    (renderer,) = _RENDERERS.values()
+    assert renderer.legend_labels == ("UAV", "base", "incident", "path", "obstacle")
+    legend = renderer.figure.legends[0]
+    assert [t.get_text() for t in legend.get_texts()] == list(renderer.legend_labels)
+    # The strip has no dot of the target colour: nothing marks a target in a fleet frame.
+    assert colour_count(frame[-renderer.legend_px :], style.TARGET_COLOR) == 0
+    with_target = FrameRenderer(SMALL, size_px=(512, 512))
+    assert "dispatching" in with_target.legend_labels
+    assert colour_count(with_target.render()[-with_target.legend_px :], style.TARGET_COLOR) >= 4

@@ -358,6 +358,7 @@ class FleetEnv(UavEnvBase, ParallelEnv):
             "incidents": sim.open_incidents(),
             "time": sim.time,
             "title": f"served {sim.n_served}/{sim.n_incidents}",
+            "target_legend": False,  # no incident is being dispatched in a fleet frame
         }
 
     def close(self) -> None:

@@ -39,6 +39,7 @@ LEGEND_ROW_PX = 15
 LEGEND_MIN_PX = 200
 #: Legend labels, in order (what each marker of a frame means).
 LEGEND_LABELS = ("UAV", "base", "incident", "dispatching", "path", "obstacle")
+_WITHOUT_TARGET = tuple(label for label in LEGEND_LABELS if label != "dispatching")
 #: Frame renderers kept by :func:`render_frame` (each holds one figure).
 CACHE_SIZE = 8
 #: Backends that cannot open a window (``"human"`` mode falls back to doing nothing).
@@ -80,6 +81,8 @@ class FrameRenderer:
         dpi: Resolution; sets the size of text and line widths relative to the frame.
         legend: Keep a strip below the field with the legend (:data:`LEGEND_LABELS`); default
             on frames of at least :data:`LEGEND_MIN_PX` pixels each way.
+        target_legend: List the dispatch target ("dispatching") in the legend; ``False`` for
+            frames that never mark one (the fleet env's).
 
     Attributes:
         legend_px: Height of the legend strip at the bottom of each frame (0: no legend).
@@ -100,8 +103,11 @@ class FrameRenderer:
         grid: bool | None = None,
         dpi: float = 100.0,
         legend: bool | None = None,
+        target_legend: bool = True,
     ) -> None:
         self.field = field
+        labels = LEGEND_LABELS if target_legend else _WITHOUT_TARGET
+        self.legend_labels: tuple[str, ...] = labels
         self.size_px = check_size_px(size_px)
         width, height = self.size_px
         # A hair over the size: Agg truncates width * dpi to an int, and 57 / 100 * 100 < 57.
@@ -109,8 +115,8 @@ class FrameRenderer:
         self.canvas = FigureCanvasAgg(self.figure)
         if legend is None:
             legend = min(width, height) >= LEGEND_MIN_PX
-        columns = _legend_columns(width)
-        rows = -(-len(LEGEND_LABELS) // columns)
+        columns = _legend_columns(width, len(labels))
+        rows = -(-len(labels) // columns)
         self.legend_px = rows * LEGEND_ROW_PX + 4 if legend else 0
         field_px = height - self.legend_px - (HEADER_PX if header else 0)
         if legend and field_px < 16:
@@ -176,9 +182,10 @@ class FrameRenderer:
             Line2D([], [], color=style.OBSTACLE_COLOR, markeredgecolor=style.OBSTACLE_COLOR,
                    **square),
         ]  # fmt: skip
+        by_label = dict(zip(LEGEND_LABELS, handles, strict=True))
         self.figure.legend(
-            handles,
-            LEGEND_LABELS,
+            [by_label[label] for label in self.legend_labels],
+            self.legend_labels,
             loc="lower center",
             bbox_to_anchor=(0.5, 1.0 / self.size_px[1]),
             ncol=columns,
@@ -241,9 +248,9 @@ class FrameRenderer:
         self._paths.set_colors(colors or "none")
 
 
-def _legend_columns(width: int) -> int:
-    """Legend entries per row: all six on a wide frame, else rows of three or two."""
-    return len(LEGEND_LABELS) if width >= 440 else 3 if width >= 240 else 2
+def _legend_columns(width: int, entries: int) -> int:
+    """Legend entries per row: all of them on a wide frame, else rows of three or two."""
+    return entries if width >= 440 else 3 if width >= 240 else 2
 
 
 def _scatter(ax: Axes, size: float, **kwargs: Any) -> PathCollection:
@@ -251,7 +258,7 @@ def _scatter(ax: Axes, size: float, **kwargs: Any) -> PathCollection:
     return ax.scatter([], [], s=size, animated=True, **kwargs)
 
 
-_RENDERERS: OrderedDict[tuple[Field, tuple[int, int], bool, bool | None], FrameRenderer] = (
+_RENDERERS: OrderedDict[tuple[Field, tuple[int, int], bool, bool | None, bool], FrameRenderer] = (
     OrderedDict()
 )
 
@@ -268,6 +275,7 @@ def render_frame(
     title: str | None = None,
     size_px: tuple[int, int] = (640, 640),
     legend: bool | None = None,
+    target_legend: bool = True,
 ) -> np.ndarray:
     """One RGB frame of the fleet on a field.
 
@@ -284,16 +292,20 @@ def render_frame(
         size_px: Frame size ``(width, height)`` in pixels.
         legend: A legend strip below the field; default on frames of at least
             :data:`LEGEND_MIN_PX` pixels each way (see :class:`FrameRenderer`).
+        target_legend: List "dispatching" in the legend (``False`` where no target is ever
+            marked, as in the fleet env).
 
     Returns:
         ``uint8`` array of shape ``(height, width, 3)``.
     """
     size = check_size_px(size_px)
     header = title is not None or time is not None
-    key = (field, size, header, legend)
+    key = (field, size, header, legend, bool(target_legend))
     renderer = _RENDERERS.get(key)
     if renderer is None:
-        renderer = _RENDERERS[key] = FrameRenderer(field, size, header=header, legend=legend)
+        renderer = _RENDERERS[key] = FrameRenderer(
+            field, size, header=header, legend=legend, target_legend=bool(target_legend)
+        )
         if len(_RENDERERS) > CACHE_SIZE:
             _RENDERERS.popitem(last=False)
     else:
