@@ -10,6 +10,8 @@ import csv
 import json
 import os
 import signal
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -336,3 +338,48 @@ def test_run_json_is_honest_when_training_stops(tmp_path, monkeypatch, error, st
     assert checkpoint.name == "ppo_64_steps.zip"
     assert PPO.load(checkpoint, device="cpu").num_timesteps == 64
     assert leftovers(run_dir) == []
+
+
+# ---------------------------------------------------------------------------- one run per --out
+def test_a_second_run_on_the_same_out_is_refused_while_the_first_runs(tmp_path, capsys):
+    config = tmp_path / "tiny.yaml"
+    config.write_text(TINY)
+    out = tmp_path / "res"
+    with io.output_lock(out):
+        assert io.lock_path(out).read_text() == str(os.getpid())
+        assert _evaluate(config, out) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1, lines
+        assert f"is being written by another run (pid {os.getpid()})" in lines[0]
+        # The refused run touched nothing: no progress file, no output, no staging.
+        assert not progress_path(out).exists() and not out.exists()
+        with pytest.raises(ValueError, match="another run"), io.output_lock(out):
+            pass
+    assert not io.lock_path(out).exists()  # released and removed on the way out
+    assert _evaluate(config, out) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res", "tiny.yaml"]
+
+
+def test_a_killed_holder_leaves_the_out_free(tmp_path):
+    out = tmp_path / "res"
+    code = (
+        "import os, sys, time\n"
+        "from uav_dispatch.tools import io\n"
+        "with io.output_lock(sys.argv[1]):\n"
+        "    print('held', flush=True)\n"
+        "    time.sleep(60)\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert child.stdout is not None and child.stdout.readline().strip() == "held"
+        with pytest.raises(ValueError, match=f"pid {child.pid}"), io.output_lock(out):
+            pass
+    finally:
+        child.kill()
+        child.wait()
+    assert io.lock_path(out).exists()  # SIGKILL leaves the file, but the OS freed the lock
+    with io.output_lock(out):
+        assert io.lock_path(out).read_text() == str(os.getpid())
+    assert not io.lock_path(out).exists()

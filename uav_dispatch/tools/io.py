@@ -10,11 +10,14 @@ place in one step (Linux ``renameat2(RENAME_EXCHANGE)``; elsewhere the old folde
 aside to ``.<name>.old-*``, the new one renamed in, the old one deleted). A reader sees the
 old folder, then the new one, never a mix; a process killed between the two renames leaves no
 folder and the old one aside, which the next :func:`staged_folder` for that target puts back.
-:func:`check_output_folder` checks a target before any work starts.
+:func:`check_output_folder` checks a target before any work starts, and :func:`output_lock`
+keeps a second run from writing the same target at the same time (it would append to the same
+progress file and delete the first run's temporary folder as stale).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import ctypes
 import dataclasses
@@ -38,6 +41,7 @@ __all__ = [
     "atomic_path",
     "check_output_folder",
     "jsonable",
+    "output_lock",
     "replace_folder",
     "save_figure",
     "staged_folder",
@@ -174,6 +178,61 @@ def check_output_folder(path: str | os.PathLike[str], option: str = "--out") -> 
             f"{label}: cannot write in {str(parent)!r} ({error.strerror})"
         ) from None
     return target
+
+
+def lock_path(target: str | os.PathLike[str]) -> Path:
+    """The lock file of output ``target``: ``.<name>.lock`` beside it."""
+    target = Path(target)
+    return target.absolute().parent / f".{target.name}.lock"
+
+
+@contextmanager
+def output_lock(target: str | os.PathLike[str], option: str = "--out") -> Iterator[None]:
+    """Hold ``target`` for this run: a second run asking for it meanwhile is refused.
+
+    An exclusive ``flock`` on :func:`lock_path` (released by the OS when the process dies, so
+    a killed run never leaves ``target`` locked), holding the owner's pid for the message; the
+    lock file is removed on the way out. Where ``fcntl`` does not exist (Windows) it does
+    nothing.
+
+    Raises:
+        ValueError: Another live process holds ``target``.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    path = lock_path(target)
+    while True:
+        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = os.pread(handle, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(handle)
+            raise ValueError(
+                f"{option} {str(target)!r} is being written by another run (pid {owner}); "
+                f"wait for it to finish or choose another {option}"
+            ) from None
+        # The previous holder may have removed the file between our open and our lock: then
+        # this lock is on a name no one else sees, so try again on the current file.
+        try:
+            same = os.path.samestat(os.fstat(handle), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(handle)
+    try:
+        os.ftruncate(handle, 0)
+        os.pwrite(handle, str(os.getpid()).encode(), 0)
+        yield
+    finally:
+        with deferred():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+            os.close(handle)
 
 
 @contextmanager

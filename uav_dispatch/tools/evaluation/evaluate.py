@@ -51,6 +51,7 @@ from uav_dispatch.tools.distributed import run_episodes as run_tasks
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
 from uav_dispatch.tools.io import (
     check_output_folder,
+    output_lock,
     save_figure,
     staged_folder,
     write_csv,
@@ -583,29 +584,30 @@ def run(args: argparse.Namespace) -> int:
         # Checked here so that a bad value is named plainly, not inside gymnasium's wrapper.
         check_dispatch_kwargs(env_id, env_kwargs, "--env-kwarg")
     out = check_output_folder(args.out)
-    fingerprint = {
-        "command": "evaluate",
-        "env_id": env_id,
-        "env_kwargs": {**registered_kwargs(env_id), **env_kwargs},
-        "policies": [p.name for p in policies],
-        "seed": seed,
-    }
-    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
-    if log.resumed:
-        print(f"resuming: {log.resumed} episodes done in {log.path}")
-    progress = not args.no_progress and sys.stderr.isatty()
-    set_threads(args.threads)
-    with log:
-        result = run_logged(
-            log, lambda: evaluate(env_id, env_kwargs, policies, episodes, seed,
-                                  progress=progress, workers=workers, address=address, log=log)
-        )  # fmt: skip
-    print(format_table(result))
-    extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
-    with staged_folder(out, then=log.discard) as staging:
-        names = [path.name for path in write_outputs(result, staging, extra)]
-    for name in names:
-        print(f"wrote {out / name}")
+    with output_lock(out):
+        fingerprint = {
+            "command": "evaluate",
+            "env_id": env_id,
+            "env_kwargs": {**registered_kwargs(env_id), **env_kwargs},
+            "policies": [p.name for p in policies],
+            "seed": seed,
+        }
+        log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+        if log.resumed:
+            print(f"resuming: {log.resumed} episodes done in {log.path}")
+        progress = not args.no_progress and sys.stderr.isatty()
+        set_threads(args.threads)
+        with log:
+            result = run_logged(
+                log, lambda: evaluate(env_id, env_kwargs, policies, episodes, seed,
+                                      progress=progress, workers=workers, address=address, log=log)
+            )  # fmt: skip
+        print(format_table(result))
+        extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
+        with staged_folder(out, then=log.discard) as staging:
+            names = [path.name for path in write_outputs(result, staging, extra)]
+        for name in names:
+            print(f"wrote {out / name}")
     return 0
 
 

@@ -38,6 +38,7 @@ from uav_dispatch.tools.evaluation.evaluate import add_run_arguments, mean_inter
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, normal, progress_path
 from uav_dispatch.tools.io import (
     check_output_folder,
+    output_lock,
     save_figure,
     staged_folder,
     write_csv,
@@ -308,18 +309,19 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     out = check_output_folder(args.out)
-    fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
-                   "seed": args.seed}  # fmt: skip
-    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
-    if log.resumed:
-        print(f"resuming: {log.resumed} episodes done in {log.path}")
-    set_threads(args.threads)
-    with log:
-        rows = run_logged(
-            log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, workers,
-                                        address, log)
-        )  # fmt: skip
-    with staged_folder(out, then=log.discard) as staging:
-        summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
-    print(format_fleet_table(summary))
+    with output_lock(out):
+        fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
+                       "seed": args.seed}  # fmt: skip
+        log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+        if log.resumed:
+            print(f"resuming: {log.resumed} episodes done in {log.path}")
+        set_threads(args.threads)
+        with log:
+            rows = run_logged(
+                log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, workers,
+                                            address, log)
+            )  # fmt: skip
+        with staged_folder(out, then=log.discard) as staging:
+            summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
+        print(format_fleet_table(summary))
     return 0
