@@ -10,6 +10,8 @@ import csv
 import json
 import os
 import signal
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -117,6 +119,30 @@ def test_a_signal_inside_deferred_waits_for_the_block_to_end():
         assert caught.value.exit_code == 130 and caught.value.name == "SIGINT"
         assert finished == [True]
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_an_interruption_wrapped_by_a_kernel_callback_is_still_one(tmp_path, monkeypatch, capsys):
+    # A signal handler may run inside Python code a numba kernel calls back into; numba then
+    # raises SystemError caused by the Interrupted (seen in the kill test).
+    stop = signals.Interrupted(signal.SIGTERM)
+    wrapped = SystemError("CPUDispatcher(...) returned a result with an exception set")
+    wrapped.__cause__ = stop
+    assert signals.interruption(wrapped) is stop and signals.interruption(ValueError()) is None
+    real, calls = ev._episode, []
+
+    def episode(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise wrapped
+        return real(*args)
+
+    monkeypatch.setattr(ev, "_episode", episode)
+    out = tmp_path / "out"
+    argv = ["evaluate", "--config", "tiny", "--episodes", "2", "--no-progress", "--out", str(out)]
+    assert main([*argv, "--policies", "oracle,random"]) == 143
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "interrupted (SIGTERM): 2 episodes kept" in err[0], err
+    assert progress_path(out).exists() and not out.exists()
 
 
 # ---------------------------------------------------------------------------- progress file
@@ -312,3 +338,48 @@ def test_run_json_is_honest_when_training_stops(tmp_path, monkeypatch, error, st
     assert checkpoint.name == "ppo_64_steps.zip"
     assert PPO.load(checkpoint, device="cpu").num_timesteps == 64
     assert leftovers(run_dir) == []
+
+
+# ---------------------------------------------------------------------------- one run per --out
+def test_a_second_run_on_the_same_out_is_refused_while_the_first_runs(tmp_path, capsys):
+    config = tmp_path / "tiny.yaml"
+    config.write_text(TINY)
+    out = tmp_path / "res"
+    with io.output_lock(out):
+        assert io.lock_path(out).read_text() == str(os.getpid())
+        assert _evaluate(config, out) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1, lines
+        assert f"is being written by another run (pid {os.getpid()})" in lines[0]
+        # The refused run touched nothing: no progress file, no output, no staging.
+        assert not progress_path(out).exists() and not out.exists()
+        with pytest.raises(ValueError, match="another run"), io.output_lock(out):
+            pass
+    assert not io.lock_path(out).exists()  # released and removed on the way out
+    assert _evaluate(config, out) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res", "tiny.yaml"]
+
+
+def test_a_killed_holder_leaves_the_out_free(tmp_path):
+    out = tmp_path / "res"
+    code = (
+        "import os, sys, time\n"
+        "from uav_dispatch.tools import io\n"
+        "with io.output_lock(sys.argv[1]):\n"
+        "    print('held', flush=True)\n"
+        "    time.sleep(60)\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert child.stdout is not None and child.stdout.readline().strip() == "held"
+        with pytest.raises(ValueError, match=f"pid {child.pid}"), io.output_lock(out):
+            pass
+    finally:
+        child.kill()
+        child.wait()
+    assert io.lock_path(out).exists()  # SIGKILL leaves the file, but the OS freed the lock
+    with io.output_lock(out):
+        assert io.lock_path(out).read_text() == str(os.getpid())
+    assert not io.lock_path(out).exists()

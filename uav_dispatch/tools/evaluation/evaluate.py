@@ -36,26 +36,28 @@ from typing import Any
 import gymnasium
 import numba
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 import uav_dispatch
+from uav_dispatch.envs.config import check_dispatch_kwargs
 from uav_dispatch.envs.registry import make_env, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
+from uav_dispatch.sim.yaml_io import parse_yaml
 from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
 from uav_dispatch.tools.io import (
     check_output_folder,
+    output_lock,
     save_figure,
     staged_folder,
     write_csv,
     write_json,
 )
-from uav_dispatch.tools.signals import with_hint
+from uav_dispatch.tools.signals import interruption, with_hint
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 DESCRIPTION = "run policies on the same seeded episodes and compare"
@@ -506,6 +508,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy (20)")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default 0)")
     parser.add_argument("--out", default="results", help="output folder (default ./results)")
+    add_env_kwarg_argument(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_arguments(parser)
+
+
+def add_env_kwarg_argument(parser: argparse.ArgumentParser) -> None:
+    """``--env-kwarg KEY=VALUE`` (repeatable; see :func:`apply_overrides`)."""
     parser.add_argument(
         "--env-kwarg",
         action="append",
@@ -513,7 +522,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override an env keyword argument (VALUE is YAML; dotted KEY for nested ones)",
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--threads``, ``--workers`` / ``--ray-address`` and ``--resume`` of a command that
+    plays episodes (``evaluate``, ``evaluate-fleet``)."""
     add_threads_argument(parser)
     add_worker_arguments(parser)
     parser.add_argument(
@@ -537,10 +550,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     parts = key.strip().split(".")
     if not sep or not all(part.strip() for part in parts):
         raise ValueError(f"--env-kwarg must look like KEY=VALUE, got {text!r}")
-    try:
-        return [part.strip() for part in parts], yaml.safe_load(value)
-    except yaml.YAMLError as error:
-        raise ValueError(f"--env-kwarg {text!r}: value is not valid YAML ({error})") from None
+    return [part.strip() for part in parts], parse_yaml(value, f"--env-kwarg {text!r}")
 
 
 def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
@@ -571,30 +581,33 @@ def run(args: argparse.Namespace) -> int:
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
+        # Checked here so that a bad value is named plainly, not inside gymnasium's wrapper.
+        check_dispatch_kwargs(env_id, env_kwargs, "--env-kwarg")
     out = check_output_folder(args.out)
-    fingerprint = {
-        "command": "evaluate",
-        "env_id": env_id,
-        "env_kwargs": {**registered_kwargs(env_id), **env_kwargs},
-        "policies": [p.name for p in policies],
-        "seed": seed,
-    }
-    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
-    if log.resumed:
-        print(f"resuming: {log.resumed} episodes done in {log.path}")
-    progress = not args.no_progress and sys.stderr.isatty()
-    set_threads(args.threads)
-    with log:
-        result = run_logged(
-            log, lambda: evaluate(env_id, env_kwargs, policies, episodes, seed,
-                                  progress=progress, workers=workers, address=address, log=log)
-        )  # fmt: skip
-    print(format_table(result))
-    extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
-    with staged_folder(out, then=log.discard) as staging:
-        names = [path.name for path in write_outputs(result, staging, extra)]
-    for name in names:
-        print(f"wrote {out / name}")
+    with output_lock(out):
+        fingerprint = {
+            "command": "evaluate",
+            "env_id": env_id,
+            "env_kwargs": {**registered_kwargs(env_id), **env_kwargs},
+            "policies": [p.name for p in policies],
+            "seed": seed,
+        }
+        log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+        if log.resumed:
+            print(f"resuming: {log.resumed} episodes done in {log.path}")
+        progress = not args.no_progress and sys.stderr.isatty()
+        set_threads(args.threads)
+        with log:
+            result = run_logged(
+                log, lambda: evaluate(env_id, env_kwargs, policies, episodes, seed,
+                                      progress=progress, workers=workers, address=address, log=log)
+            )  # fmt: skip
+        print(format_table(result))
+        extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
+        with staged_folder(out, then=log.discard) as staging:
+            names = [path.name for path in write_outputs(result, staging, extra)]
+        for name in names:
+            print(f"wrote {out / name}")
     return 0
 
 
@@ -604,9 +617,12 @@ def run_logged(log: EpisodeLog, work: Callable[[], Any]) -> Any:
     try:
         return work()
     except BaseException as error:
+        stop = interruption(error)
         if not log.rows:
             log.discard()
-        elif isinstance(error, KeyboardInterrupt):
+        elif stop is not None:
             hint = f"{len(log.rows)} episodes kept in {log.path}; continue with --resume"
-            raise with_hint(error, hint) from None
+            raise with_hint(stop, hint) from None
+        if stop is not None and stop is not error:
+            raise stop from None
         raise

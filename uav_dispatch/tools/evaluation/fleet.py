@@ -34,16 +34,17 @@ from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
-from uav_dispatch.tools.evaluation.evaluate import add_worker_arguments, mean_interval, run_logged
+from uav_dispatch.tools.evaluation.evaluate import add_run_arguments, mean_interval, run_logged
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, normal, progress_path
 from uav_dispatch.tools.io import (
     check_output_folder,
+    output_lock,
     save_figure,
     staged_folder,
     write_csv,
     write_json,
 )
-from uav_dispatch.tools.threads import add_threads_argument, set_threads
+from uav_dispatch.tools.threads import set_threads
 
 REFERENCE = "oracle_flight"
 EPISODE_FIELDS = (
@@ -292,13 +293,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of episode 0")
     parser.add_argument("--out", default="results/fleet", help="output folder")
-    add_threads_argument(parser)
-    add_worker_arguments(parser)
-    parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue an interrupted run of the same command from <out>.progress.jsonl",
-    )
+    add_run_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -314,18 +309,19 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     out = check_output_folder(args.out)
-    fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
-                   "seed": args.seed}  # fmt: skip
-    log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
-    if log.resumed:
-        print(f"resuming: {log.resumed} episodes done in {log.path}")
-    set_threads(args.threads)
-    with log:
-        rows = run_logged(
-            log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, workers,
-                                        address, log)
-        )  # fmt: skip
-    with staged_folder(out, then=log.discard) as staging:
-        summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
-    print(format_fleet_table(summary))
+    with output_lock(out):
+        fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
+                       "seed": args.seed}  # fmt: skip
+        log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
+        if log.resumed:
+            print(f"resuming: {log.resumed} episodes done in {log.path}")
+        set_threads(args.threads)
+        with log:
+            rows = run_logged(
+                log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, workers,
+                                            address, log)
+            )  # fmt: skip
+        with staged_folder(out, then=log.discard) as staging:
+            summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
+        print(format_fleet_table(summary))
     return 0
