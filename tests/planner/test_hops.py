@@ -22,9 +22,19 @@ from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_
 from uav_dispatch.planner.hops import hops_toward, neighbour_lists, walk_toward
 from uav_dispatch.planner.reference_visibility import cells_see_reference
 from uav_dispatch.planner.symmetry import symmetrize_min
+from uav_dispatch.sim.routes import FIXED_FIELD_TABLE_MAX_FREE
 
 RTOL32 = 2e-6
 DTYPES = (np.float32, np.float64)
+#: The real switch size, read before any fixture patches it.
+SUCCESSOR_TABLE_MAX_FREE = oracle_module.SUCCESSOR_TABLE_MAX_FREE
+
+
+@pytest.fixture(autouse=True)
+def successor_free(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every Oracle here runs the successor-free mode (the default only above 4,096 free
+    cells, too large for these tests)."""
+    monkeypatch.setattr(oracle_module, "SUCCESSOR_TABLE_MAX_FREE", 0)
 
 
 def hops_reference(field: Field, drow: np.ndarray, t: int) -> np.ndarray:
@@ -235,3 +245,23 @@ def test_corrupt_neighbour_lists_and_mixed_layouts_are_refused(tmp_path: Path) -
     content["format_version"] = np.int64(1)
     with pytest.raises(ValueError, match="engine 'floyd_warshall' with arrays"):
         Oracle.load(write())
+
+
+def test_small_fields_keep_the_successor_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(oracle_module, "SUCCESSOR_TABLE_MAX_FREE", SUCCESSOR_TABLE_MAX_FREE)
+    field = Field.random(20, 20, 60, seed=5)
+    oracle = Oracle(field, engine="floyd_warshall").prepare()
+    assert oracle._next is not None and oracle._adjacency is None
+    _, nxt = successor_tables(field, np.float32)
+    np.testing.assert_array_equal(oracle._next, nxt)
+    free = field.free_cells
+    for a, b in np.random.default_rng(1).choice(free.size, size=(20, 2)):
+        expected = reconstruct_path(nxt, int(a), int(b))
+        path = oracle.path(int(free[a]), int(free[b]))
+        assert path == (None if expected is None else free[expected].tolist())
+
+
+def test_every_field_the_simulation_tables_keeps_successors() -> None:
+    # The fixed fields the routes layer gives Floyd-Warshall are also the vector envs' fields,
+    # which read the next hops toward every free cell: those need the successor table.
+    assert FIXED_FIELD_TABLE_MAX_FREE <= SUCCESSOR_TABLE_MAX_FREE

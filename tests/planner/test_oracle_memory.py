@@ -30,7 +30,8 @@ def test_max_table_bytes_must_be_positive(tmp_path) -> None:
 
 def test_the_estimate_is_what_floyd_warshall_allocates() -> None:
     oracle = Oracle(empty_field(6), engine="floyd_warshall").prepare()
-    dist, nxt = oracle._all_pairs()
+    dist, nxt = oracle._all_pairs(), oracle._next
+    assert nxt is not None  # a small field keeps its successor table
     assert oracle.table_bytes() == dist.nbytes + nxt.nbytes == 36 * 36 * (4 + 2)
 
 

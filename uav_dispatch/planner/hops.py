@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from uav_dispatch.planner.floyd_warshall import HELPERS_SERIAL_BELOW, successor_dtype
-from uav_dispatch.planner.threads import run_serially
+from uav_dispatch.planner.threads import parallel_and_serial, run_serially
 
 __all__ = [
     "BAD_HOP",
@@ -70,10 +70,8 @@ def _fill_impl(W, offsets, nbrs):
                 e += 1
 
 
-_count_kernel = njit(parallel=True, cache=True)(_count_impl)
-_count_serial = njit(cache=True)(_count_impl)
-_fill_kernel = njit(parallel=True, cache=True)(_fill_impl)
-_fill_serial = njit(cache=True)(_fill_impl)
+_count_kernel, _count_serial = parallel_and_serial(_count_impl)
+_fill_kernel, _fill_serial = parallel_and_serial(_fill_impl)
 
 
 def neighbour_lists(W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -145,8 +143,7 @@ def _hops_impl(offsets, nbrs, rows, cols, drow, t, rtol, tie, out):
         out[i] = t if i == t else _best_hop(offsets, nbrs, rows, cols, drow, i, rtol, tie)
 
 
-_hops_kernel = njit(parallel=True, cache=True)(_hops_impl)
-_hops_serial = njit(cache=True)(_hops_impl)
+_hops_kernel, _hops_serial = parallel_and_serial(_hops_impl)
 
 
 def hops_toward(

@@ -6,8 +6,9 @@ first query:
 
 - ``"floyd_warshall"``: one all-pairs run over the free cells (the paper's planner, blocked
   and parallel); afterwards every distance is a table look-up (a dispatch to 1,000 UAVs is a
-  gather of 1,000 entries). The run computes distances only; next hops and paths are
-  recovered from them and the visibility graph's neighbour lists
+  gather of 1,000 entries). Up to :data:`SUCCESSOR_TABLE_MAX_FREE` free cells the run also
+  keeps successors (next hops and paths are table reads); above, it computes distances only
+  and next hops and paths are recovered from them and the visibility graph's neighbour lists
   (:mod:`uav_dispatch.planner.hops`), one O(edges) pass per target, LRU-cached.
 - ``"dijkstra"``: one dense Dijkstra per distinct target over the stored visibility graph,
   with an LRU cache of the per-target results; no all-pairs table.
@@ -41,7 +42,11 @@ import numpy as np
 from numpy.typing import DTypeLike
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
-from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, successor_dtype
+from uav_dispatch.planner.floyd_warshall import (
+    floyd_warshall_inplace,
+    initial_successors,
+    successor_dtype,
+)
 from uav_dispatch.planner.hops import hops_toward, neighbour_lists, walk_toward
 from uav_dispatch.planner.rule import soonest
 from uav_dispatch.planner.symmetry import symmetrize_min
@@ -73,6 +78,14 @@ MAX_SEARCH_SIDE = 32767
 N_LANDMARKS = 16
 LANDMARKS_MIN_FREE = 8192
 
+#: The Floyd-Warshall engine keeps a successor table up to this many free cells: every field
+#: the simulation gives Floyd-Warshall by default (``sim.routes.FIXED_FIELD_TABLE_MAX_FREE``)
+#: and every field of the vector envs, which read the next hops toward every free cell (one
+#: O(n^2) table read instead of n recoveries of ~30 ms). Above it the kernel runs on distances
+#: only (about 2x faster: 100x100 FW 54 s -> TODO s) and next hops and paths are recovered
+#: from the distances and the neighbour lists (:mod:`uav_dispatch.planner.hops`); equal-length
+#: paths may then differ from the successor table's (the longest hop wins a tie there).
+SUCCESSOR_TABLE_MAX_FREE = 4096
 #: ``"auto"`` uses Floyd-Warshall up to this many free cells, the single-target engine above.
 AUTO_FLOYD_WARSHALL_MAX_FREE = 1024
 #: Default cap on the engine's tables (``max_table_bytes``): an all-pairs table or a dense
@@ -304,11 +317,16 @@ class Oracle:
     def _all_pairs(self) -> np.ndarray:
         if self._dist is None:
             # The compact free-cell matrix is valid by construction: run the kernel in place
-            # on it (no second m x m copy; at 100x100 that is 400 MB saved). Its edges are
-            # read off first: the hops are recovered from them, not from a successor table.
+            # on it (no second m x m copy; at 100x100 that is 400 MB saved). Above
+            # SUCCESSOR_TABLE_MAX_FREE its edges are read off first and the kernel runs
+            # without successors: hops are then recovered from the distances.
             dist = free_visibility_graph(self.field, dtype=self.dtype)
-            self._adjacency = neighbour_lists(dist)
-            floyd_warshall_inplace(dist)
+            if dist.shape[0] <= SUCCESSOR_TABLE_MAX_FREE:
+                self._next = initial_successors(dist)
+                floyd_warshall_inplace(dist, self._next)
+            else:
+                self._adjacency = neighbour_lists(dist)
+                floyd_warshall_inplace(dist)
             # Row t is then also "distances to t" (see planner/symmetry.py).
             self._dist = symmetrize_min(dist)
             self._dist.setflags(write=False)
@@ -330,13 +348,13 @@ class Oracle:
 
     def _fw_hops(self, row: int) -> np.ndarray:
         """Floyd-Warshall engine: compact next hops toward compact ``row``, LRU-cached."""
+        dist = self._all_pairs()  # first: it decides whether a successor table exists
         if self._next is not None:
             return np.asarray(self._next[:, row], dtype=np.int64)
         hit = self._hops_by_row.get(row)
         if hit is not None:
             self._hops_by_row.move_to_end(row)
             return hit
-        dist = self._all_pairs()
         offsets, nbrs = self._adjacency_lists()
         rows, cols = self._free_coords()
         hops = hops_toward(offsets, nbrs, rows, cols, dist[row], row, self.tie_rtol)
@@ -348,7 +366,8 @@ class Oracle:
 
     def _fw_path(self, a: int, b: int) -> list[int] | None:
         """Floyd-Warshall engine: the compact path from ``a`` to ``b``, the walk of
-        :meth:`_fw_hops` (the successor table's walk for old files)."""
+        :meth:`_fw_hops` (the successor table's walk where there is one)."""
+        dist = self._all_pairs()  # first: it decides whether a successor table exists
         if self._next is not None:
             nxt = self._next
             return _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
@@ -356,7 +375,6 @@ class Oracle:
         if cached is not None:
             hops = cached
             return _walk(lambda u: int(hops[u]), a, b, hops.shape[0])
-        dist = self._all_pairs()
         offsets, nbrs = self._adjacency_lists()
         rows, cols = self._free_coords()
         path = walk_toward(offsets, nbrs, rows, cols, dist[b], a, b, self.tie_rtol)
