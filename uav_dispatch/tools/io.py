@@ -25,6 +25,7 @@ import json
 import math
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -35,6 +36,9 @@ import numpy as np
 
 from uav_dispatch.render.animation import atomic_path
 from uav_dispatch.tools.signals import deferred
+
+if sys.platform != "win32":
+    import fcntl
 
 __all__ = [
     "atomic_open",
@@ -198,9 +202,7 @@ def output_lock(target: str | os.PathLike[str], option: str = "--out") -> Iterat
     Raises:
         ValueError: Another live process holds ``target``.
     """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - Windows
+    if sys.platform == "win32":  # pragma: no cover - no flock there
         yield
         return
     path = lock_path(target)

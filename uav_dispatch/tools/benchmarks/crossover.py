@@ -26,7 +26,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from uav_dispatch import Field
+from uav_dispatch import Field, fleet_v0
 from uav_dispatch.planner import free_visibility_graph
 from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
 
@@ -134,8 +134,6 @@ STEPS_PER_CALL = 50
 def fleet_rows(loaded: bool) -> list[tuple[str, int, float, float]]:
     """("fleet_step", agents, serial s, parallel s): one step of ``fleet_v0.vector_env`` on
     the paper's 60x60 fleet scenario, pre-drawn random actions, per batch size."""
-    from uav_dispatch import fleet_v0
-
     rows = []
     with busy_core(loaded):
         for num_envs, n_uavs in FLEET_SIZES:
