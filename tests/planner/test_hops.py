@@ -265,3 +265,18 @@ def test_every_field_the_simulation_tables_keeps_successors() -> None:
     # The fixed fields the routes layer gives Floyd-Warshall are also the vector envs' fields,
     # which read the next hops toward every free cell: those need the successor table.
     assert FIXED_FIELD_TABLE_MAX_FREE <= SUCCESSOR_TABLE_MAX_FREE
+
+
+def test_the_successors_option_overrides_the_size_rule(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(oracle_module, "SUCCESSOR_TABLE_MAX_FREE", SUCCESSOR_TABLE_MAX_FREE)
+    field = Field.random(12, 12, 20, seed=2)
+    lean = Oracle(field, engine="floyd_warshall", successors=False).prepare()
+    table = Oracle(field, engine="floyd_warshall", successors=True).prepare()
+    assert lean._next is None and lean._adjacency is not None
+    assert table._next is not None and table._adjacency is None
+    free = field.free_cells
+    for t in free[::7].tolist():
+        np.testing.assert_array_equal(lean.free_distances_to(t), table.free_distances_to(t))
+    for bad in ("yes", 1, 0.0):
+        with pytest.raises(TypeError, match="successors must be True, False or None"):
+            Oracle(field, successors=bad)  # type: ignore[arg-type]

@@ -65,9 +65,9 @@ from uav_dispatch.world.memory import AVAILABLE_SHARE, MemoryLimitError, format_
 Engine = Literal["auto", "floyd_warshall", "dijkstra", "visibility_search"]
 ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra", "visibility_search")
 #: Version of the :meth:`Oracle.save` file layout. Version 2 stores the Floyd-Warshall
-#: engine's neighbour lists (``nbr_offsets``, ``nbrs``) instead of its successor table
-#: (``next``); files of version 1, and version-2 files with a successor table, still load and
-#: answer from that table. Files of other versions are refused.
+#: engine's successor table (``next``) or, in its successor-free mode, the neighbour lists
+#: (``nbr_offsets``, ``nbrs``); version-1 files (always ``next``) still load and answer from
+#: their table. Files of other versions are refused.
 SAVE_FORMAT_VERSION = 2
 READABLE_FORMAT_VERSIONS = (1, 2)
 #: Grid sides the visibility-search engine can index (its runs are int16).
@@ -82,7 +82,8 @@ LANDMARKS_MIN_FREE = 8192
 #: the simulation gives Floyd-Warshall by default (``sim.routes.FIXED_FIELD_TABLE_MAX_FREE``)
 #: and every field of the vector envs, which read the next hops toward every free cell (one
 #: O(n^2) table read instead of n recoveries of ~30 ms). Above it the kernel runs on distances
-#: only (about 2x faster: 100x100 FW 54 s -> TODO s) and next hops and paths are recovered
+#: only (measured at 100x100, 9,900 free cells: ``prepare()`` 25-29 s against 38.6-39.5 s
+#: with successors, load average 1.0-1.6) and next hops and paths are recovered
 #: from the distances and the neighbour lists (:mod:`uav_dispatch.planner.hops`); equal-length
 #: paths may then differ from the successor table's (the longest hop wins a tie there).
 SUCCESSOR_TABLE_MAX_FREE = 4096
@@ -135,6 +136,11 @@ class Oracle:
             Floyd-Warshall and 9 GB with the dense Dijkstra; ``"visibility_search"`` needs
             about 50 MB there. ``cache_size`` also bounds the Floyd-Warshall engine's cache
             of recovered next-hop rows.
+        successors: Whether the Floyd-Warshall engine keeps a successor table: ``None``
+            (default) up to :data:`SUCCESSOR_TABLE_MAX_FREE` free cells; ``True`` when every
+            next-hop row will be read (as the vector envs do); ``False`` for distances and a
+            few paths (the kernel runs about 2x faster and hops are recovered per target).
+            Ignored by the other engines.
 
     Raises:
         ValueError: A bad argument, or a field too large for ``max_table_bytes``.
@@ -160,6 +166,7 @@ class Oracle:
         dtype: DTypeLike = np.float32,
         cache_size: int = 1024,
         max_table_bytes: int = DEFAULT_MAX_TABLE_BYTES,
+        successors: bool | None = None,
     ) -> None:
         if not isinstance(field, Field):
             raise TypeError(f"field must be a uav_dispatch.Field, got {type(field).__name__}")
@@ -171,6 +178,9 @@ class Oracle:
         if isinstance(cache_size, bool) or not isinstance(cache_size, Integral) or cache_size < 1:
             raise ValueError(f"cache_size must be a positive integer, got {cache_size!r}")
         _check_max_table_bytes(max_table_bytes)
+        if successors is not None and not isinstance(successors, (bool, np.bool_)):
+            raise TypeError(f"successors must be True, False or None, got {successors!r}")
+        self.successors: bool | None = None if successors is None else bool(successors)
         self.field: Field = field
         self.dtype: np.dtype = resolved
         self.tie_rtol: float = TIE_RTOL[resolved]
@@ -321,7 +331,10 @@ class Oracle:
             # SUCCESSOR_TABLE_MAX_FREE its edges are read off first and the kernel runs
             # without successors: hops are then recovered from the distances.
             dist = free_visibility_graph(self.field, dtype=self.dtype)
-            if dist.shape[0] <= SUCCESSOR_TABLE_MAX_FREE:
+            keep = self.successors
+            if keep is None:
+                keep = dist.shape[0] <= SUCCESSOR_TABLE_MAX_FREE
+            if keep:
                 self._next = initial_successors(dist)
                 floyd_warshall_inplace(dist, self._next)
             else:

@@ -325,7 +325,7 @@ def _with_successors(field: Field) -> None:
 
 def _successor_free(field: Field) -> Oracle:
     """The Oracle as it is now: distances only, then one target's hops and one path."""
-    oracle = Oracle(field, engine="floyd_warshall").prepare()
+    oracle = Oracle(field, engine="floyd_warshall", successors=False).prepare()
     target = int(field.free_cells[0])
     oracle.next_hops(target)
     oracle.path(int(field.free_cells[-1]), target)
