@@ -5,8 +5,11 @@
 first query:
 
 - ``"floyd_warshall"``: one all-pairs run over the free cells (the paper's planner, blocked
-  and parallel); afterwards every query is a table look-up (a dispatch to 1,000 UAVs is a
-  gather of 1,000 entries).
+  and parallel); afterwards every distance is a table look-up (a dispatch to 1,000 UAVs is a
+  gather of 1,000 entries). Up to :data:`SUCCESSOR_TABLE_MAX_FREE` free cells the run also
+  keeps successors (next hops and paths are table reads); above, it computes distances only
+  and next hops and paths are recovered from them and the visibility graph's neighbour lists
+  (:mod:`uav_dispatch.planner.hops`), one O(edges) pass per target, LRU-cached.
 - ``"dijkstra"``: one dense Dijkstra per distinct target over the stored visibility graph,
   with an LRU cache of the per-target results; no all-pairs table.
 - ``"visibility_search"``: no ``n_free x n_free`` array at all. Preparation stores what every
@@ -39,7 +42,12 @@ import numpy as np
 from numpy.typing import DTypeLike
 
 from uav_dispatch.planner.dijkstra import dense_dijkstra
-from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
+from uav_dispatch.planner.floyd_warshall import (
+    floyd_warshall_inplace,
+    initial_successors,
+    successor_dtype,
+)
+from uav_dispatch.planner.hops import hops_toward, neighbour_lists, walk_toward
 from uav_dispatch.planner.rule import soonest
 from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
@@ -56,8 +64,12 @@ from uav_dispatch.world.memory import AVAILABLE_SHARE, MemoryLimitError, format_
 
 Engine = Literal["auto", "floyd_warshall", "dijkstra", "visibility_search"]
 ENGINES: tuple[str, ...] = ("auto", "floyd_warshall", "dijkstra", "visibility_search")
-#: Version of the :meth:`Oracle.save` file layout; files of another version are refused.
-SAVE_FORMAT_VERSION = 1
+#: Version of the :meth:`Oracle.save` file layout. Version 2 stores the Floyd-Warshall
+#: engine's successor table (``next``) or, in its successor-free mode, the neighbour lists
+#: (``nbr_offsets``, ``nbrs``); version-1 files (always ``next``) still load and answer from
+#: their table. Files of other versions are refused.
+SAVE_FORMAT_VERSION = 2
+READABLE_FORMAT_VERSIONS = (1, 2)
 #: Grid sides the visibility-search engine can index (its runs are int16).
 MAX_SEARCH_SIDE = 32767
 #: Landmarks of the visibility-search engine (one exact tree each at preparation, 8 bytes
@@ -66,6 +78,15 @@ MAX_SEARCH_SIDE = 32767
 N_LANDMARKS = 16
 LANDMARKS_MIN_FREE = 8192
 
+#: The Floyd-Warshall engine keeps a successor table up to this many free cells: every field
+#: the simulation gives Floyd-Warshall by default (``sim.routes.FIXED_FIELD_TABLE_MAX_FREE``)
+#: and every field of the vector envs, which read the next hops toward every free cell (one
+#: O(n^2) table read instead of n recoveries of ~30 ms). Above it the kernel runs on distances
+#: only (measured at 100x100, 9,900 free cells: ``prepare()`` 25-29 s against 38.6-39.5 s
+#: with successors, load average 1.0-1.6) and next hops and paths are recovered
+#: from the distances and the neighbour lists (:mod:`uav_dispatch.planner.hops`); equal-length
+#: paths may then differ from the successor table's (the longest hop wins a tie there).
+SUCCESSOR_TABLE_MAX_FREE = 4096
 #: ``"auto"`` uses Floyd-Warshall up to this many free cells, the single-target engine above.
 AUTO_FLOYD_WARSHALL_MAX_FREE = 1024
 #: Default cap on the engine's tables (``max_table_bytes``): an all-pairs table or a dense
@@ -109,10 +130,17 @@ class Oracle:
             :attr:`tie_rtol`, the same for every engine.
         cache_size: Number of per-target results the single-target engines keep.
         max_table_bytes: Refuse fields whose tables would exceed this many bytes: the
-            all-pairs distances and successors, the dense weight matrix, or the visibility
-            runs. The two table engines store an ``n_free x n_free`` table, so a 256x256 city
-            map (about 48,000 free cells) needs about 14 GB with Floyd-Warshall and 9 GB with
-            the dense Dijkstra; ``"visibility_search"`` needs about 50 MB there.
+            all-pairs distances and the visibility graph's neighbour lists, the dense weight
+            matrix, or the visibility runs. The two table engines store an ``n_free x n_free``
+            table, so a 256x256 city map (about 48,000 free cells) needs up to 14 GB with
+            Floyd-Warshall and 9 GB with the dense Dijkstra; ``"visibility_search"`` needs
+            about 50 MB there. ``cache_size`` also bounds the Floyd-Warshall engine's cache
+            of recovered next-hop rows.
+        successors: Whether the Floyd-Warshall engine keeps a successor table: ``None``
+            (default) up to :data:`SUCCESSOR_TABLE_MAX_FREE` free cells; ``True`` when every
+            next-hop row will be read (as the vector envs do); ``False`` for distances and a
+            few paths (the kernel runs about 2x faster and hops are recovered per target).
+            Ignored by the other engines.
 
     Raises:
         ValueError: A bad argument, or a field too large for ``max_table_bytes``.
@@ -138,6 +166,7 @@ class Oracle:
         dtype: DTypeLike = np.float32,
         cache_size: int = 1024,
         max_table_bytes: int = DEFAULT_MAX_TABLE_BYTES,
+        successors: bool | None = None,
     ) -> None:
         if not isinstance(field, Field):
             raise TypeError(f"field must be a uav_dispatch.Field, got {type(field).__name__}")
@@ -149,6 +178,9 @@ class Oracle:
         if isinstance(cache_size, bool) or not isinstance(cache_size, Integral) or cache_size < 1:
             raise ValueError(f"cache_size must be a positive integer, got {cache_size!r}")
         _check_max_table_bytes(max_table_bytes)
+        if successors is not None and not isinstance(successors, (bool, np.bool_)):
+            raise TypeError(f"successors must be True, False or None, got {successors!r}")
+        self.successors: bool | None = None if successors is None else bool(successors)
         self.field: Field = field
         self.dtype: np.dtype = resolved
         self.tie_rtol: float = TIE_RTOL[resolved]
@@ -166,7 +198,12 @@ class Oracle:
         # The lazy state exists before the cap check, which reads it through table_bytes().
         self._weights: np.ndarray | None = None
         self._dist: np.ndarray | None = None
-        self._next: np.ndarray | None = None
+        self._next: np.ndarray | None = None  # successor table: only from old saved files
+        # The visibility graph as neighbour lists (offsets, neighbours) and the free cells'
+        # grid coordinates: what the Floyd-Warshall engine recovers hops from.
+        self._adjacency: tuple[np.ndarray, np.ndarray] | None = None
+        self._coords: tuple[np.ndarray, np.ndarray] | None = None
+        self._hops_by_row: OrderedDict[int, np.ndarray] = OrderedDict()
         self._table: VisibilityTable | None = None
         self._labels: np.ndarray | None = None  # component of every free index, lazily
         # The last K-goal search of the visibility engine: (target, goal rows, parents,
@@ -221,8 +258,11 @@ class Oracle:
         return 8 * self.field.n_cells + self.cache_size * per_target
 
     def table_bytes(self) -> int:
-        """Bytes of the engine's tables: distances (+ successors), the weight matrix, or the
-        visibility runs.
+        """Bytes of the engine's tables: distances and neighbour lists, the weight matrix, or
+        the visibility runs.
+
+        For ``"floyd_warshall"`` before preparation the neighbour lists are counted at their
+        bound, one index per pair (the successor table's size); afterwards the figure is exact.
 
         For ``"visibility_search"`` before preparation this is an estimate: the O(n) indexing
         plus ``height + width`` runs of ``RUN_BYTES`` per free cell (city maps need fewer,
@@ -236,9 +276,14 @@ class Oracle:
                 return self._table.nbytes
             height, width = self.field.shape
             return _index_bytes(self.field) + RUN_BYTES * m * (height + width)
+        if self.engine == "floyd_warshall" and self._dist is not None:
+            extra = self._next if self._next is not None else self._adjacency
+            assert extra is not None  # set together with the distances
+            parts = (self._dist, extra) if isinstance(extra, np.ndarray) else (self._dist, *extra)
+            return sum(int(a.nbytes) for a in parts)
         per_entry = self.dtype.itemsize
         if self.engine == "floyd_warshall":
-            per_entry += 2 if m <= 32767 else 4
+            per_entry += successor_dtype(m).itemsize
         return m * m * per_entry
 
     # ------------------------------------------------------------------ preparation
@@ -279,18 +324,85 @@ class Oracle:
             self._weights = free_visibility_graph(self.field, dtype=self.dtype)
         return self._weights
 
-    def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
-        # This block and _restore set both tables together; testing both narrows them.
-        if self._dist is None or self._next is None:
+    def _all_pairs(self) -> np.ndarray:
+        if self._dist is None:
             # The compact free-cell matrix is valid by construction: run the kernel in place
-            # on it (no second m x m copy; at 100x100 that is 400 MB saved).
+            # on it (no second m x m copy; at 100x100 that is 400 MB saved). Above
+            # SUCCESSOR_TABLE_MAX_FREE its edges are read off first and the kernel runs
+            # without successors: hops are then recovered from the distances.
             dist = free_visibility_graph(self.field, dtype=self.dtype)
-            self._next = initial_successors(dist)
-            floyd_warshall_inplace(dist, self._next)
+            keep = self.successors
+            if keep is None:
+                keep = dist.shape[0] <= SUCCESSOR_TABLE_MAX_FREE
+            if keep:
+                self._next = initial_successors(dist)
+                floyd_warshall_inplace(dist, self._next)
+            else:
+                self._adjacency = neighbour_lists(dist)
+                floyd_warshall_inplace(dist)
             # Row t is then also "distances to t" (see planner/symmetry.py).
             self._dist = symmetrize_min(dist)
             self._dist.setflags(write=False)
-        return self._dist, self._next
+        return self._dist
+
+    def _free_coords(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._coords is None:
+            rows, cols = np.divmod(
+                np.asarray(self.field.free_cells, dtype=np.int64), self.field.width
+            )
+            self._coords = (np.ascontiguousarray(rows), np.ascontiguousarray(cols))
+        return self._coords
+
+    def _adjacency_lists(self) -> tuple[np.ndarray, np.ndarray]:
+        """The neighbour lists (set with the distances, or read from a version-2 file)."""
+        self._all_pairs()
+        assert self._adjacency is not None, "no successor table and no neighbour lists"
+        return self._adjacency
+
+    def _fw_hops(self, row: int) -> np.ndarray:
+        """Floyd-Warshall engine: compact next hops toward compact ``row``, LRU-cached."""
+        dist = self._all_pairs()  # first: it decides whether a successor table exists
+        if self._next is not None:
+            return np.asarray(self._next[:, row], dtype=np.int64)
+        hit = self._hops_by_row.get(row)
+        if hit is not None:
+            self._hops_by_row.move_to_end(row)
+            return hit
+        offsets, nbrs = self._adjacency_lists()
+        rows, cols = self._free_coords()
+        hops = hops_toward(offsets, nbrs, rows, cols, dist[row], row, self.tie_rtol)
+        hops.setflags(write=False)
+        self._hops_by_row[row] = hops
+        if len(self._hops_by_row) > self.cache_size:
+            self._hops_by_row.popitem(last=False)
+        return hops
+
+    def _fw_path(self, a: int, b: int) -> list[int] | None:
+        """Floyd-Warshall engine: the compact path from ``a`` to ``b``, the walk of
+        :meth:`_fw_hops` (the successor table's walk where there is one)."""
+        dist = self._all_pairs()  # first: it decides whether a successor table exists
+        if self._next is not None:
+            nxt = self._next
+            return _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
+        cached = self._hops_by_row.get(b)
+        if cached is not None:
+            hops = cached
+            return _walk(lambda u: int(hops[u]), a, b, hops.shape[0])
+        offsets, nbrs = self._adjacency_lists()
+        rows, cols = self._free_coords()
+        path = walk_toward(offsets, nbrs, rows, cols, dist[b], a, b, self.tie_rtol)
+        if path is not None:
+            # Each hop is checked against the table; the whole length is checked too, so a
+            # path never disagrees with distance() beyond the dispatch tie tolerance.
+            free = self.field.free_cells
+            length = self.field.path_length(free[np.asarray(path, dtype=np.int64)])
+            expected = float(dist[b, a])
+            if abs(length - expected) > self.tie_rtol * expected:
+                raise RuntimeError(
+                    f"recovered path {a} -> {b} has length {length}, the table says "
+                    f"{expected}; this is a bug"
+                )
+        return path
 
     def _to_target(self, target: int) -> tuple[np.ndarray, np.ndarray]:
         """Single-target engines: compact distances to ``target`` and next hops, LRU-cached."""
@@ -391,9 +503,10 @@ class Oracle:
         except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as error:
             raise ValueError(f"{name} is not a readable oracle file: {error}") from error
         version = content.get("format_version")
-        if version is None or int(version) != SAVE_FORMAT_VERSION:
+        if version is None or int(version) not in READABLE_FORMAT_VERSIONS:
             raise ValueError(
-                f"{name} has oracle format version {version}, expected {SAVE_FORMAT_VERSION}"
+                f"{name} has oracle format version {version}, expected one of "
+                f"{READABLE_FORMAT_VERSIONS}"
             )
         try:
             stored = Field(np.asarray(content["obstacles"], dtype=bool), str(content["name"]))
@@ -407,8 +520,9 @@ class Oracle:
             raise ValueError(
                 f"{name} belongs to another field (hash {hashes[0][:12]}), not to {field!r}"
             )
-        arrays = {k: v for k, v in content.items() if k in _STATE_KEYS.get(engine, ())}
-        if engine not in _STATE_KEYS or set(arrays) != set(_STATE_KEYS[engine]):
+        layouts = _state_layouts(engine, int(version))
+        arrays = {k: v for k, v in content.items() if any(k in keys for keys in layouts)}
+        if not any(set(arrays) == set(keys) for keys in layouts):
             raise ValueError(f"{name} is corrupt: engine {engine!r} with arrays {sorted(arrays)}")
         if _arrays_hash(arrays) != hashes[1]:
             raise ValueError(f"{name} is corrupt: its tables do not match their hash")
@@ -424,8 +538,11 @@ class Oracle:
 
     def _state_arrays(self) -> dict[str, np.ndarray]:
         if self.engine == "floyd_warshall":
-            dist, nxt = self._all_pairs()
-            return {"dist": dist, "next": nxt}
+            dist = self._all_pairs()
+            if self._next is not None:  # loaded from a file with a successor table
+                return {"dist": dist, "next": self._next}
+            offsets, nbrs = self._adjacency_lists()
+            return {"dist": dist, "nbr_offsets": offsets, "nbrs": nbrs}
         if self.engine == "dijkstra":
             return {"weights": self._weight_matrix()}
         table = self._visibility_table()
@@ -446,9 +563,13 @@ class Oracle:
         if arrays[key].shape != (m, m) or arrays[key].dtype != self.dtype:
             raise ValueError(f"{name} is corrupt: a table of the wrong shape or dtype")
         if self.engine == "floyd_warshall":
-            if arrays["next"].shape != (m, m):
-                raise ValueError(f"{name} is corrupt: successors of the wrong shape")
-            self._dist, self._next = arrays["dist"], arrays["next"]
+            if "next" in arrays:
+                if arrays["next"].shape != (m, m):
+                    raise ValueError(f"{name} is corrupt: successors of the wrong shape")
+                self._next = arrays["next"]
+            else:
+                self._adjacency = _checked_adjacency(arrays, m, name)
+            self._dist = arrays["dist"]
             self._dist.setflags(write=False)
         else:
             self._weights = arrays["weights"]
@@ -493,8 +614,7 @@ class Oracle:
         """
         target = self.field.check_free(target, "target")
         if self.engine == "floyd_warshall":
-            dist, _ = self._all_pairs()
-            return dist[self._compact[target]]
+            return self._all_pairs()[self._compact[target]]
         return self._to_target(target)[0]
 
     def next_hops(self, target: int) -> np.ndarray:
@@ -510,8 +630,7 @@ class Oracle:
         target = self.field.check_free(target, "target")
         row = int(self._compact[target])
         if self.engine == "floyd_warshall":
-            _, nxt = self._all_pairs()
-            hop = np.asarray(nxt[:, row], dtype=np.int64)
+            hop = np.asarray(self._fw_hops(row), dtype=np.int64)
         else:
             hop = np.asarray(self._to_target(target)[1], dtype=np.int64)
         out = np.full(self.field.n_cells, -1, dtype=np.int64)
@@ -544,8 +663,7 @@ class Oracle:
     def _path(self, source: int, target: int) -> list[int] | None:
         a, b = int(self._compact[source]), int(self._compact[target])
         if self.engine == "floyd_warshall":
-            _, nxt = self._all_pairs()
-            hops = _walk(lambda u: int(nxt[u, b]), a, b, nxt.shape[0])
+            hops = self._fw_path(a, b)
         elif self._walks_back(a, source, target):
             # The source's own tree: walk from the target to the source, then turn around.
             parent = self._to_target(source)[1]
@@ -598,7 +716,7 @@ class Oracle:
         """float64 distances from validated source cells to a validated target cell."""
         rows = self._compact[sources]
         if self.engine == "floyd_warshall":
-            dist, _ = self._all_pairs()
+            dist = self._all_pairs()
             # A row, not a column: contiguous, and equal by symmetry.
             return dist[self._compact[target], rows].astype(np.float64)
         if self.engine == "visibility_search" and target not in self._by_target:
@@ -727,10 +845,38 @@ def _index_bytes(field: Field) -> int:
 
 
 _STATE_KEYS: dict[str, tuple[str, ...]] = {
-    "floyd_warshall": ("dist", "next"),
+    "floyd_warshall": ("dist", "nbr_offsets", "nbrs"),
     "dijkstra": ("weights",),
     "visibility_search": ("offsets", "runs", "landmarks"),
 }
+#: The Floyd-Warshall engine's arrays in version-1 files (also accepted in version 2).
+_FW_SUCCESSOR_KEYS = ("dist", "next")
+
+
+def _state_layouts(engine: str, version: int) -> tuple[tuple[str, ...], ...]:
+    """The array key sets an oracle file of ``version`` may hold for ``engine``."""
+    if engine not in _STATE_KEYS:
+        return ()
+    if engine != "floyd_warshall":
+        return (_STATE_KEYS[engine],)
+    if version == 1:
+        return (_FW_SUCCESSOR_KEYS,)
+    return (_STATE_KEYS[engine], _FW_SUCCESSOR_KEYS)
+
+
+def _checked_adjacency(
+    arrays: dict[str, np.ndarray], m: int, name: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Neighbour lists read from a file, checked so that the hop kernels stay in bounds."""
+    offsets, nbrs = arrays["nbr_offsets"], arrays["nbrs"]
+    ok = offsets.shape == (m + 1,) and offsets.dtype == np.int64 and nbrs.ndim == 1
+    ok = ok and nbrs.dtype in (np.dtype(np.int16), np.dtype(np.int32))
+    ok = ok and int(offsets[0]) == 0 and int(offsets[-1]) == nbrs.size
+    ok = ok and bool((np.diff(offsets) >= 0).all())
+    ok = ok and (nbrs.size == 0 or (int(nbrs.min()) >= 0 and int(nbrs.max()) < m))
+    if not ok:
+        raise ValueError(f"{name} is corrupt: neighbour lists of the wrong shape or range")
+    return offsets, nbrs
 
 
 def _per_uav(values: object, default: float, k: int, name: str) -> np.ndarray:
