@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import pickle
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -96,6 +97,45 @@ def test_dijkstra_kernel_matches_heap_twin() -> None:
         np.testing.assert_allclose(dist, dijkstra_reference(weights, target), rtol=1e-12)
         reachable = np.isfinite(dist)
         assert (parent[~reachable] == -1).all() and parent[target] == target
+
+
+@numba.njit(cache=True)
+def _full_scan_dijkstra(weights, target, dist, parent):  # pragma: no cover - compiled
+    """The plain dense Dijkstra: select the first unsettled minimum over every vertex, then
+    relax every vertex (the kernel before it visited only the unsettled ones)."""
+    m = weights.shape[0]
+    key = np.full(m, np.inf)
+    dist[:] = np.inf
+    parent[:] = -1
+    key[target] = 0.0
+    dist[target] = 0.0
+    parent[target] = target
+    for _ in range(m):
+        u = np.argmin(key)
+        best = key[u]
+        if best == np.inf:
+            break
+        key[u] = np.inf
+        for v in range(m):
+            candidate = best + weights[u, v]
+            if candidate < dist[v]:
+                dist[v] = candidate
+                key[v] = candidate
+                parent[v] = u
+
+
+@settings(max_examples=60, deadline=None)
+@given(field=density_fields(max_side=9), dtype=st.sampled_from([np.float32, np.float64]))
+def test_dijkstra_kernel_equals_the_full_scan_bit_for_bit(field: Field, dtype: type) -> None:
+    # Sparse fields have many equal-length paths: the parents must break ties the same way.
+    weights = free_visibility_graph(field, dtype=dtype)
+    m = weights.shape[0]
+    for target in sorted({0, m // 2, m - 1}):
+        dist, parent = dense_dijkstra(weights, target)
+        want_dist, want_parent = np.empty(m), np.empty(m, parent.dtype)
+        _full_scan_dijkstra(weights, target, want_dist, want_parent)
+        np.testing.assert_array_equal(dist, want_dist)
+        np.testing.assert_array_equal(parent, want_parent)
 
 
 def test_unreachable_is_inf_and_none_paper_figure_5a() -> None:

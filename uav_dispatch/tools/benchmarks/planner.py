@@ -486,8 +486,9 @@ def planner_markdown(result: dict) -> str:
             "### 100x100 through the Oracle (fresh subprocess)",
             "",
             f"- {big['field']}, {big['n_free']:,} free cells: visibility graph "
-            f"{big['visibility_s']:.2f} s, the rest (Floyd-Warshall: distances + successors) "
-            f"{big['floyd_warshall_s']:.2f} s, `Oracle.prepare()` in all "
+            f"{big['visibility_s']:.2f} s, the rest (neighbour lists, distances-only "
+            f"Floyd-Warshall, symmetric fold) {big['floyd_warshall_s']:.2f} s, "
+            "`Oracle.prepare()` in all "
             f"{big['prepare_s']:.2f} s.",
             f"- Peak resident memory of the step: {big['peak_rss_bytes'] / 1e6:,.0f} MB "
             f"for the whole process ({big['rss_before_bytes'] / 1e6:,.0f} MB before it, "
