@@ -442,6 +442,8 @@ def test_bad_arguments() -> None:
 
 
 def test_the_default_steps_on_threads_from_the_measured_batch_size() -> None:
+    assert flight_batch.step_batch_parallel.targetoptions.get("parallel")
+    assert not flight_batch.step_batch.targetoptions.get("parallel")
     before = get_threads()
     try:
         set_threads(max_threads())

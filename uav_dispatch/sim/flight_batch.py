@@ -38,7 +38,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from uav_dispatch.planner.threads import run_serially
+from uav_dispatch.planner.threads import parallel_and_serial, run_serially
 from uav_dispatch.sim import flight
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.flight import (
@@ -653,28 +653,6 @@ def _step_env(
         )
 
 
-@nb.njit(cache=True)
-def step_batch(
-    grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
-    iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
-    serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
-    counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
-    inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
-    ekey, evalue,
-) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """One step of every env, in order (the serial path, below :data:`PARALLEL_MIN_AGENTS`
-    or with one thread: a parallel loop over a few envs costs more than it saves)."""
-    for e in range(pos.shape[0]):
-        _step_env(
-            e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
-            speed_feature, fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving,
-            replan, leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
-            q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
-            inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
-            truncated, active, etas, ucells, ekey, evalue,
-        )  # fmt: skip
-
-
 #: Agents (envs x UAVs) from which ``parallel=None`` steps on threads. Measured with
 #: ``uav_dispatch/tools/benchmarks/crossover.py`` (60x60, random actions, load average 0.9-1.1,
 #: two runs): serial / parallel 1.3 at 12 agents, 1.4-1.9 at 80, 1.7-2.2 at 160 and 1.9-2.5 at
@@ -683,8 +661,7 @@ def step_batch(
 PARALLEL_MIN_AGENTS = 256
 
 
-@nb.njit(cache=True, parallel=True)
-def step_batch_parallel(
+def _step_batch_impl(
     grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
@@ -692,8 +669,10 @@ def step_batch_parallel(
     inc_legs, inc_offset, actions, obs, rewards, terminated, truncated, active, etas, ucells,
     ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """:func:`step_batch` with the envs spread over numba's threads (each env writes only
-    its own rows), bit-identical to it."""
+    """One step of every env. Compiled twice (:func:`parallel_and_serial`): ``step_batch``
+    in order, the serial path below :data:`PARALLEL_MIN_AGENTS` or with one thread (a parallel
+    loop over a few envs costs more than it saves), and ``step_batch_parallel`` with the envs
+    spread over numba's threads (each env writes only its own rows), bit-identical to it."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
             e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
@@ -703,6 +682,9 @@ def step_batch_parallel(
             inc_state, inc_reached, inc_legs, inc_offset, actions, obs, rewards, terminated,
             truncated, active, etas, ucells, ekey, evalue,
         )  # fmt: skip
+
+
+step_batch_parallel, step_batch = parallel_and_serial(_step_batch_impl)
 
 
 @nb.njit(cache=True)
