@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from uav_dispatch.cli import main
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies import learned  # registers the sb3 scheme
 from uav_dispatch.policies.dispatch import make_policy
-from uav_dispatch.tools.training.command import train
+from uav_dispatch.tools.training.command import check_resume, train
 from uav_dispatch.tools.training.config import load_train_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -151,6 +152,25 @@ def test_resume_continues_the_step_count(ppo_run) -> None:
     )
     assert steps and steps[0] > 128  # checkpoints count on from the resumed step
     assert snapshot(ppo_run.run_dir) == before  # the original run is untouched
+
+
+def test_resume_removes_what_a_killed_run_left_half_written(ppo_run, tmp_path) -> None:
+    # SIGKILL during the report or a checkpoint save leaves the writer's temporary file.
+    run_dir = tmp_path / "killed"
+    shutil.copytree(ppo_run.run_dir, run_dir)
+    stale = [
+        run_dir / ".learning_curve.png.k3j9.tmp.png",
+        run_dir / ".run.json.q1.tmp",
+        run_dir / "checkpoints" / ".ppo_384_steps.zip.x7.tmp.zip",
+    ]
+    for path in stale:
+        path.write_bytes(b"half")
+    kept = sorted(p for p in run_dir.rglob("*") if p not in stale)
+    spec = load_train_config(ppo_run.run_dir.parent.parent / "ppo.yml", n_timesteps=512)
+    resume = check_resume(spec, run_dir)
+    newest = max((run_dir / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem[4:-6]))
+    assert resume is not None and resume.path == newest
+    assert sorted(run_dir.rglob("*")) == kept  # the temporaries, and nothing else, are gone
 
 
 # ---------------------------------------------------------------------------- comparison

@@ -26,6 +26,7 @@ __all__ = [
     "checkpoint_paths",
     "is_complete",
     "last_checkpoint",
+    "remove_temporaries",
     "save_checkpoint",
     "save_model",
 ]
@@ -101,13 +102,21 @@ def is_complete(path: Path) -> bool:
         return False
 
 
+def remove_temporaries(folder: Path) -> list[Path]:
+    """Delete the temporary files (``.<name>.*tmp*``) that a killed save left in ``folder``
+    (not below it); return them. A SIGKILL gives a writer no chance to remove its own."""
+    stale = [path for path in folder.glob(".*.tmp*") if path.is_file()]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
+
+
 def last_checkpoint(folder: Path) -> tuple[Path | None, list[Path]]:
     """The newest complete checkpoint zip in ``folder`` (``None``: none) and the checkpoint
     zips skipped as incomplete. Temporary files of interrupted saves are deleted."""
     if not folder.is_dir():
         return None, []
-    for stale in folder.glob(".*.tmp*"):
-        stale.unlink(missing_ok=True)
+    remove_temporaries(folder)
     found = []
     for path in folder.iterdir():
         match = CHECKPOINT.match(path.name)

@@ -41,7 +41,11 @@ from pathlib import Path
 from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
 from uav_dispatch.tools.io import check_output_folder
 from uav_dispatch.tools.threads import add_threads_argument
-from uav_dispatch.tools.training.checkpoints import is_complete, last_checkpoint
+from uav_dispatch.tools.training.checkpoints import (
+    is_complete,
+    last_checkpoint,
+    remove_temporaries,
+)
 from uav_dispatch.tools.training.config import (
     ALGOS,
     VEC_ENVS,
@@ -72,6 +76,9 @@ def check_resume(spec: TrainSpec, path: str | Path | None) -> Resume | None:
         return None
 
     path, notes = _checkpoint_of(Path(path))
+    if (path.parent.parent / "run.json").is_file():
+        # A run killed while writing its report leaves e.g. ``.learning_curve.png.*.tmp.png``.
+        remove_temporaries(path.parent.parent)
     algo = detect_algorithm(path)
     if algo != spec.algo:
         raise ValueError(f"checkpoint {path} is a {algo} model; the config trains {spec.algo}")
