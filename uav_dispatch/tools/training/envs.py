@@ -22,6 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import cloudpickle
 import gymnasium as gym
 import numba
 from gymnasium.vector import AutoresetMode
@@ -60,18 +61,30 @@ def limit_threads(threads: int) -> Iterator[None]:
         numba.set_num_threads(saved[1])
 
 
-@contextlib.contextmanager
-def worker_threads(threads: int) -> Iterator[None]:
-    """Env worker processes started inside the block use ``threads`` numba threads."""
-    saved = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = str(threads)
-    try:
-        yield
-    finally:
-        if saved is None:
-            os.environ.pop("NUMBA_NUM_THREADS", None)
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = saved
+class InWorker:
+    """An env constructor for a subprocess worker that first limits the worker's numba threads.
+
+    Setting ``NUMBA_NUM_THREADS`` in this process's environment while workers start would
+    also reach this process: numba re-reads the variable at every compile and raises
+    ``RuntimeError`` when it differs once its threads run (a cold cache compiles env kernels
+    here too), and a forked worker inherits the parent's pool and would raise the same. So
+    the worker sets its own count when it builds its env; called in the parent (SuperSuit
+    builds one example env there) it only builds.
+
+    Args:
+        build: The env constructor (picklable).
+        threads: numba threads for the worker (capped at its pool size).
+    """
+
+    def __init__(self, build: Any, threads: int) -> None:
+        self.build = build
+        self.threads = threads
+        self.parent = os.getpid()
+
+    def __call__(self) -> Any:
+        if os.getpid() != self.parent:
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+        return self.build()
 
 
 def make_dispatch_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
@@ -120,19 +133,18 @@ def make_train_env(
         seed: Seed of the first copy (default ``spec.seed``).
         monitor_dir: Folder for the monitor CSV files (``None``: no file, still monitored).
         vec_env: ``"dummy"`` or ``"subproc"`` (default ``spec.vec_env``).
-        threads: numba threads of subprocess workers (see :func:`limit_threads`).
+        threads: numba threads of subprocess workers (see :class:`InWorker`).
     """
     n_envs = spec.n_envs if n_envs is None else n_envs
     seed = spec.seed if seed is None else seed
     vec_env = spec.vec_env if vec_env is None else vec_env
     if monitor_dir is not None:
         Path(monitor_dir).mkdir(parents=True, exist_ok=True)
-    with worker_threads(threads):
-        if spec.is_fleet:
-            return _fleet_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
-        if spec.vec == "native":
-            return _native_dispatch_vec_env(spec, n_envs, seed, monitor_dir)
-        return _dispatch_vec_env(spec, n_envs, seed, monitor_dir, vec_env)
+    if spec.is_fleet:
+        return _fleet_vec_env(spec, n_envs, seed, monitor_dir, vec_env, threads)
+    if spec.vec == "native":
+        return _native_dispatch_vec_env(spec, n_envs, seed, monitor_dir)
+    return _dispatch_vec_env(spec, n_envs, seed, monitor_dir, vec_env, threads)
 
 
 def _native_dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir) -> Any:
@@ -149,14 +161,16 @@ def _native_dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_di
     return VecMonitor(native, filename=filename)
 
 
-def _dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str) -> Any:
+def _dispatch_vec_env(
+    spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str, threads: int
+) -> Any:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     factory = functools.partial(make_dispatch_env, spec.env_id, spec.env_kwargs)
     use_subproc = vec_env == "subproc" and n_envs > 1
     return make_vec_env(
-        factory,
+        InWorker(factory, threads) if use_subproc else factory,
         n_envs=n_envs,
         seed=seed,
         monitor_dir=None if monitor_dir is None else str(monitor_dir),
@@ -164,8 +178,12 @@ def _dispatch_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_
     )
 
 
-def _fleet_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str) -> Any:
+def _fleet_vec_env(
+    spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env: str, threads: int
+) -> Any:
     import supersuit
+    from supersuit.vector import MakeCPUAsyncConstructor
+    from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
 
     if spec.vec == "native":  # every agent of n_envs fleets a row of one compiled batch
         filename = None if monitor_dir is None else str(Path(monitor_dir) / "fleet")
@@ -173,12 +191,21 @@ def _fleet_vec_env(spec: TrainSpec, n_envs: int, seed: int, monitor_dir, vec_env
     parallel = make_fleet_env(spec.env_kwargs)
     markov = supersuit.pettingzoo_env_to_vec_env_v1(parallel)
     cpus = min(n_envs, os.cpu_count() or 1) if vec_env == "subproc" and n_envs > 1 else 0
-    stacked = supersuit.concat_vec_envs_v1(
-        markov, n_envs, num_cpus=cpus, base_class="stable_baselines3"
+    # concat_vec_envs_v1(markov, n_envs, num_cpus=cpus, base_class="stable_baselines3"), with
+    # each copy built by InWorker (the same copies: a cloudpickle round trip of ``markov``).
+    build = InWorker(functools.partial(_copy_of, markov), threads)
+    stacked = SB3VecEnvWrapper(
+        MakeCPUAsyncConstructor(cpus)(
+            [build] * n_envs, markov.observation_space, markov.action_space
+        )
     )
     seeded = SeededVecEnv(stacked, seed, per_env=len(parallel.possible_agents))
     filename = None if monitor_dir is None else str(Path(monitor_dir) / "fleet")
     return VecMonitor(seeded, filename=filename)
+
+
+def _copy_of(env: Any) -> Any:
+    return cloudpickle.loads(cloudpickle.dumps(env))
 
 
 class SeededVecEnv(VecEnvWrapper):
