@@ -341,6 +341,22 @@ def test_moves_and_neighbours_match_the_single_kernels() -> None:
             np.testing.assert_array_equal(got, want)
 
 
+def test_neighbours_without_allocation_match_the_single_kernel() -> None:
+    """fill_neighbors_mask against flight.fill_neighbors where most distances tie (points
+    on a 3 x 3 lattice of cells, repeats included), for fleets of 1 to 70 UAVs (above 63 the
+    bit mask hands over to fill_neighbors) and counts from 0 to K + 1 (zero-padded)."""
+    rng = np.random.default_rng(11)
+    for k in (1, 2, 3, 5, 10, 63, 64, 70):
+        for _ in range(30 if k < 63 else 4):
+            pos = rng.integers(0, 3, (k, 2)) * LATTICE + LATTICE // 2
+            for count in sorted({0, 1, 2, 3, k - 1, k, k + 1} - {-1}):
+                for j in range(k):
+                    want, got = np.ones(3 * count), np.ones(3 * count)
+                    flight.fill_neighbors(pos, j, count, 3.0 * LATTICE, want)
+                    flight_batch.fill_neighbors_mask(pos, j, count, 3.0 * LATTICE, got)
+                    np.testing.assert_array_equal(got, want, err_msg=f"K={k} j={j} count={count}")
+
+
 # ---------------------------------------------------------------------- API
 def test_seeding_and_autoreset() -> None:
     vec = fleet_v0.vector_env(num_envs=3, **SMALL)
