@@ -227,7 +227,7 @@ def test_fill_patch_padded_matches_the_reference_patch(size: int) -> None:
     for row in range(field.height):
         for col in range(field.width):
             got = np.full(size * size, 9.0, np.float32)
-            flight_batch.fill_patch_padded(padded, row, col, size, got)
+            flight_batch.fill_patch_padded(padded, row, col, size, got, 0)
             want = flight.patch_reference(field.obstacles, row, col, size)
             np.testing.assert_array_equal(got, want)
 
@@ -304,7 +304,7 @@ def test_track_table_matches_track_waypoint() -> None:
 
 
 def test_moves_and_neighbours_match_the_single_kernels() -> None:
-    """advance_counts and fill_neighbors_mask against flight.advance / fill_neighbors on
+    """advance_counts and fill_neighbors_at against flight.advance / fill_neighbors on
     random fleets (blocked moves, arrivals, conflicts, ties of equal distances)."""
     field, *_ = _field_and_tables()
     grid = field.obstacles.astype(np.uint8)
@@ -337,14 +337,14 @@ def test_moves_and_neighbours_match_the_single_kernels() -> None:
         for j in range(k):
             want, got = np.ones(3 * count), np.ones(3 * count)
             flight.fill_neighbors(pos, j, count, 60.0 * LATTICE, want)
-            flight_batch.fill_neighbors_mask(pos, j, count, 60.0 * LATTICE, got)
+            flight_batch.fill_neighbors_at(pos, j, count, 60.0 * LATTICE, got, 0)
             np.testing.assert_array_equal(got, want)
 
 
 def test_neighbours_without_allocation_match_the_single_kernel() -> None:
-    """fill_neighbors_mask against flight.fill_neighbors where most distances tie (points
-    on a 3 x 3 lattice of cells, repeats included), for fleets of 1 to 70 UAVs (above 63 the
-    bit mask hands over to fill_neighbors) and counts from 0 to K + 1 (zero-padded)."""
+    """fill_neighbors_at against flight.fill_neighbors where most distances tie (points
+    on a 3 x 3 lattice of cells, repeats included), for fleets of 1 to 70 UAVs and counts
+    from 0 to K + 1 (zero-padded)."""
     rng = np.random.default_rng(11)
     for k in (1, 2, 3, 5, 10, 63, 64, 70):
         for _ in range(30 if k < 63 else 4):
@@ -353,7 +353,7 @@ def test_neighbours_without_allocation_match_the_single_kernel() -> None:
                 for j in range(k):
                     want, got = np.ones(3 * count), np.ones(3 * count)
                     flight.fill_neighbors(pos, j, count, 3.0 * LATTICE, want)
-                    flight_batch.fill_neighbors_mask(pos, j, count, 3.0 * LATTICE, got)
+                    flight_batch.fill_neighbors_at(pos, j, count, 3.0 * LATTICE, got, 0)
                     np.testing.assert_array_equal(got, want, err_msg=f"K={k} j={j} count={count}")
 
 

@@ -69,7 +69,7 @@ def _renamed_copy(function: Callable[..., Any], suffix: str) -> Callable[..., An
     return copy
 
 
-def parallel_and_serial(impl: Callable[..., Any]) -> tuple[Any, Any]:
+def parallel_and_serial(impl: Callable[..., Any], **options: Any) -> tuple[Any, Any]:
     """Compile ``impl`` twice, ``parallel=True`` and serially, both cached on disk.
 
     Each compile gets its own renamed copy of the function (``<name>_parallel``,
@@ -78,8 +78,8 @@ def parallel_and_serial(impl: Callable[..., Any]) -> tuple[Any, Any]:
     compile options: two dispatchers over one function object share one cache entry, so
     whichever compiled first was loaded by the other in every later process (measured: the
     "parallel" Floyd-Warshall kernel ran on one thread, 1.7 s of CPU in 1.7 s at n = 3,500,
-    against 2.3 s of CPU in 1.2 s once compiled on its own).
+    against 2.3 s of CPU in 1.2 s once compiled on its own). ``options`` go to both compiles.
     """
-    parallel = numba.njit(parallel=True, cache=True)(_renamed_copy(impl, "_parallel"))
-    serial = numba.njit(cache=True)(_renamed_copy(impl, "_serial"))
+    parallel = numba.njit(parallel=True, cache=True, **options)(_renamed_copy(impl, "_parallel"))
+    serial = numba.njit(cache=True, **options)(_renamed_copy(impl, "_serial"))
     return parallel, serial

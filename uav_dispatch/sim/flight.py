@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -60,8 +61,14 @@ def cell_centers_lattice(cells: np.ndarray, width: int) -> np.ndarray:
     return np.stack([cols * LATTICE + _HALF, rows * LATTICE + _HALF], axis=1)
 
 
+#: numba compile options for a kernel without reference counting: no atomic count on each
+#: array view, no allocation (the option is private in numba, so it is named once, here).
+NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
+
+
 # ---------------------------------------------------------------------- blocking test
-@nb.njit(cache=True, inline="always")
+# No reference counting: the fleet batch's kernels, compiled without it, call this too.
+@nb.njit(cache=True, inline="always", **NO_REFCOUNT)
 def _closed(grid: np.ndarray, row: int, col: int) -> bool:  # pragma: no cover - compiled
     """Obstacle, or outside the field."""
     if row < 0 or col < 0 or row >= grid.shape[0] or col >= grid.shape[1]:
@@ -276,7 +283,8 @@ def _move_one(
     out[k, MOVE_Y] = min(max((y1 - y0) / unit, -1.0), 1.0)
 
 
-@nb.njit(cache=True)
+# No reference counting: the fleet batch's kernels, compiled without it, call this too.
+@nb.njit(cache=True, **NO_REFCOUNT)
 def conflicts(pos: np.ndarray, separation: float, flags: np.ndarray) -> int:  # pragma: no cover
     """Pairs of lattice points closer than ``separation`` cells; sets ``flags`` of both to 1."""
     s2 = (separation * LATTICE) ** 2
@@ -431,7 +439,8 @@ def observe(
         fill_neighbors(pos, k, n_neighbors, side, o[j : j + 3 * n_neighbors])
 
 
-@nb.njit(cache=True)
+# No reference counting: the fleet batch's kernels, compiled without it, call this too.
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _fill_base(
     grid: np.ndarray, pos: np.ndarray, motion: np.ndarray, speed: np.ndarray,
     targets: np.ndarray, seeking: np.ndarray, serving: np.ndarray, k: int, d: float,

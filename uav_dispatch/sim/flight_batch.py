@@ -27,6 +27,13 @@ a fixed field, ``N`` for regenerated ones):
   of free cell ``r``),
   ``compacts (S, H*W)`` cell -> table row (-1 on obstacles), ``slot (N,)`` each env's slot;
 - :data:`STATE` names the per-env state arrays, in the kernel's argument order.
+
+Every kernel here is compiled without numba's reference counting
+(:data:`~uav_dispatch.sim.flight.NO_REFCOUNT`, as are the three kernels of
+:mod:`~uav_dispatch.sim.flight` it calls): the caller owns every array for the whole call,
+and each view a kernel makes of an env's rows otherwise costs an atomic count up and down,
+about a fifth of the step in a perf profile, contended between threads (measured, N = 256,
+K = 10 on 60x60: the threaded kernel 0.74 ms against 0.88 ms). So nothing here allocates.
 """
 
 from __future__ import annotations
@@ -53,10 +60,10 @@ from uav_dispatch.sim.flight import (
     MOVE_X,
     MOVE_Y,
     MOVED,
+    NO_REFCOUNT,
     _closed,
     _fill_base,
     conflicts,
-    fill_neighbors,
 )
 from uav_dispatch.sim.flight_state import EVENT_EPS, episode_metrics
 from uav_dispatch.sim.incidents import IncidentSampler
@@ -90,7 +97,7 @@ MAX_TABLE_BYTES = 2 << 30
 
 
 # ---------------------------------------------------------------------- table reads
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def _dist(
     table: np.ndarray, compact: np.ndarray, trow: int, cell: int
 ) -> float:  # pragma: no cover
@@ -116,18 +123,18 @@ def padded_grid(obstacles: np.ndarray, pad: int) -> np.ndarray:
     return np.pad((np.asarray(obstacles) != 0).astype(np.uint8), pad, constant_values=1)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def fill_patch_padded(
-    padded: np.ndarray, row: int, col: int, size: int, out: np.ndarray
+    padded: np.ndarray, row: int, col: int, size: int, out: np.ndarray, at: int
 ) -> None:  # pragma: no cover - compiled
     """:func:`uav_dispatch.sim.flight.fill_patch` read from :func:`padded_grid` with
-    ``pad = size // 2`` (``(row, col)`` a cell of the field)."""
+    ``pad = size // 2`` (``(row, col)`` a cell of the field), into ``out[at:]``."""
     for i in range(size):
         for j in range(size):
-            out[i * size + j] = 1.0 if padded[row + i, col + j] != 0 else 0.0
+            out[at + i * size + j] = 1.0 if padded[row + i, col + j] != 0 else 0.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def rect_closed(
     counts: np.ndarray, r0: int, r1: int, c0: int, c1: int
 ) -> bool:  # pragma: no cover - compiled
@@ -138,7 +145,7 @@ def rect_closed(
     return counts[r1 + 1, c1 + 1] - counts[r0, c1 + 1] - counts[r1 + 1, c0] + counts[r0, c0] != 0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def _band(
     a0: int, b0: int, a1: int, da: int, db: int, s: int
 ) -> tuple[int, int]:  # pragma: no cover
@@ -150,7 +157,7 @@ def _band(
     return (min(n0, n1) - 1) // m, max(n0, n1) // m
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _sweep_counts(
     counts: np.ndarray, a0: int, b0: int, a1: int, b1: int, transposed: bool
 ) -> bool:  # pragma: no cover - compiled
@@ -198,7 +205,7 @@ def _sweep_counts(
     return False
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def segment_blocked_counts(
     counts: np.ndarray, x0: int, y0: int, x1: int, y1: int
 ) -> bool:  # pragma: no cover - compiled
@@ -221,7 +228,7 @@ def segment_blocked_counts(
     return _sweep_counts(counts, y0, x0, y1, x1, True)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def _sees(
     counts: np.ndarray, width: int, px: int, py: int, cell: int
 ) -> bool:  # pragma: no cover - compiled
@@ -231,7 +238,7 @@ def _sees(
     return not segment_blocked_counts(counts, px, py, cx, cy)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def entry_table(
     grid: np.ndarray, counts: np.ndarray, px: int, py: int, table: np.ndarray,
     compact: np.ndarray, trow: int,
@@ -268,7 +275,7 @@ def entry_table(
     return best, best_cell
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def entry_memo(
     grid: np.ndarray, counts: np.ndarray, px: int, py: int, table: np.ndarray,
     compact: np.ndarray, trow: int, key: np.ndarray, value: np.ndarray, k: int,
@@ -288,7 +295,7 @@ def entry_memo(
     return d, cell
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def track_table(
     counts: np.ndarray, width: int, px: int, py: int, w: int, replan: bool, start: int,
     target: int, hops: np.ndarray, trow: int, reach: float,
@@ -309,7 +316,7 @@ def track_table(
     return w
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def advance_counts(
     counts: np.ndarray, pos: np.ndarray, actions: np.ndarray, step: np.ndarray,
     active: np.ndarray, goal: np.ndarray, seeking: np.ndarray, radius: float,
@@ -333,7 +340,7 @@ def advance_counts(
     return pairs
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _move_one(
     counts: np.ndarray, pos: np.ndarray, actions: np.ndarray, step: np.ndarray,
     active: np.ndarray, k: int, out: np.ndarray, request: np.ndarray,
@@ -366,40 +373,76 @@ def _move_one(
     out[k, MOVE_Y] = min(max((y1 - y0) / unit, -1.0), 1.0)
 
 
-@nb.njit(cache=True)
-def fill_neighbors_mask(
-    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray
+@nb.njit(cache=True, **NO_REFCOUNT)
+def fill_neighbors_at(
+    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
 ) -> None:  # pragma: no cover - compiled
-    """:func:`uav_dispatch.sim.flight.fill_neighbors` without its allocation: the UAVs taken
-    are bits of one integer (up to 63 UAVs; more go to ``fill_neighbors``)."""
+    """:func:`uav_dispatch.sim.flight.fill_neighbors` into ``out[at:]``, without its
+    allocation (the kernels run without numba's reference counting, which cannot allocate).
+
+    ``fill_neighbors`` picks the nearest unused UAV, lowest index on ties, ``count`` times.
+    Up to 63 UAVs the used ones are bits of one integer and each scan keeps its best by
+    selects, not branches (1.25x faster on 10 UAVs); above, :func:`_fill_neighbors_many`.
+    """
     k_count = pos.shape[0]
     if k_count > 63:
-        fill_neighbors(pos, k, count, scale, out)
+        _fill_neighbors_many(pos, k, count, scale, out, at)
         return
     used = np.int64(1) << k
     for n in range(count):
         best = -1
-        best_d = 0.0
+        best_d = np.inf  # every distance is finite, so the first unused UAV is taken
         for j in range(k_count):
-            if (used >> j) & 1:
-                continue
             dx = float(pos[j, 0] - pos[k, 0])
             dy = float(pos[j, 1] - pos[k, 1])
             d = dx * dx + dy * dy
-            if best < 0 or d < best_d:
+            take = (d < best_d) & (((used >> j) & 1) == 0)
+            best = j if take else best
+            best_d = d if take else best_d
+        _put_neighbor(pos, k, best, scale, out, at + 3 * n)
+        if best >= 0:
+            used |= np.int64(1) << best
+
+
+@nb.njit(cache=True, **NO_REFCOUNT)
+def _fill_neighbors_many(
+    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
+) -> None:  # pragma: no cover - compiled
+    """:func:`fill_neighbors_at` for any number of UAVs: the picks rise in the order of
+    ``(distance, index)``, so the unused UAVs are those after the last pick in it."""
+    last_d = -1.0  # (distance, index) of the last pick: every UAV comes after (-1, -1)
+    last_j = -1
+    for n in range(count):
+        best = -1
+        best_d = np.inf
+        for j in range(pos.shape[0]):
+            dx = float(pos[j, 0] - pos[k, 0])
+            dy = float(pos[j, 1] - pos[k, 1])
+            d = dx * dx + dy * dy
+            after = d > last_d or (d == last_d and j > last_j)
+            if j != k and after and d < best_d:
                 best = j
                 best_d = d
-        if best < 0:
-            out[3 * n] = out[3 * n + 1] = out[3 * n + 2] = 0.0
-            continue
-        used |= np.int64(1) << best
-        out[3 * n] = (pos[best, 0] - pos[k, 0]) / scale
-        out[3 * n + 1] = (pos[best, 1] - pos[k, 1]) / scale
-        out[3 * n + 2] = 1.0
+        _put_neighbor(pos, k, best, scale, out, at + 3 * n)
+        last_d = best_d
+        last_j = best
+
+
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
+def _put_neighbor(
+    pos: np.ndarray, k: int, best: int, scale: float, out: np.ndarray, i: int
+) -> None:  # pragma: no cover - compiled
+    """One neighbour's ``dx, dy, 1`` at ``out[i:]`` (zeros when ``best`` is -1: none left)."""
+    if best < 0:
+        out[i] = out[i + 1] = out[i + 2] = 0.0
+        return
+    out[i] = (pos[best, 0] - pos[k, 0]) / scale
+    out[i + 1] = (pos[best, 1] - pos[k, 1]) / scale
+    out[i + 2] = 1.0
 
 
 # ---------------------------------------------------------------------- one env's step
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _set_target(e, k, cell, width, targets, goal, replan) -> None:  # pragma: no cover
     targets[e, k] = cell
     goal[e, k, 0] = (cell % width) * LATTICE + _HALF
@@ -407,7 +450,7 @@ def _set_target(e, k, cell, width, targets, goal, replan) -> None:  # pragma: no
     replan[e, k] = True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _events(
     e, grid, counts, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
     serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
@@ -462,7 +505,7 @@ def _events(
         counters[e, NEXT] += 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _start_leg(
     e, k, cell, width, targets, goal, replan, seeking, totals, leg_new
 ) -> None:  # pragma: no cover
@@ -472,7 +515,7 @@ def _start_leg(
     leg_new[e, k] = True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _dispatch(
     e, i, t, grid, counts, table, compact, speeds, tie_rtol, pos, goal, targets, serving, replan,
     leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail, counters, inc_cells,
@@ -533,7 +576,7 @@ def _dispatch(
         _start_leg(e, k, cell, width, targets, goal, replan, seeking, totals, leg_new)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _observe_env(
     e, grid, counts, padded, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
     seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey, evalue,
@@ -571,15 +614,15 @@ def _observe_env(
                 o[j + 1] = dy / shrink
             j += 2
         replan[e, k] = False
-        fill_patch_padded(padded, py // LATTICE, px // LATTICE, patch, o[j : j + patch * patch])
+        fill_patch_padded(padded, py // LATTICE, px // LATTICE, patch, o, j)
         j += patch * patch
-        fill_neighbors_mask(p, k, n_neighbors, side, o[j : j + 3 * n_neighbors])
+        fill_neighbors_at(p, k, n_neighbors, side, o, j)
         if leg_new[e, k]:
             leg_plan[e, k] = d
             leg_new[e, k] = False
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
 def _events_due(
     e, fparams, motion, serving, serve_until, counters, n_inc, inc_times
 ) -> bool:  # pragma: no cover - compiled  # fmt: skip
@@ -596,7 +639,7 @@ def _events_due(
     return False
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def _step_env(
     e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature,
     fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
@@ -684,10 +727,10 @@ def _step_batch_impl(
         )  # fmt: skip
 
 
-step_batch_parallel, step_batch = parallel_and_serial(_step_batch_impl)
+step_batch_parallel, step_batch = parallel_and_serial(_step_batch_impl, **NO_REFCOUNT)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NO_REFCOUNT)
 def observe_batch(
     envs, grids, counts, paddeds, tables, hops, compacts, slot, speed_feature, fparams, iparams,
     pos, targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
