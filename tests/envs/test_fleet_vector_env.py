@@ -349,7 +349,7 @@ def test_neighbours_without_allocation_match_the_single_kernel() -> None:
     for k in (1, 2, 3, 5, 10, 63, 64, 70):
         for _ in range(30 if k < 63 else 4):
             pos = rng.integers(0, 3, (k, 2)) * LATTICE + LATTICE // 2
-            for count in sorted({0, 1, 2, 3, k - 1, k, k + 1} - {-1}):
+            for count in sorted({0, 1, 2, 3, 4, 5, k - 1, k, k + 1} - {-1}):  # 4 | 5: paths
                 for j in range(k):
                     want, got = np.ones(3 * count), np.ones(3 * count)
                     flight.fill_neighbors(pos, j, count, 3.0 * LATTICE, want)

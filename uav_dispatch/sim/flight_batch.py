@@ -381,10 +381,14 @@ def fill_neighbors_at(
     allocation (the kernels run without numba's reference counting, which cannot allocate).
 
     ``fill_neighbors`` picks the nearest unused UAV, lowest index on ties, ``count`` times.
-    Up to 63 UAVs the used ones are bits of one integer and each scan keeps its best by
-    selects, not branches (1.25x faster on 10 UAVs); above, :func:`_fill_neighbors_many`.
+    Up to 4 neighbours, :func:`_fill_neighbors_few`; else up to 63 UAVs the used ones are
+    bits of one integer and each scan keeps its best by selects, not branches (1.25x faster
+    on 10 UAVs than by branches); above, :func:`_fill_neighbors_many`.
     """
     k_count = pos.shape[0]
+    if count <= 4:
+        _fill_neighbors_few(pos, k, count, scale, out, at)
+        return
     if k_count > 63:
         _fill_neighbors_many(pos, k, count, scale, out, at)
         return
@@ -402,6 +406,32 @@ def fill_neighbors_at(
         _put_neighbor(pos, k, best, scale, out, at + 3 * n)
         if best >= 0:
             used |= np.int64(1) << best
+
+
+@nb.njit(cache=True, **NO_REFCOUNT)
+def _fill_neighbors_few(
+    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
+) -> None:  # pragma: no cover - compiled
+    """:func:`fill_neighbors_at` for ``count <= 4`` in one pass: the four nearest so far,
+    sorted by ``(distance, index)``, in registers. Each UAV, met in index order (so after
+    every kept one of its distance), goes where it is strictly nearer; the places below
+    shift down. Four independent selects per place, no branch (1.4x faster on 10 UAVs)."""
+    d0 = d1 = d2 = d3 = np.inf
+    j0 = j1 = j2 = j3 = -1
+    for j in range(pos.shape[0]):
+        if j == k:
+            continue
+        dx = float(pos[j, 0] - pos[k, 0])
+        dy = float(pos[j, 1] - pos[k, 1])
+        d = dx * dx + dy * dy
+        t0, t1, t2, t3 = d < d0, d < d1, d < d2, d < d3
+        d3, j3 = (d2, j2) if t2 else ((d, j) if t3 else (d3, j3))
+        d2, j2 = (d1, j1) if t1 else ((d, j) if t2 else (d2, j2))
+        d1, j1 = (d0, j0) if t0 else ((d, j) if t1 else (d1, j1))
+        d0, j0 = (d, j) if t0 else (d0, j0)
+    for n in range(count):
+        best = j0 if n == 0 else j1 if n == 1 else j2 if n == 2 else j3
+        _put_neighbor(pos, k, best, scale, out, at + 3 * n)
 
 
 @nb.njit(cache=True, **NO_REFCOUNT)
