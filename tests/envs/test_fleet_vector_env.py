@@ -4,8 +4,10 @@ geometric twins of ``sim/flight.py``, seeding, autoreset and bad input."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import numba as nb
 import numpy as np
 import pytest
 
@@ -355,6 +357,34 @@ def test_neighbours_without_allocation_match_the_single_kernel() -> None:
                     flight.fill_neighbors(pos, j, count, 3.0 * LATTICE, want)
                     flight_batch.fill_neighbors_at(pos, j, count, 3.0 * LATTICE, got, 0)
                     np.testing.assert_array_equal(got, want, err_msg=f"K={k} j={j} count={count}")
+
+
+@nb.njit
+def _libm_hypot(dx: float, dy: float) -> float:  # pragma: no cover - compiled
+    # The kernels' hypot (libm's); Python's math.hypot is another algorithm.
+    return math.hypot(dx, dy)
+
+
+def test_hypot_within_is_hypot_compared() -> None:
+    """hypot_within(dx, dy, r) == (hypot(dx, dy) <= r) with libm's hypot, where it matters:
+    r at the length itself and one float either side, at the square root of the sum where that
+    differs from hypot in the last bit, far inside and outside, lattice and unit-disc sizes."""
+    rng = np.random.default_rng(13)
+    checked = differ = 0
+    for scale in (1.0, 60.0 * LATTICE, 256.0 * LATTICE):
+        for _ in range(4000):
+            dx, dy = (float(v) for v in np.round(rng.uniform(-scale, scale, 2)))
+            if scale == 1.0:
+                dx, dy = (float(v) for v in rng.uniform(-1.2, 1.2, 2))
+            length = _libm_hypot(dx, dy)
+            root = math.sqrt(dx * dx + dy * dy)
+            differ += root != length
+            for r in (length, np.nextafter(length, 0.0), np.nextafter(length, np.inf), root,
+                      0.5 * length, 2.0 * length, 1.0, 0.0):  # fmt: skip
+                r = float(r)
+                assert flight_batch.hypot_within(dx, dy, r) == (length <= r), (dx, dy, r)
+                checked += 1
+    assert differ > 0 and checked == 3 * 4000 * 8  # the last-bit cases were met
 
 
 # ---------------------------------------------------------------------- API

@@ -295,6 +295,25 @@ def entry_memo(
     return d, cell
 
 
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
+def hypot_within(dx: float, dy: float, r: float) -> bool:  # pragma: no cover - compiled
+    """``math.hypot(dx, dy) <= r`` (``r >= 0``, finite arguments), calling ``hypot`` only
+    near the edge (a sixth of the step was ``hypot``, by perf).
+
+    The sum of squares and ``r * r`` are within a few units in the last place of the true
+    squares, and libm's ``hypot`` within one of the true length, so a sum more than a
+    relative 1e-9 below (above) ``r * r`` means ``hypot`` returns a value ``<= r`` (``> r``):
+    the same answer, also where ``hypot`` and a square root of the sum differ in the last bit.
+    """
+    squares = dx * dx + dy * dy
+    edge = r * r
+    if squares < edge * (1.0 - 1e-9):
+        return True
+    if squares > edge * (1.0 + 1e-9):
+        return False
+    return math.hypot(dx, dy) <= r
+
+
 @nb.njit(cache=True, **NO_REFCOUNT)
 def track_table(
     counts: np.ndarray, width: int, px: int, py: int, w: int, replan: bool, start: int,
@@ -309,7 +328,7 @@ def track_table(
         return w
     cx = (w % width) * LATTICE + _HALF
     cy = (w // width) * LATTICE + _HALF
-    if math.hypot(px - cx, py - cy) <= reach * LATTICE:
+    if hypot_within(float(px - cx), float(py - cy), reach * LATTICE):
         nxt_cell = hops[trow, w]
         if nxt_cell >= 0 and _sees(counts, width, px, py, nxt_cell):
             w = nxt_cell
@@ -345,10 +364,12 @@ def _move_one(
     counts: np.ndarray, pos: np.ndarray, actions: np.ndarray, step: np.ndarray,
     active: np.ndarray, k: int, out: np.ndarray, request: np.ndarray,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
-    """``flight._move_one`` with :func:`segment_blocked_counts`."""
+    """``flight._move_one`` with :func:`segment_blocked_counts` (and its
+    ``max(hypot(ax, ay), 1.0)`` without ``hypot`` inside the unit disc)."""
     ax = actions[k, 0]
     ay = actions[k, 1]
-    scale = step[k] * LATTICE / max(math.hypot(ax, ay), 1.0)
+    norm = 1.0 if hypot_within(ax, ay, 1.0) else math.hypot(ax, ay)
+    scale = step[k] * LATTICE / norm
     x0 = pos[k, 0]
     y0 = pos[k, 1]
     x1 = x0
@@ -639,7 +660,7 @@ def _observe_env(
             if w >= 0:
                 dx = ((w % width) * LATTICE + _HALF - px) / LATTICE
                 dy = ((w // width) * LATTICE + _HALF - py) / LATTICE
-                shrink = max(math.hypot(dx, dy), 1.0)
+                shrink = 1.0 if hypot_within(dx, dy, 1.0) else math.hypot(dx, dy)  # max(.., 1)
                 o[j] = dx / shrink
                 o[j + 1] = dy / shrink
             j += 2
