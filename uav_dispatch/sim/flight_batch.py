@@ -314,6 +314,12 @@ def hypot_within(dx: float, dy: float, r: float) -> bool:  # pragma: no cover - 
     return math.hypot(dx, dy) <= r
 
 
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
+def hypot_at_least_one(dx: float, dy: float) -> float:  # pragma: no cover - compiled
+    """``max(math.hypot(dx, dy), 1.0)``, without ``hypot`` inside the unit disc."""
+    return 1.0 if hypot_within(dx, dy, 1.0) else math.hypot(dx, dy)
+
+
 @nb.njit(cache=True, **NO_REFCOUNT)
 def track_table(
     counts: np.ndarray, width: int, px: int, py: int, w: int, replan: bool, start: int,
@@ -368,8 +374,7 @@ def _move_one(
     ``max(hypot(ax, ay), 1.0)`` without ``hypot`` inside the unit disc)."""
     ax = actions[k, 0]
     ay = actions[k, 1]
-    norm = 1.0 if hypot_within(ax, ay, 1.0) else math.hypot(ax, ay)
-    scale = step[k] * LATTICE / norm
+    scale = step[k] * LATTICE / hypot_at_least_one(ax, ay)
     x0 = pos[k, 0]
     y0 = pos[k, 1]
     x1 = x0
@@ -399,34 +404,13 @@ def fill_neighbors_at(
     pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
 ) -> None:  # pragma: no cover - compiled
     """:func:`uav_dispatch.sim.flight.fill_neighbors` into ``out[at:]``, without its
-    allocation (the kernels run without numba's reference counting, which cannot allocate).
-
-    ``fill_neighbors`` picks the nearest unused UAV, lowest index on ties, ``count`` times.
-    Up to 4 neighbours, :func:`_fill_neighbors_few`; else up to 63 UAVs the used ones are
-    bits of one integer and each scan keeps its best by selects, not branches (1.25x faster
-    on 10 UAVs than by branches); above, :func:`_fill_neighbors_many`.
-    """
-    k_count = pos.shape[0]
+    allocation (the kernels run without numba's reference counting, which cannot allocate):
+    up to 4 neighbours in one pass (:func:`_fill_neighbors_few`), more by repeated scans
+    (:func:`_fill_neighbors_many`)."""
     if count <= 4:
         _fill_neighbors_few(pos, k, count, scale, out, at)
-        return
-    if k_count > 63:
+    else:
         _fill_neighbors_many(pos, k, count, scale, out, at)
-        return
-    used = np.int64(1) << k
-    for n in range(count):
-        best = -1
-        best_d = np.inf  # every distance is finite, so the first unused UAV is taken
-        for j in range(k_count):
-            dx = float(pos[j, 0] - pos[k, 0])
-            dy = float(pos[j, 1] - pos[k, 1])
-            d = dx * dx + dy * dy
-            take = (d < best_d) & (((used >> j) & 1) == 0)
-            best = j if take else best
-            best_d = d if take else best_d
-        _put_neighbor(pos, k, best, scale, out, at + 3 * n)
-        if best >= 0:
-            used |= np.int64(1) << best
 
 
 @nb.njit(cache=True, **NO_REFCOUNT)
@@ -436,7 +420,8 @@ def _fill_neighbors_few(
     """:func:`fill_neighbors_at` for ``count <= 4`` in one pass: the four nearest so far,
     sorted by ``(distance, index)``, in registers. Each UAV, met in index order (so after
     every kept one of its distance), goes where it is strictly nearer; the places below
-    shift down. Four independent selects per place, no branch (1.4x faster on 10 UAVs)."""
+    shift down. Four independent selects per place, no branch (1.4x faster on 10 UAVs than
+    the scans of ``fill_neighbors``)."""
     d0 = d1 = d2 = d3 = np.inf
     j0 = j1 = j2 = j3 = -1
     for j in range(pos.shape[0]):
@@ -459,8 +444,9 @@ def _fill_neighbors_few(
 def _fill_neighbors_many(
     pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
 ) -> None:  # pragma: no cover - compiled
-    """:func:`fill_neighbors_at` for any number of UAVs: the picks rise in the order of
-    ``(distance, index)``, so the unused UAVs are those after the last pick in it."""
+    """:func:`fill_neighbors_at` for any count, by ``count`` scans over the UAVs. The picks
+    rise in the order of ``(distance, index)``, so the unused UAVs are those after the last
+    pick in that order: no record of the used ones is needed."""
     last_d = -1.0  # (distance, index) of the last pick: every UAV comes after (-1, -1)
     last_j = -1
     for n in range(count):
@@ -660,7 +646,7 @@ def _observe_env(
             if w >= 0:
                 dx = ((w % width) * LATTICE + _HALF - px) / LATTICE
                 dy = ((w // width) * LATTICE + _HALF - py) / LATTICE
-                shrink = 1.0 if hypot_within(dx, dy, 1.0) else math.hypot(dx, dy)  # max(.., 1)
+                shrink = hypot_at_least_one(dx, dy)
                 o[j] = dx / shrink
                 o[j + 1] = dy / shrink
             j += 2
