@@ -19,6 +19,9 @@ from uav_dispatch.planner.floyd_warshall import (
     _fw_blocked,
     _fw_blocked_impl,
     _fw_blocked_serial,
+    _fw_symmetric,
+    _fw_symmetric_impl,
+    _fw_symmetric_serial,
     floyd_warshall,
     floyd_warshall_inplace,
     initial_successors,
@@ -34,6 +37,7 @@ _fw = importlib.import_module("uav_dispatch.planner.floyd_warshall")
 
 #: The same kernel source compiled without parallel=True (and without a cache).
 SERIAL_KERNEL = numba.njit(_fw_blocked_impl)
+SYMMETRIC_SERIAL_KERNEL = numba.njit(_fw_symmetric_impl)
 
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -121,6 +125,28 @@ def test_symmetric_input_gives_symmetric_output_and_triangle_inequality(W, dtype
 
 
 @SETTINGS
+@given(W=graphs(symmetric=True), dtype=st.sampled_from([np.float32, np.float64]))
+def test_symmetric_kernel_matches_reference_and_is_exactly_symmetric(W, dtype):
+    dist, nxt = floyd_warshall(W, dtype=dtype, symmetric=True)
+    assert dist.dtype == dtype and dist.shape == W.shape
+    np.testing.assert_array_equal(dist, dist.T)
+    ref = floyd_warshall_reference(W)[0]
+    assert_close(dist, ref, dtype)
+    assert_close(dist, floyd_warshall(W, successors=False, dtype=dtype), dtype)
+    # Distances only: the very same numbers, as for the general kernel.
+    np.testing.assert_array_equal(
+        floyd_warshall(W, successors=False, dtype=dtype, symmetric=True), dist
+    )
+    if np.array_equal(W[np.isfinite(W)], np.round(W[np.isfinite(W)])):
+        np.testing.assert_array_equal(dist, ref)
+    assert (np.diagonal(dist) == 0).all()
+    assert nxt.dtype == np.int16
+    np.testing.assert_array_equal(nxt == -1, np.isinf(dist))
+    np.testing.assert_array_equal(np.diagonal(nxt), np.arange(W.shape[0]))
+    assert_close(walk_lengths(W, nxt, dist), dist.astype(np.float64), dtype)
+
+
+@SETTINGS
 @given(W=graphs(max_n=40, integer=True))
 def test_paper_figure4_twin_matches(W):
     D, P = floyd_warshall_python(W)
@@ -153,6 +179,53 @@ def test_parallel_kernel_equals_serial_exactly(seed, successors):
         np.testing.assert_array_equal(runs[0][0], other[0])
         np.testing.assert_array_equal(runs[0][1], other[1])
     assert_close(runs[0][0], floyd_warshall_reference(W)[0], np.float64)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("successors", [False, True])
+def test_symmetric_kernel_parallel_equals_serial_exactly(seed, successors):
+    W = make_graph(seed, 83 + seed, density=0.2, isolated=0.1, symmetric=True)
+    runs = []
+    for kernel in (_fw_symmetric, SYMMETRIC_SERIAL_KERNEL, _fw_symmetric_serial):
+        D = W.copy()
+        N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
+        kernel(D, N, 16, 40)
+        runs.append((D, N))
+    for other in runs[1:]:
+        np.testing.assert_array_equal(runs[0][0], other[0])
+        np.testing.assert_array_equal(runs[0][1], other[1])
+    assert_close(runs[0][0], floyd_warshall_reference(W)[0], np.float64)
+
+
+# Tiles of 1, 5 and 16 give 8-row groups that straddle the block and short last groups; n is
+# odd and not a multiple of 8 or of the tiles.
+@pytest.mark.parametrize(("tile", "chunk"), [(1, 1), (5, 7), (16, 40), (200, 2048)])
+@pytest.mark.parametrize("n", [1, 2, 9, 61])
+def test_symmetric_kernel_tile_and_chunk_sizes_are_exact(tile, chunk, n):
+    W = make_graph(n + tile, n, density=0.15, integer=True, symmetric=True)
+    expected = floyd_warshall_reference(W)[0]
+    for kernel in (_fw_symmetric, _fw_symmetric_serial):
+        D = W.copy()
+        kernel(D, np.empty((0, 0), np.int16), tile, chunk)
+        np.testing.assert_array_equal(D, expected)
+        D = W.copy()
+        N = initial_successors(D)
+        kernel(D, N, tile, chunk)
+        np.testing.assert_array_equal(D, expected)
+        np.testing.assert_array_equal(walk_lengths(W, N, D), D)
+
+
+def test_symmetric_kernel_reads_only_the_lower_triangle_of_d():
+    W = make_graph(4, 70, density=0.2, integer=True, symmetric=True)
+    expected = floyd_warshall_reference(W)[0]
+    for successors in (False, True):
+        D = W.copy()
+        nxt = initial_successors(W) if successors else None
+        D[np.triu_indices(70, 1)] = 0.0  # the upper triangle would make every pair 0 apart
+        floyd_warshall_inplace(D, nxt, symmetric=True)
+        np.testing.assert_array_equal(D, expected)
+        if nxt is not None:
+            np.testing.assert_array_equal(walk_lengths(W, nxt, D), D)
 
 
 @pytest.mark.parametrize(("tile", "chunk"), [(1, 1), (5, 7), (16, 40), (200, 2048)])
@@ -262,6 +335,13 @@ def _w(**changes):
         (_w(), {"dtype": np.float16}, ValueError, "dtype must be float32 or float64.*float16"),
         (_w(), {"dtype": "no-such-type"}, TypeError, "dtype must be float32 or float64"),
         (_w(), {"successors": "yes"}, TypeError, "successors must be a bool"),
+        (_w(), {"successors": False, "symmetric": 1}, TypeError, "symmetric must be a bool"),
+        (
+            _w(set={(2, 0): 4.0}),
+            {"successors": False, "symmetric": True},
+            ValueError,
+            r"W == W.T, but W\[0, 2\] = inf and W\[2, 0\] = 4",
+        ),
     ],
 )
 def test_bad_input_is_rejected_before_the_kernel(W, kwargs, error, match):
@@ -308,7 +388,30 @@ def test_micro_kernels_equal_the_two_row_sweeps(dtype, b, c0, c1):
     _fw._sweep4_successors(*X4[:4], *M4[:4], R, *A[:4], *S[:4], b, c0, c1)
     np.testing.assert_array_equal(X4[:4], Xs[:4])
     np.testing.assert_array_equal(M4[:4], Ms[:4])
+    # The symmetric kernel's two-row micro-kernel against its one-pivot twin; the third
+    # stream is checked against the textbook below.
+    Q = np.random.default_rng(b).integers(0, 30000, (8, 50)).astype(np.int16)
+    RS = np.random.default_rng(b + 1).integers(0, 30000, (b, 50)).astype(np.int16)
+    Xt, Mt, Qt = X.copy(), M.copy(), Q.copy()
+    Xm, Mm, Qm = X.copy(), M.copy(), Q.copy()
+    for r in range(0, 8, 2):
+        args = (R, RS, A[r], A[r + 1], S[r], S[r + 1], b, c0, c1)
+        rows = (Xt[r], Xt[r + 1], Mt[r], Mt[r + 1], Qt[r], Qt[r + 1])
+        _fw._sweep_successors_lower(*rows, *args)
+        rows = (Xm[r], Xm[r + 1], Mm[r], Mm[r + 1], Qm[r], Qm[r + 1])
+        _fw._sweep2x4_successors_lower(*rows, *args)
+    np.testing.assert_array_equal(Xm, Xt)
+    np.testing.assert_array_equal(Mm, Mt)
+    np.testing.assert_array_equal(Qm, Qt)
+    np.testing.assert_array_equal(Xm[:4], Xs[:4])
     # And the textbook statement of the same update, entry by entry.
+    for r in range(8):
+        for j in range(c0, c1):
+            x, s, q = X[r, j], M[r, j], Q[r, j]
+            for k in range(b):
+                if A[r, k] + R[k, j] < x:
+                    x, s, q = A[r, k] + R[k, j], S[r, k], RS[k, j]
+            assert Xm[r, j] == x and Mm[r, j] == s and Qm[r, j] == q
     for r in range(4):
         for j in range(c0, c1):
             x, s = X[r, j], M[r, j]

@@ -21,7 +21,6 @@ from uav_dispatch.planner import oracle as oracle_module
 from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
 from uav_dispatch.planner.hops import hops_toward, neighbour_lists, walk_toward
 from uav_dispatch.planner.reference_visibility import cells_see_reference
-from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.sim.routes import FIXED_FIELD_TABLE_MAX_FREE
 
 RTOL32 = 2e-6
@@ -62,11 +61,11 @@ def hops_reference(field: Field, drow: np.ndarray, t: int) -> np.ndarray:
 
 
 def successor_tables(field: Field, dtype: type) -> tuple[np.ndarray, np.ndarray]:
-    """The Oracle's tables as they were with the successor kernel (the saved version-1 layout)."""
+    """The Oracle's tables with the successor kernel (the saved version-1 layout)."""
     dist = free_visibility_graph(field, dtype=dtype)
     nxt = initial_successors(dist)
-    floyd_warshall_inplace(dist, nxt)
-    return symmetrize_min(dist), nxt
+    floyd_warshall_inplace(dist, nxt, symmetric=True)
+    return dist, nxt
 
 
 def sees_in(field: Field) -> Callable[[int, int], bool]:

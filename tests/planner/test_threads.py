@@ -126,12 +126,14 @@ def test_public_results_do_not_depend_on_the_thread_count(restore_threads) -> No
     field = Field.random(12, 12, 20, seed=5)
     W = free_visibility_graph(field)
     set_threads(max_threads())
-    many = fw.floyd_warshall(W), visibility_graph(field)
+    many = fw.floyd_warshall(W), visibility_graph(field), fw.floyd_warshall(W, symmetric=True)
     set_threads(1)
-    one = fw.floyd_warshall(W), visibility_graph(field)
+    one = fw.floyd_warshall(W), visibility_graph(field), fw.floyd_warshall(W, symmetric=True)
     np.testing.assert_array_equal(many[0][0], one[0][0])
     np.testing.assert_array_equal(many[0][1], one[0][1])
     np.testing.assert_array_equal(many[1], one[1])
+    np.testing.assert_array_equal(many[2][0], one[2][0])
+    np.testing.assert_array_equal(many[2][1], one[2][1])
 
 
 def _package_dispatchers() -> list[tuple[str, object]]:
@@ -158,7 +160,7 @@ def test_every_compile_has_its_own_disk_cache_entry() -> None:
                 (name, dict(dispatcher.targetoptions))  # type: ignore[attr-defined]
             )
     assert len(by_index) > 50
-    twins = [fw._fw_blocked, vis._visibility_kernel, sym._symmetrize_min, fw._gather_kernel]
+    twins = [fw._fw_blocked, fw._fw_symmetric, vis._visibility_kernel, sym._symmetrize_min]
     assert all(d.targetoptions.get("parallel") for d in twins)
     for path, users in by_index.items():
         options = {repr(sorted(o.items())) for _, o in users}

@@ -48,8 +48,9 @@ def test_quick_planner_bench_has_the_expected_rows(planner, capsys):
     result = json.loads(planner.read_text())
     keys = {row["key"] for row in result["rows"]}
     for size in (10, 20, 30):
-        assert {f"fw_dist/{size}", f"fw_succ/{size}", f"scipy_dist/{size}"} <= keys
-        assert f"scipy_pred/{size}" in keys
+        ours = {f"fw_dist/{size}", f"fw_sym/{size}", f"fw_succ/{size}", f"fw_sym_succ/{size}"}
+        assert ours <= keys
+        assert {f"scipy_dist/{size}", f"scipy_pred/{size}"} <= keys
     assert {"python/10", "python/20"} <= keys and "python/30" not in keys
     assert {"visibility_free/60", "visibility_all/60", "dijkstra/60", "dispatch/40"} <= keys
     assert not any(key.startswith("oracle/") for key in keys)  # no 100x100 in --quick

@@ -12,9 +12,21 @@ The kernel is the blocked three-phase form of Venkataraman et al. For each block
    value serves two relaxations, in column chunks that keep the row panel in L2.
 
 Each row is handled by one thread in a fixed order, so the parallel kernel gives bit-identical
-results to a serial run. ``docs/DESIGN.md`` ("Kernels") holds the measurements
-behind these choices: 1-D row views with loops from 0, private copies of the row panel, and no
-slice assignment in parallel code.
+results to a serial run.
+
+For an undirected graph (``symmetric=True``; the visibility graph is one) a second kernel
+keeps only the lower triangle current, which halves the work of phase 3 and of the row panel:
+``D[k, j]`` right of the block is the transpose of the column panel ``D[j, k]`` below it, so
+phase 3 finishes the column panel first (each row's column part), copies it into the private
+row panel, and then sweeps each row ``i`` over the columns ``j < i`` only. The rows above
+the block read their pivot values ``D[i, k] = D[k, i]`` off the row panel. The upper
+triangle is copied from the lower one at the end, so the table is exactly symmetric. The
+successors are not symmetric: the kernel keeps ``nxt[j, i]`` for ``j < i`` in a second
+lower-triangle matrix (see "symmetric kernel" below). Its distances are the same whether or
+not successors are kept, as for the general kernel.
+
+``docs/DESIGN.md`` ("Kernels") holds the measurements behind these choices: 1-D row views
+with loops from 0, private copies of the row panel, and no slice assignment in parallel code.
 
 ``floyd_warshall`` validates its input, drops isolated vertices (no finite off-diagonal entry in
 row or column, e.g. obstacle cells), runs the kernel on the compact matrix in the front of the
@@ -371,22 +383,22 @@ def _sweep4_successors(
             r1 = R1[j]
             r2 = R2[j]
             r3 = R3[j]
-            x, s = _lo_s(p00 + r0, q00, p01 + r1, q01)
-            y, z = _lo_s(p02 + r2, q02, p03 + r3, q03)
-            x, s = _lo_s(x, s, y, z)
-            Y0[j], Z0[j] = _lo_s(Y0[j], Z0[j], x, s)
-            x, s = _lo_s(p10 + r0, q10, p11 + r1, q11)
-            y, z = _lo_s(p12 + r2, q12, p13 + r3, q13)
-            x, s = _lo_s(x, s, y, z)
-            Y1[j], Z1[j] = _lo_s(Y1[j], Z1[j], x, s)
-            x, s = _lo_s(p20 + r0, q20, p21 + r1, q21)
-            y, z = _lo_s(p22 + r2, q22, p23 + r3, q23)
-            x, s = _lo_s(x, s, y, z)
-            Y2[j], Z2[j] = _lo_s(Y2[j], Z2[j], x, s)
-            x, s = _lo_s(p30 + r0, q30, p31 + r1, q31)
-            y, z = _lo_s(p32 + r2, q32, p33 + r3, q33)
-            x, s = _lo_s(x, s, y, z)
-            Y3[j], Z3[j] = _lo_s(Y3[j], Z3[j], x, s)
+            y, z = _lo_s(Y0[j], Z0[j], p00 + r0, q00)
+            y, z = _lo_s(y, z, p01 + r1, q01)
+            y, z = _lo_s(y, z, p02 + r2, q02)
+            Y0[j], Z0[j] = _lo_s(y, z, p03 + r3, q03)
+            y, z = _lo_s(Y1[j], Z1[j], p10 + r0, q10)
+            y, z = _lo_s(y, z, p11 + r1, q11)
+            y, z = _lo_s(y, z, p12 + r2, q12)
+            Y1[j], Z1[j] = _lo_s(y, z, p13 + r3, q13)
+            y, z = _lo_s(Y2[j], Z2[j], p20 + r0, q20)
+            y, z = _lo_s(y, z, p21 + r1, q21)
+            y, z = _lo_s(y, z, p22 + r2, q22)
+            Y2[j], Z2[j] = _lo_s(y, z, p23 + r3, q23)
+            y, z = _lo_s(Y3[j], Z3[j], p30 + r0, q30)
+            y, z = _lo_s(y, z, p31 + r1, q31)
+            y, z = _lo_s(y, z, p32 + r2, q32)
+            Y3[j], Z3[j] = _lo_s(y, z, p33 + r3, q33)
     for kk in range(k4, b):
         Rk = R[kk][c0:c1]
         p0, p1, p2, p3 = a0[kk], a1[kk], a2[kk], a3[kk]
@@ -547,6 +559,375 @@ def _fw_blocked_impl(D, N, tile, chunk):
                     if t + 1 < m:
                         i1 = t + 1 if t + 1 < k0 else t + 1 + b
                     _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk)
+
+
+# --------------------------------------------------------------------------- symmetric kernel
+# Only the lower triangle (j < i) of D and N is kept current. With successors, Q[i, j] holds
+# nxt[j, i] for j < i, the successor the other way round: when the pair (i, j) improves
+# through k, nxt[i, j] becomes nxt[i, k] (a value per row and pivot, as in the general
+# kernel) and nxt[j, i] becomes nxt[j, k], a value per column and pivot: the successor panel
+# RS[kk, j] = nxt[j, k0 + kk], which is read like the row panel R.
+@njit(cache=True)
+def _mirror_diagonal_tile(D, N, Q, k0, b):
+    """Fill the diagonal tile's upper triangle from the lower one (``N`` from ``Q``)."""
+    succ = N.shape[0] > 0
+    for r in range(b):
+        Dr = D[k0 + r]
+        for c in range(r + 1, b):
+            Dr[k0 + c] = D[k0 + c, k0 + r]
+            if succ:
+                N[k0 + r, k0 + c] = Q[k0 + c, k0 + r]
+
+
+@njit(cache=True)
+def _keep_upper_successors(N, Q, k0, b):
+    """After phase 1: the diagonal tile's upper successors ``nxt[k0 + r, k0 + c]`` into ``Q``."""
+    for r in range(b):
+        Nr = N[k0 + r]
+        for c in range(r + 1, b):
+            Q[k0 + c, k0 + r] = Nr[k0 + c]
+
+
+@njit(cache=True)
+def _row_panel_lower(D, N, Q, P, PN, k0, b, lo, hi):
+    """Phase 2 with successors on the lower triangle: :func:`_row_panel` on columns
+    ``lo:hi`` (left of the block), also setting ``nxt[j, k] = nxt[j, k']`` in ``Q``."""
+    inf = np.inf
+    if hi <= lo:
+        return
+    for kk in range(b):
+        Rk = D[k0 + kk][lo:hi]
+        Qk = Q[k0 + kk][lo:hi]
+        for r in range(b):
+            a = P[r, kk]
+            if r == kk or a == inf:
+                continue
+            Rr = D[k0 + r][lo:hi]
+            s = PN[r, kk]
+            Nr = N[k0 + r][lo:hi]
+            Qr = Q[k0 + r][lo:hi]
+            for j in range(hi - lo):
+                t = a + Rk[j]
+                if t < Rr[j]:
+                    Rr[j] = t
+                    Nr[j] = s
+                    Qr[j] = Qk[j]
+
+
+@njit(cache=True)
+def _column_part_lower(Di, Ni, Qi, R, RS, k0, b, av, sv):
+    """:func:`_column_part` with successors for a row below the block, also setting
+    ``nxt[k, i]`` in ``Q`` from the successor panel."""
+    inf = np.inf
+    Dk = Di[k0 : k0 + b]
+    Nk = Ni[k0 : k0 + b]
+    Qk = Qi[k0 : k0 + b]
+    for kk in range(b):
+        a = Dk[kk]
+        av[kk] = a
+        s = Nk[kk]
+        sv[kk] = s
+        if a == inf:
+            continue
+        Rk = R[kk][k0 : k0 + b]
+        Sk = RS[kk][k0 : k0 + b]
+        for j in range(b):
+            t = a + Rk[j]
+            if t < Dk[j]:
+                Dk[j] = t
+                Nk[j] = s
+                Qk[j] = Sk[j]
+
+
+@njit(cache=True)
+def _sweep_successors_lower(D0, D1, N0, N1, Q0, Q1, R, RS, av0, av1, sv0, sv1, b, c0, c1):
+    """Phase 3 with successors on the lower triangle: :func:`_sweep_successors`, also
+    setting ``nxt[j, i] = nxt[j, k]`` in ``Q`` from the successor panel."""
+    inf = np.inf
+    X0 = D0[c0:c1]
+    X1 = D1[c0:c1]
+    M0 = N0[c0:c1]
+    M1 = N1[c0:c1]
+    P0 = Q0[c0:c1]
+    P1 = Q1[c0:c1]
+    m = c1 - c0
+    for kk in range(b):
+        a0 = av0[kk]
+        a1 = av1[kk]
+        s0 = sv0[kk]
+        s1 = sv1[kk]
+        Rk = R[kk][c0:c1]
+        Sk = RS[kk][c0:c1]
+        if a0 == inf and a1 == inf:
+            continue
+        for j in range(m):
+            r = Rk[j]
+            t = a0 + r
+            if t < X0[j]:
+                X0[j] = t
+                M0[j] = s0
+                P0[j] = Sk[j]
+            t = a1 + r
+            if t < X1[j]:
+                X1[j] = t
+                M1[j] = s1
+                P1[j] = Sk[j]
+
+
+@njit(cache=True, inline="always")
+def _lo_sq(x, s, u, t, q, v):
+    """:func:`_lo_s` carrying both successors along: ``(t, q, v)`` on a strict improvement."""
+    if t < x:
+        return t, q, v
+    return x, s, u
+
+
+@njit(cache=True)
+def _sweep2x4_successors_lower(X0, X1, M0, M1, Q0, Q1, R, RS, a0, a1, s0, s1, b, c0, c1):
+    """Phase 3 micro-kernel with successors on the lower triangle: relax columns ``c0:c1`` of
+    two rows through the ``b`` row-panel rows, four pivots per pass, each tested in order with
+    a strict comparison (the two-row sweep's result, bit for bit), also setting
+    ``nxt[j, i] = nxt[j, k]`` in ``Q`` from the successor panel ``RS``.
+
+    Two rows, not four as in :func:`_sweep4_successors`: with the third output stream the
+    four-row form did not vectorise (measured 1.4e9 against 8.3e9 relaxations/s on one core,
+    AVX2)."""
+    Y0 = X0[c0:c1]
+    Y1 = X1[c0:c1]
+    Z0 = M0[c0:c1]
+    Z1 = M1[c0:c1]
+    V0 = Q0[c0:c1]
+    V1 = Q1[c0:c1]
+    m = c1 - c0
+    k4 = b - b % 4
+    for kk in range(0, k4, 4):
+        R0 = R[kk][c0:c1]
+        R1 = R[kk + 1][c0:c1]
+        R2 = R[kk + 2][c0:c1]
+        R3 = R[kk + 3][c0:c1]
+        S0 = RS[kk][c0:c1]
+        S1 = RS[kk + 1][c0:c1]
+        S2 = RS[kk + 2][c0:c1]
+        S3 = RS[kk + 3][c0:c1]
+        p00, p01, p02, p03 = a0[kk], a0[kk + 1], a0[kk + 2], a0[kk + 3]
+        p10, p11, p12, p13 = a1[kk], a1[kk + 1], a1[kk + 2], a1[kk + 3]
+        q00, q01, q02, q03 = s0[kk], s0[kk + 1], s0[kk + 2], s0[kk + 3]
+        q10, q11, q12, q13 = s1[kk], s1[kk + 1], s1[kk + 2], s1[kk + 3]
+        for j in range(m):
+            r0 = R0[j]
+            r1 = R1[j]
+            r2 = R2[j]
+            r3 = R3[j]
+            v0 = S0[j]
+            v1 = S1[j]
+            v2 = S2[j]
+            v3 = S3[j]
+            y, z, w = _lo_sq(Y0[j], Z0[j], V0[j], p00 + r0, q00, v0)
+            y, z, w = _lo_sq(y, z, w, p01 + r1, q01, v1)
+            y, z, w = _lo_sq(y, z, w, p02 + r2, q02, v2)
+            Y0[j], Z0[j], V0[j] = _lo_sq(y, z, w, p03 + r3, q03, v3)
+            y, z, w = _lo_sq(Y1[j], Z1[j], V1[j], p10 + r0, q10, v0)
+            y, z, w = _lo_sq(y, z, w, p11 + r1, q11, v1)
+            y, z, w = _lo_sq(y, z, w, p12 + r2, q12, v2)
+            Y1[j], Z1[j], V1[j] = _lo_sq(y, z, w, p13 + r3, q13, v3)
+    for kk in range(k4, b):
+        Rk = R[kk][c0:c1]
+        Sk = RS[kk][c0:c1]
+        p0, p1 = a0[kk], a1[kk]
+        q0, q1 = s0[kk], s1[kk]
+        for j in range(m):
+            r = Rk[j]
+            v = Sk[j]
+            Y0[j], Z0[j], V0[j] = _lo_sq(Y0[j], Z0[j], V0[j], p0 + r, q0, v)
+            Y1[j], Z1[j], V1[j] = _lo_sq(Y1[j], Z1[j], V1[j], p1 + r, q1, v)
+
+
+@njit(cache=True)
+def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, k0, b, t0, m, chunk):
+    """Phase 3 of the symmetric kernel for the rows outside the block that come ``t0``-th to
+    ``t0 + GROUP_DIST - 1``-th (of ``m``), over the columns left of the group's last row.
+
+    The few columns past a row's own diagonal that the group's shared extent also relaxes lie
+    in the upper triangle, which is never read and is overwritten at the end."""
+    g = GROUP_DIST
+    succ = N.shape[0] > 0
+    rows = np.empty(g, np.int64)
+    count = min(g, m - t0)
+    for r in range(count):
+        t = t0 + r
+        rows[r] = t if t < k0 else t + b
+    # Columns j < i of the last row i (D[i, i] stays 0).
+    c_end = rows[count - 1]
+    for c0 in range(0, c_end, chunk):
+        c1 = min(c0 + chunk, c_end)
+        if succ:
+            for r in range(0, count, 2):
+                i0 = rows[r]
+                if r + 1 < count:
+                    i1 = rows[r + 1]
+                    _sweep2x4_successors_lower(
+                        D[i0], D[i1], N[i0], N[i1], Q[i0], Q[i1], R, RS,
+                        AV[i0], AV[i1], SV[i0], SV[i1], b, c0, c1,
+                    )  # fmt: skip
+                else:
+                    _sweep_successors_lower(
+                        D[i0], D[i0], N[i0], N[i0], Q[i0], Q[i0], R, RS,
+                        AV[i0], INF, SV[i0], SV[i0], b, c0, c1,
+                    )  # fmt: skip
+        elif count == g:
+            i0, i1, i2, i3, i4, i5, i6, i7 = (
+                rows[0],
+                rows[1],
+                rows[2],
+                rows[3],
+                rows[4],
+                rows[5],
+                rows[6],
+                rows[7],
+            )
+            _sweep8_distances(
+                D[i0],
+                D[i1],
+                D[i2],
+                D[i3],
+                D[i4],
+                D[i5],
+                D[i6],
+                D[i7],
+                R,
+                AV[i0],
+                AV[i1],
+                AV[i2],
+                AV[i3],
+                AV[i4],
+                AV[i5],
+                AV[i6],
+                AV[i7],
+                b,
+                c0,
+                c1,
+            )
+        else:
+            for r in range(0, count, 2):
+                i0 = rows[r]
+                if r + 1 < count:
+                    i1 = rows[r + 1]
+                    _sweep_distances(D[i0], D[i1], R, AV[i0], AV[i1], b, c0, c1)
+                else:
+                    _sweep_distances(D[i0], D[i0], R, AV[i0], INF, b, c0, c1)
+
+
+@njit(cache=True)
+def _symmetric_panels(D, N, Q, P, PN, R, RS, AV, SV, k0, b, k1):
+    """Phase 3, set-up: the private row panel ``R`` and successor panel ``RS`` left of and
+    inside the block (the column panel below is not finished yet)."""
+    succ = N.shape[0] > 0
+    for r in range(b):
+        Dr = D[k0 + r]
+        Rr = R[r]
+        for j in range(k1):
+            Rr[j] = Dr[j]
+        if succ:
+            Qr = Q[k0 + r]
+            Sr = RS[r]
+            for j in range(k0):
+                Sr[j] = Qr[j]
+            for c in range(b):
+                Sr[k0 + c] = PN[c, r]
+
+
+@njit(cache=True)
+def _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1):
+    """Phase 3, set-up: the panels right of the block are the finished column panel
+    transposed, and the rows above the block read their pivot values off them
+    (``D[i, k] = D[k, i]``, ``nxt[i, k]`` from the successor panel)."""
+    n = D.shape[0]
+    succ = N.shape[0] > 0
+    for j in range(k1, n):
+        Dj = D[j]
+        for r in range(b):
+            R[r, j] = Dj[k0 + r]
+        if succ:
+            Nj = N[j]
+            for r in range(b):
+                RS[r, j] = Nj[k0 + r]
+    for i in range(k0):
+        Ai = AV[i]
+        for r in range(b):
+            Ai[r] = R[r, i]
+        if succ:
+            Si = SV[i]
+            for r in range(b):
+                Si[r] = RS[r, i]
+
+
+def _fw_symmetric_impl(D, N, tile, chunk):
+    # Parallel code: explicit loops only (see _fw_blocked_impl).
+    n = D.shape[0]
+    succ = N.shape[0] > 0
+    B = min(tile, n)
+    m_succ = n if succ else 0
+    Q = np.empty((m_succ, m_succ), N.dtype)
+    P = np.empty((B, B), D.dtype)
+    PN = np.empty((B, B), N.dtype)
+    R = np.empty((B, n), D.dtype)
+    RS = np.empty((B if succ else 0, n), N.dtype)
+    AV = np.empty((n, B), D.dtype)
+    SV = np.empty((m_succ, B), N.dtype)
+    sv_dummy = np.empty(B, N.dtype)
+    no_row = N.reshape(-1)[:0]
+    INF = np.empty(B, D.dtype)
+    for kk in range(B):
+        INF[kk] = np.inf
+    if succ:
+        for i in prange(n):
+            Qi = Q[i]
+            for j in range(i):
+                Qi[j] = N[j, i]
+    for k0 in range(0, n, B):
+        k1 = min(k0 + B, n)
+        b = k1 - k0
+        _mirror_diagonal_tile(D, N, Q, k0, b)
+        _diag_tile(D, N, P, PN, k0, b)
+        if succ:
+            _keep_upper_successors(N, Q, k0, b)
+        # Phase 2 on the lower triangle only: the block's rows left of the block. Right of it
+        # the row panel is the transpose of the column panel, which phase 3 finishes first.
+        n_panel = (k0 + PANEL_CHUNK - 1) // PANEL_CHUNK
+        for c in prange(n_panel):
+            lo = c * PANEL_CHUNK
+            hi = min(lo + PANEL_CHUNK, k0)
+            if succ:
+                _row_panel_lower(D, N, Q, P, PN, k0, b, lo, hi)
+            else:
+                _row_panel(D, N, P, PN, k0, b, lo, hi)
+        _symmetric_panels(D, N, Q, P, PN, R, RS, AV, SV, k0, b, k1)
+        # The column panel below the block, row by row, recording each row's pivot values.
+        for i in prange(k1, n):
+            if succ:
+                _column_part_lower(D[i], N[i], Q[i], R, RS, k0, b, AV[i], SV[i])
+            else:
+                _column_part(D[i], no_row, R, k0, b, AV[i], sv_dummy)
+        _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1)
+        # Row i's work grows with i: each task takes one group from each end.
+        m = n - b
+        groups = (m + GROUP_DIST - 1) // GROUP_DIST
+        for p in prange((groups + 1) // 2):
+            _symmetric_group(D, N, Q, R, RS, AV, SV, INF, k0, b, GROUP_DIST * p, m, chunk)
+            q = groups - 1 - p
+            if q != p:
+                _symmetric_group(D, N, Q, R, RS, AV, SV, INF, k0, b, GROUP_DIST * q, m, chunk)
+    # The upper triangle from the lower one.
+    for i in prange(n):
+        Di = D[i]
+        for j in range(i + 1, n):
+            Di[j] = D[j, i]
+            if succ:
+                N[i, j] = Q[j, i]
+
+
+#: The symmetric kernel (``N`` of shape (0, 0): distances only), parallel and serial.
+_fw_symmetric, _fw_symmetric_serial = parallel_and_serial(_fw_symmetric_impl)
 
 
 #: The parallel kernel (``N`` of shape (0, 0) means distances only) and the same source compiled
@@ -731,8 +1112,28 @@ def _check_weights(W: np.ndarray, name: str = "W") -> np.ndarray:
     return row_has | col_has
 
 
+def _check_symmetric(W: np.ndarray, name: str = "W") -> None:
+    """Raise ``ValueError`` naming the first entry with ``W[i, j] != W[j, i]``, if any.
+
+    Compares ``_SCAN_ROWS`` rows with the matching columns at a time, so the temporaries stay
+    small; NaN was refused before.
+    """
+    n = W.shape[0]
+    for r0 in range(0, n, _SCAN_ROWS):
+        rows = W[r0 : r0 + _SCAN_ROWS]
+        bad = rows != W[:, r0 : r0 + _SCAN_ROWS].T
+        if bad.any():
+            r, c = _first(bad)
+            raise ValueError(
+                f"symmetric=True needs W == W.T, but {name}[{r0 + r}, {c}] = "
+                f"{float(rows[r, c])} and {name}[{c}, {r0 + r}] = {float(W[c, r0 + r])}"
+            )
+
+
 # --------------------------------------------------------------------------- public API
-def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None:
+def floyd_warshall_inplace(
+    D: np.ndarray, nxt: np.ndarray | None = None, *, symmetric: bool = False
+) -> None:
     """Run the blocked Floyd-Warshall kernel in place on a compact matrix (low-level entry).
 
     This is the kernel behind :func:`floyd_warshall`, for callers such as the Oracle that
@@ -747,6 +1148,10 @@ def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None
             initialised as :func:`initial_successors` does; overwritten so that ``nxt[i, j]`` is
             the vertex after ``i`` on a shortest ``i -> j`` path (``-1``: unreachable).
             ``None`` computes distances only (about 1.5x faster at n = 3,600).
+        symmetric: ``D`` is an undirected graph's (only its lower triangle is read): the
+            symmetric kernel relaxes the lower triangle and mirrors it, about half the work,
+            and returns an exactly symmetric table. With ``nxt`` it allocates one more n x n
+            successor matrix of ``nxt``'s dtype while it runs.
     """
     assert D.ndim == 2 and D.shape[0] == D.shape[1], "D must be square"
     assert D.dtype in _FLOAT_DTYPES and D.flags.c_contiguous, "D must be C-contiguous float"
@@ -757,7 +1162,11 @@ def floyd_warshall_inplace(D: np.ndarray, nxt: np.ndarray | None = None) -> None
         assert nxt.dtype in _INT_DTYPES and nxt.flags.c_contiguous, "nxt: C-contiguous int16/32"
         N = nxt
     if D.shape[0] > 0:
-        kernel = _fw_blocked_serial if run_serially(D.shape[0], SERIAL_BELOW) else _fw_blocked
+        serial = run_serially(D.shape[0], SERIAL_BELOW)
+        if symmetric:
+            kernel = _fw_symmetric_serial if serial else _fw_symmetric
+        else:
+            kernel = _fw_blocked_serial if serial else _fw_blocked
         kernel(D, N, TILE, CHUNK * 4 // D.itemsize)
 
 
@@ -801,14 +1210,18 @@ def _gather(W: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:
 
 @overload
 def floyd_warshall(
-    W: ArrayLike, *, successors: Literal[True] = ..., dtype: DTypeLike = ...
+    W: ArrayLike, *, successors: Literal[True] = ..., dtype: DTypeLike = ..., symmetric: bool = ...
 ) -> tuple[np.ndarray, np.ndarray]: ...
 @overload
 def floyd_warshall(
-    W: ArrayLike, *, successors: Literal[False], dtype: DTypeLike = ...
+    W: ArrayLike, *, successors: Literal[False], dtype: DTypeLike = ..., symmetric: bool = ...
 ) -> np.ndarray: ...
 def floyd_warshall(
-    W: ArrayLike, *, successors: bool = True, dtype: DTypeLike = np.float32
+    W: ArrayLike,
+    *,
+    successors: bool = True,
+    dtype: DTypeLike = np.float32,
+    symmetric: bool = False,
 ) -> tuple[np.ndarray, np.ndarray] | np.ndarray:
     """All-pairs shortest distances (and successors) of a weighted directed graph.
 
@@ -821,6 +1234,12 @@ def floyd_warshall(
         successors: Also return the successor matrix.
         dtype: ``float32`` (default; half the memory, about 1e-7 relative rounding) or
             ``float64``.
+        symmetric: ``W`` is an undirected graph (checked: ``W == W.T``, as the visibility
+            graph is). The symmetric kernel then relaxes one triangle and mirrors it: about
+            half the work, and ``dist`` is exactly symmetric (the general kernel sums the
+            hops of ``i -> j`` and ``j -> i`` in different orders, so float entries may
+            differ in the last bit). With successors it needs one more n x n successor
+            matrix while it runs.
 
     Returns:
         ``dist`` of shape (n, n) in ``dtype`` (``inf``: unreachable), and when ``successors``
@@ -831,7 +1250,8 @@ def floyd_warshall(
     Raises:
         TypeError: If ``W`` is not numeric, ``dtype`` is not a dtype, or ``successors`` not a bool.
         ValueError: If ``W`` is not square and 2-D, is empty, has NaN, negative or ``-inf``
-            entries or a non-zero diagonal, or ``dtype`` is not float32 or float64.
+            entries or a non-zero diagonal, or ``dtype`` is not float32 or float64, or
+            ``symmetric=True`` and ``W`` is not symmetric.
 
     Example:
         >>> import numpy as np
@@ -842,9 +1262,13 @@ def floyd_warshall(
     """
     if not isinstance(successors, (bool, np.bool_)):
         raise TypeError(f"successors must be a bool, got {type(successors).__name__}")
+    if not isinstance(symmetric, (bool, np.bool_)):
+        raise TypeError(f"symmetric must be a bool, got {type(symmetric).__name__}")
     dt = _check_float_dtype(dtype)
     W = _as_weight_matrix(W)
     idx = np.flatnonzero(_check_weights(W))
+    if symmetric:
+        _check_symmetric(W)
     n, m = W.shape[0], idx.size
     dist = np.empty((n, n), dt)
     # The compact m x m problem lives in the front of the output buffer and is expanded in place.
@@ -857,7 +1281,7 @@ def floyd_warshall(
         if m:
             _init_successors(Dc, Nc)
     if m:
-        floyd_warshall_inplace(Dc, Nc)
+        floyd_warshall_inplace(Dc, Nc, symmetric=bool(symmetric))
     if m < n:
         _expand_inplace(dist.reshape(-1), n, idx, np.inf, False)
         if nxt is not None:

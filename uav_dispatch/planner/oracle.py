@@ -4,11 +4,12 @@
 :mod:`uav_dispatch.planner.visibility`. It picks one of three engines and computes lazily, on the
 first query:
 
-- ``"floyd_warshall"``: one all-pairs run over the free cells (the paper's planner, blocked
-  and parallel); afterwards every distance is a table look-up (a dispatch to 1,000 UAVs is a
-  gather of 1,000 entries). Up to :data:`SUCCESSOR_TABLE_MAX_FREE` free cells the run also
-  keeps successors (next hops and paths are table reads); above, it computes distances only
-  and next hops and paths are recovered from them and the visibility graph's neighbour lists
+- ``"floyd_warshall"``: one all-pairs run over the free cells (the paper's planner, blocked,
+  parallel and symmetric: the visibility graph is undirected); afterwards every distance is
+  a table look-up (a dispatch to 1,000 UAVs is a gather of 1,000 entries). Up to
+  :data:`SUCCESSOR_TABLE_MAX_FREE` free cells the run also keeps successors (next hops and
+  paths are table reads); above, it computes distances only and next hops and paths are
+  recovered from them and the visibility graph's neighbour lists
   (:mod:`uav_dispatch.planner.hops`), one O(edges) pass per target, LRU-cached.
 - ``"dijkstra"``: one dense Dijkstra per distinct target over the stored visibility graph,
   with an LRU cache of the per-target results; no all-pairs table.
@@ -49,7 +50,6 @@ from uav_dispatch.planner.floyd_warshall import (
 )
 from uav_dispatch.planner.hops import hops_toward, neighbour_lists, walk_toward
 from uav_dispatch.planner.rule import soonest
-from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.planner.visibility import free_visibility_graph
 from uav_dispatch.planner.visibility_search import (
     RUN_BYTES,
@@ -334,14 +334,15 @@ class Oracle:
             keep = self.successors
             if keep is None:
                 keep = dist.shape[0] <= SUCCESSOR_TABLE_MAX_FREE
+            # The graph is undirected: the symmetric kernel does about half the work, and
+            # its table is exactly symmetric, so row t is also "distances to t".
             if keep:
                 self._next = initial_successors(dist)
-                floyd_warshall_inplace(dist, self._next)
+                floyd_warshall_inplace(dist, self._next, symmetric=True)
             else:
                 self._adjacency = neighbour_lists(dist)
-                floyd_warshall_inplace(dist)
-            # Row t is then also "distances to t" (see planner/symmetry.py).
-            self._dist = symmetrize_min(dist)
+                floyd_warshall_inplace(dist, symmetric=True)
+            self._dist = dist
             self._dist.setflags(write=False)
         return self._dist
 

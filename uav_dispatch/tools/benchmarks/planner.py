@@ -142,7 +142,9 @@ def _warm_up() -> None:
 #: Row key -> the scipy row with the same output it is compared with.
 _SCIPY_TWIN = {
     "fw_dist": "scipy_dist",
+    "fw_sym": "scipy_dist",
     "fw_succ": "scipy_pred",
+    "fw_sym_succ": "scipy_pred",
     "scipy_dist": "scipy_dist",
     "scipy_pred": "scipy_pred",
     "python": "scipy_pred",
@@ -160,7 +162,18 @@ def _fw_works(w32: np.ndarray, w64: np.ndarray, scipy: bool, python: bool) -> di
             ours,
             lambda: floyd_warshall(w32, successors=False),
         ),
+        # The visibility graph is undirected: the kernel the Oracle runs without successors.
+        "fw_sym": (
+            "Floyd-Warshall, distances, symmetric kernel",
+            ours,
+            lambda: floyd_warshall(w32, successors=False, symmetric=True),
+        ),
         "fw_succ": (both + "successors", ours, lambda: floyd_warshall(w32)),
+        "fw_sym_succ": (
+            both + "successors, symmetric kernel",
+            ours,
+            lambda: floyd_warshall(w32, symmetric=True),
+        ),
     }
     if scipy:
         works["scipy_dist"] = ("Floyd-Warshall, distances", "scipy", lambda: sfw(w64))
@@ -405,6 +418,19 @@ def _fw_target(row: Row | None, min_ratio: float, max_s: float | None) -> tuple 
     return f"{row.vs_scipy:.1f}x scipy, {row.seconds:.2f} s", ok
 
 
+def _symmetric_target(
+    rows: Sequence[Row], symmetric_key: str, general_key: str, min_ratio: float
+) -> tuple | None:
+    """A Floyd-Warshall target, measured on the symmetric kernel (the field's graph is
+    undirected, and the Oracle runs that kernel); the general kernel's ratio goes beside it."""
+    symmetric = _fw_target(_get(rows, symmetric_key), min_ratio, None)
+    general = _get(rows, general_key)
+    if symmetric is None or general is None or general.vs_scipy is None:
+        return symmetric
+    text = f"{symmetric[0]} (symmetric kernel; general kernel {general.vs_scipy:.1f}x)"
+    return text, symmetric[1]
+
+
 def _time_target(row: Row | None, limit: float, show_field: bool = False) -> tuple | None:
     if row is None:
         return None
@@ -421,9 +447,9 @@ def evaluate_targets(rows: Sequence[Row], big: dict | None) -> list[tuple[str, s
         seconds, peak = float(big["prepare_s"]), int(big["peak_rss_bytes"])
         big_result = f"{seconds:.1f} s, peak {peak / 1e9:.2f} GB", seconds < 40 and peak < 1.5e9
     checks = {
-        "FW 60x60 distances: >= 35x scipy": _fw_target(_get(rows, "fw_dist/60"), 35, None),
-        "FW 60x60 with successors: >= 25x scipy with predecessors": _fw_target(
-            _get(rows, "fw_succ/60"), 25, None
+        "FW 60x60 distances: >= 35x scipy": _symmetric_target(rows, "fw_sym/60", "fw_dist/60", 35),
+        "FW 60x60 with successors: >= 25x scipy with predecessors": _symmetric_target(
+            rows, "fw_sym_succ/60", "fw_succ/60", 25
         ),
         "100x100 via the Oracle: < 40 s and peak memory < 1.5 GB": big_result,
         "visibility 60x60 < 0.5 s": _time_target(_get(rows, "visibility_free/60"), 0.5),
