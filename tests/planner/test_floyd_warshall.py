@@ -388,18 +388,22 @@ def test_micro_kernels_equal_the_two_row_sweeps(dtype, b, c0, c1):
     _fw._sweep4_successors(*X4[:4], *M4[:4], R, *A[:4], *S[:4], b, c0, c1)
     np.testing.assert_array_equal(X4[:4], Xs[:4])
     np.testing.assert_array_equal(M4[:4], Ms[:4])
-    # The symmetric kernel's two-row micro-kernel against its one-pivot twin; the third
-    # stream is checked against the textbook below.
+    # The symmetric kernel's micro-kernel (winners, then successors written from them)
+    # against its two-row twin; the third stream is checked against the textbook below.
     Q = np.random.default_rng(b).integers(0, 30000, (8, 50)).astype(np.int16)
     RS = np.random.default_rng(b + 1).integers(0, 30000, (b, 50)).astype(np.int16)
     Xt, Mt, Qt = X.copy(), M.copy(), Q.copy()
-    Xm, Mm, Qm = X.copy(), M.copy(), Q.copy()
     for r in range(0, 8, 2):
-        args = (R, RS, A[r], A[r + 1], S[r], S[r + 1], b, c0, c1)
         rows = (Xt[r], Xt[r + 1], Mt[r], Mt[r + 1], Qt[r], Qt[r + 1])
-        _fw._sweep_successors_lower(*rows, *args)
-        rows = (Xm[r], Xm[r + 1], Mm[r], Mm[r + 1], Qm[r], Qm[r + 1])
-        _fw._sweep2x4_successors_lower(*rows, *args)
+        _fw._sweep_successors_lower(*rows, R, RS, A[r], A[r + 1], S[r], S[r + 1], b, c0, c1)
+    Xm, Mm, Qm = X.copy(), M.copy(), Q.copy()
+    win = np.full((8, max(c1 - c0, 1)), -1, dtype)
+    ids = np.arange(b, dtype=dtype)
+    for r in range(0, 8, 4):
+        _fw._sweep4_winners(*Xm[r : r + 4], *win[r : r + 4], R, ids, *A[r : r + 4], b, c0, c1)
+    for r in range(8):
+        _fw._apply_winners(Mm[r], Qm[r], win[r], S[r], RS, c0, c1)
+    assert (win == -1).all()  # left ready for the next chunk
     np.testing.assert_array_equal(Xm, Xt)
     np.testing.assert_array_equal(Mm, Mt)
     np.testing.assert_array_equal(Qm, Qt)
