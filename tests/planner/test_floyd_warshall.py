@@ -349,6 +349,14 @@ def test_bad_input_is_rejected_before_the_kernel(W, kwargs, error, match):
         floyd_warshall(W, **kwargs)
 
 
+def test_an_asymmetric_entry_in_a_far_tile_is_named():
+    W = make_graph(9, 300, density=0.5, symmetric=True)
+    floyd_warshall(W, successors=False, symmetric=True)  # symmetric: accepted
+    W[290, 10] = W[10, 290] + 1.0 if np.isfinite(W[10, 290]) else 1.0
+    with pytest.raises(ValueError, match=r"W\[10, 290\] = .* and W\[290, 10\] = "):
+        floyd_warshall(W, successors=False, symmetric=True)
+
+
 def test_docstring_examples():
     module = importlib.import_module("uav_dispatch.planner.floyd_warshall")
     assert doctest.testmod(module, raise_on_error=True).attempted >= 1

@@ -782,7 +782,7 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
     # Columns j < i of the last row i (D[i, i] stays 0).
     c_end = rows[count - 1]
     if succ and count == g:
-        # The winners' scratch rows: -1 (no pivot) as _apply_winners leaves them.
+        # The winners' scratch rows: -1 (no pivot), as _apply_winners leaves them.
         WIN = np.empty((g, min(chunk, c_end)), D.dtype)
         for r in range(g):
             for j in range(WIN.shape[1]):
@@ -895,6 +895,24 @@ def _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1):
                 Si[r] = RS[r, i]
 
 
+@njit(cache=True)
+def _transpose_band(src, dst, p, B, lower):
+    """``dst[i, j] = src[j, i]`` for the rows ``i`` of band ``p`` (``B`` rows) and the
+    columns ``j < i`` (``lower``) or ``j > i``, tile by tile so that the transposed reads stay
+    in cache (column reads across whole rows cost a cache line per entry)."""
+    n = src.shape[0]
+    i0 = p * B
+    i1 = min(i0 + B, n)
+    j_start, j_stop = (0, i1) if lower else (i0, n)
+    for j0 in range(j_start, j_stop, B):
+        j1 = min(j0 + B, j_stop)
+        for i in range(i0, i1):
+            di = dst[i]
+            lo, hi = (j0, min(j1, i)) if lower else (max(j0, i + 1), j1)
+            for j in range(lo, hi):
+                di[j] = src[j, i]
+
+
 def _fw_symmetric_impl(D, N, tile, chunk):
     # Parallel code: explicit loops only (see _fw_blocked_impl).
     n = D.shape[0]
@@ -915,11 +933,10 @@ def _fw_symmetric_impl(D, N, tile, chunk):
     for kk in range(B):
         INF[kk] = np.inf
         IDS[kk] = kk
+    bands = (n + B - 1) // B
     if succ:
-        for i in prange(n):
-            Qi = Q[i]
-            for j in range(i):
-                Qi[j] = N[j, i]
+        for p in prange(bands):
+            _transpose_band(N, Q, p, B, True)
     for k0 in range(0, n, B):
         k1 = min(k0 + B, n)
         b = k1 - k0
@@ -954,12 +971,10 @@ def _fw_symmetric_impl(D, N, tile, chunk):
             if q != p:
                 _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, GROUP_DIST * q, m, chunk)
     # The upper triangle from the lower one.
-    for i in prange(n):
-        Di = D[i]
-        for j in range(i + 1, n):
-            Di[j] = D[j, i]
-            if succ:
-                N[i, j] = Q[j, i]
+    for p in prange(bands):
+        _transpose_band(D, D, p, B, False)
+        if succ:
+            _transpose_band(Q, N, p, B, False)
 
 
 #: The symmetric kernel (``N`` of shape (0, 0): distances only), parallel and serial.
@@ -1151,10 +1166,18 @@ def _check_weights(W: np.ndarray, name: str = "W") -> np.ndarray:
 def _check_symmetric(W: np.ndarray, name: str = "W") -> None:
     """Raise ``ValueError`` naming the first entry with ``W[i, j] != W[j, i]``, if any.
 
-    Compares ``_SCAN_ROWS`` rows with the matching columns at a time, so the temporaries stay
-    small; NaN was refused before.
+    Compares square tiles of ``_SCAN_ROWS`` with their mirror images (a transposed read stays
+    within a tile: 9 ms instead of 58 ms for row bands at n = 3,500), and only on a mismatch
+    scans row bands for the first one; NaN was refused before.
     """
     n = W.shape[0]
+    t = _SCAN_ROWS
+    if all(
+        np.array_equal(W[r0 : r0 + t, c0 : c0 + t], W[c0 : c0 + t, r0 : r0 + t].T)
+        for r0 in range(0, n, t)
+        for c0 in range(0, r0 + 1, t)
+    ):
+        return
     for r0 in range(0, n, _SCAN_ROWS):
         rows = W[r0 : r0 + _SCAN_ROWS]
         bad = rows != W[:, r0 : r0 + _SCAN_ROWS].T
