@@ -14,8 +14,8 @@ times:
   each with its validation, gather and path);
 - the 100x100 field through the Oracle (visibility, neighbour lists and distances-only
   Floyd-Warshall: the Oracle recovers hops from distances) in a fresh subprocess, with the peak
-  resident memory of that step; :func:`compare_successor_free` times it against the former
-  successor-kernel stage in one process.
+  resident memory of that step; :func:`compare_successor_free` times it against the stage
+  with the successor table (``Oracle(..., successors=True)``) in one process.
 
 Seconds are medians over ``--repeats`` runs after a warm-up that compiles (or loads) every
 numba kernel; a work whose first run takes over :data:`SLOW_RUN_S` runs once (the "runs"
@@ -31,6 +31,7 @@ Usage::
 
 from __future__ import annotations
 
+import importlib
 import statistics
 import subprocess
 import sys
@@ -50,12 +51,14 @@ from uav_dispatch.planner import (
 )
 from uav_dispatch.planner.floyd_warshall import floyd_warshall_inplace, initial_successors
 from uav_dispatch.planner.reference import floyd_warshall_python
-from uav_dispatch.planner.symmetry import symmetrize_min
 from uav_dispatch.tools.benchmarks.study.engines import prepare_stages
 from uav_dispatch.tools.benchmarks.study.scenarios import paper_obstacles
 from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info, machine_markdown, run_isolated
 from uav_dispatch.tools.options import out_file
+
+# The kernels themselves (the package exports only the validated entry points).
+_fw = importlib.import_module("uav_dispatch.planner.floyd_warshall")
 
 __all__ = [
     "Row",
@@ -130,8 +133,14 @@ def _warm_up() -> None:
 
     field = Field.random(8, 8, 6, seed=SEED)
     weights = free_visibility_graph(field)
-    floyd_warshall(weights, successors=False)
-    floyd_warshall(weights)
+    for symmetric in (False, True):
+        floyd_warshall(weights, successors=False, symmetric=symmetric)
+        floyd_warshall(weights, symmetric=symmetric)
+    # An 8x8 field runs the serial compiles; the big fields run the parallel ones, which would
+    # otherwise compile inside the first timed run (6.65 s at 40x40 from a cold cache).
+    for kernel in (_fw._fw_blocked, _fw._fw_symmetric):
+        for nxt in (np.empty((0, 0), np.int16), initial_successors(weights)):
+            kernel(weights.copy(), nxt, _fw.TILE, _fw.CHUNK)
     dense_dijkstra(weights, 0)
     scipy_floyd_warshall(weights.astype(np.float64), return_predecessors=True)
     oracle = Oracle(field, engine="floyd_warshall")
@@ -327,12 +336,11 @@ def _timed(call: Callable[[Field], object], field: Field) -> tuple[float, float,
 
 
 def _with_successors(field: Field) -> None:
-    """The Oracle's Floyd-Warshall stage before the successor-free path: visibility, the
-    successor kernel, the symmetric fold, and one target's next-hop column."""
+    """The Oracle's Floyd-Warshall stage with the successor table (``successors=True``):
+    visibility, the symmetric kernel with successors, and one target's next-hop column."""
     dist = free_visibility_graph(field)
     nxt = initial_successors(dist)
-    floyd_warshall_inplace(dist, nxt)
-    symmetrize_min(dist)
+    floyd_warshall_inplace(dist, nxt, symmetric=True)
     np.asarray(nxt[:, 0], dtype=np.int64)
 
 
@@ -358,8 +366,9 @@ def _query_seconds(oracle: Oracle) -> tuple[float, float]:
 
 def compare_successor_free(sizes: Sequence[int] = (60, 100)) -> list[dict]:
     """The paper's fields through the Oracle's Floyd-Warshall engine, with the successor
-    kernel (as before) and distances only with hop recovery (now), in the same process, one
-    after the other; wall and CPU seconds, their ratios and ``uptime`` beside each size."""
+    table and distances only with hop recovery (the default above
+    ``SUCCESSOR_TABLE_MAX_FREE``), in the same process, one after the other; wall and CPU
+    seconds, their ratios and ``uptime`` beside each size."""
     _warm_up()
     out = []
     for size in sizes:
@@ -513,7 +522,7 @@ def planner_markdown(result: dict) -> str:
             "",
             f"- {big['field']}, {big['n_free']:,} free cells: visibility graph "
             f"{big['visibility_s']:.2f} s, the rest (neighbour lists, distances-only "
-            f"Floyd-Warshall, symmetric fold) {big['floyd_warshall_s']:.2f} s, "
+            f"symmetric Floyd-Warshall) {big['floyd_warshall_s']:.2f} s, "
             "`Oracle.prepare()` in all "
             f"{big['prepare_s']:.2f} s.",
             f"- Peak resident memory of the step: {big['peak_rss_bytes'] / 1e6:,.0f} MB "
