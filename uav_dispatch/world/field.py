@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from numbers import Integral
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -266,8 +267,10 @@ class Field:
 
     def check_in_grid(self, cell: object, name: str = "cell") -> int:
         """Return ``cell`` as ``int`` after checking it is an index inside the grid."""
-        index = _check_int(cell, name)
-        if not 0 <= index < self.n_cells:
+        # The simulation checks cells on every step: the common types skip the ABC check
+        # (about 7 % of a Dispatch-v0 step under the oracle policy).
+        index = int(cast(int, cell)) if type(cell) in _PLAIN_INTS else _check_int(cell, name)
+        if not 0 <= index < self.height * self.width:
             raise ValueError(
                 f"{name}={index} is outside the {self.height}x{self.width} field "
                 f"(valid indices 0..{self.n_cells - 1})"
@@ -347,6 +350,10 @@ def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
     if seed is not None:
         seed = check_size(seed, "seed", minimum=0)
     return np.random.default_rng(seed)
+
+
+#: Integer types accepted without the slower ``numbers.Integral`` test (``bool`` is not one).
+_PLAIN_INTS = frozenset({int, np.int64, np.int32, np.intp})
 
 
 def _check_int(value: object, name: str) -> int:
