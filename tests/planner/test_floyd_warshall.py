@@ -410,7 +410,7 @@ def test_micro_kernels_equal_the_two_row_sweeps(dtype, b, c0, c1):
     for r in range(0, 8, 4):
         _fw._sweep4_winners(*Xm[r : r + 4], *win[r : r + 4], R, ids, *A[r : r + 4], b, c0, c1)
     for r in range(8):
-        _fw._apply_winners(Mm[r], Qm[r], win[r], S[r], RS, c0, c1)
+        _fw._apply_winners(Mm[r], Qm[r], win[r], S[r], RS, c0, c1, np.empty(50, np.int64))
     assert (win == -1).all()  # left ready for the next chunk
     np.testing.assert_array_equal(Xm, Xt)
     np.testing.assert_array_equal(Mm, Mt)

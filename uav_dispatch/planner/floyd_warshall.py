@@ -752,17 +752,24 @@ def _sweep4_winners(X0, X1, X2, X3, W0, W1, W2, W3, R, IDS, a0, a1, a2, a3, b, c
 
 
 @njit(cache=True)
-def _apply_winners(Ni, Qi, W, sv, RS, c0, c1):
+def _apply_winners(Ni, Qi, W, sv, RS, c0, c1, idx):
     """Write the successors of the entries ``c0:c1`` of row ``i`` that a pivot improved:
     ``nxt[i, j] = nxt[i, k]`` (``sv[kk]``) and ``nxt[j, i] = nxt[j, k]`` (``RS[kk, j]``), and
-    reset the winners to -1."""
+    reset the winners to -1.
+
+    The improved entries are listed first, without a branch, in the scratch ``idx``: which
+    entries improved is close to random, and a branch per entry mispredicted (1.3-1.9x slower
+    in isolation at 2-60 % improved entries)."""
+    count = 0
     for j in range(c1 - c0):
-        w = W[j]
-        if w >= 0:
-            kk = int(w)
-            Ni[c0 + j] = sv[kk]
-            Qi[c0 + j] = RS[kk, c0 + j]
-            W[j] = -1
+        idx[count] = j
+        count += W[j] >= 0
+    for t in range(count):
+        j = idx[t]
+        kk = int(W[j])
+        Ni[c0 + j] = sv[kk]
+        Qi[c0 + j] = RS[kk, c0 + j]
+        W[j] = -1
 
 
 @njit(cache=True)
@@ -787,6 +794,7 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
         for r in range(g):
             for j in range(WIN.shape[1]):
                 WIN[r, j] = -1
+        IDX = np.empty(WIN.shape[1], np.int64)
     for c0 in range(0, c_end, chunk):
         c1 = min(c0 + chunk, c_end)
         if succ and count == g:
@@ -798,7 +806,7 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
                 )  # fmt: skip
             for r in range(g):
                 i = rows[r]
-                _apply_winners(N[i], Q[i], WIN[r], SV[i], RS, c0, c1)
+                _apply_winners(N[i], Q[i], WIN[r], SV[i], RS, c0, c1, IDX)
         elif succ:
             for r in range(0, count, 2):
                 i0 = rows[r]
