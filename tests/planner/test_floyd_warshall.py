@@ -163,30 +163,22 @@ def test_paper_figure4_twin_matches(W):
 
 
 # --------------------------------------------------------------------------- kernel details
+#: The kernels by name: the parallel compile, an uncached serial twin, the module's own serial
+#: compile (used below SERIAL_BELOW vertices).
+KERNELS = {
+    "general": (_fw_blocked, SERIAL_KERNEL, _fw_blocked_serial),
+    "symmetric": (_fw_symmetric, SYMMETRIC_SERIAL_KERNEL, _fw_symmetric_serial),
+}
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("successors", [False, True])
-def test_parallel_kernel_equals_serial_exactly(seed, successors):
+@pytest.mark.parametrize("kind", sorted(KERNELS))
+def test_parallel_kernel_equals_serial_exactly(seed, successors, kind):
     # A small tile and chunk give many blocks and chunk edges on a small matrix.
-    W = make_graph(seed, 83, density=0.2, isolated=0.1)
+    W = make_graph(seed, 83 + seed, density=0.2, isolated=0.1, symmetric=kind == "symmetric")
     runs = []
-    # The module's own serial compile (used below SERIAL_BELOW vertices) must agree too.
-    for kernel in (_fw_blocked, SERIAL_KERNEL, _fw_blocked_serial):
-        D = W.copy()
-        N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
-        kernel(D, N, 16, 40)
-        runs.append((D, N))
-    for other in runs[1:]:
-        np.testing.assert_array_equal(runs[0][0], other[0])
-        np.testing.assert_array_equal(runs[0][1], other[1])
-    assert_close(runs[0][0], floyd_warshall_reference(W)[0], np.float64)
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("successors", [False, True])
-def test_symmetric_kernel_parallel_equals_serial_exactly(seed, successors):
-    W = make_graph(seed, 83 + seed, density=0.2, isolated=0.1, symmetric=True)
-    runs = []
-    for kernel in (_fw_symmetric, SYMMETRIC_SERIAL_KERNEL, _fw_symmetric_serial):
+    for kernel in KERNELS[kind]:
         D = W.copy()
         N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
         kernel(D, N, 16, 40)
@@ -393,7 +385,7 @@ def test_micro_kernels_equal_the_two_row_sweeps(dtype, b, c0, c1):
     _fw._sweep8_distances(*X8, R, *A, b, c0, c1)
     np.testing.assert_array_equal(X8, Xd)
     X4, M4 = X.copy(), M.copy()
-    _fw._sweep4_successors(*X4[:4], *M4[:4], R, *A[:4], *S[:4], b, c0, c1)
+    _fw._sweep4_successors(*X4[:4], *M4[:4], R, *A[:4], *S[:4], b, c0, c1, c0)
     np.testing.assert_array_equal(X4[:4], Xs[:4])
     np.testing.assert_array_equal(M4[:4], Ms[:4])
     # The symmetric kernel's micro-kernel (winners, then successors written from them)
@@ -408,7 +400,8 @@ def test_micro_kernels_equal_the_two_row_sweeps(dtype, b, c0, c1):
     win = np.full((8, max(c1 - c0, 1)), -1, dtype)
     ids = np.arange(b, dtype=dtype)
     for r in range(0, 8, 4):
-        _fw._sweep4_winners(*Xm[r : r + 4], *win[r : r + 4], R, ids, *A[r : r + 4], b, c0, c1)
+        rows = (*Xm[r : r + 4], *win[r : r + 4], R, *A[r : r + 4], *[ids] * 4)
+        _fw._sweep4_successors(*rows, b, c0, c1, 0)
     for r in range(8):
         _fw._apply_winners(Mm[r], Qm[r], win[r], S[r], RS, c0, c1, np.empty(50, np.int64))
     assert (win == -1).all()  # left ready for the next chunk

@@ -348,22 +348,27 @@ def _lo_s(x, s, t, q):
 
 @njit(cache=True)
 def _sweep4_successors(
-    X0, X1, X2, X3, M0, M1, M2, M3, R, a0, a1, a2, a3, s0, s1, s2, s3, b, c0, c1
+    X0, X1, X2, X3, M0, M1, M2, M3, R, a0, a1, a2, a3, s0, s1, s2, s3, b, c0, c1, m0
 ):
-    """:func:`_sweep4_distances` also setting ``nxt[i, j] = nxt[i, k]`` on every strict
-    improvement. The four candidates of a pass are reduced as a tree (two pairs, then the
-    winners, then the entry) to shorten the dependency chain; every comparison keeps the earlier
-    pivot on a tie and the entry changes only on a strict improvement, so the result is the
-    textbook order's: the minimum, with the successor of the first pivot that reaches it."""
+    """The four-row form of :func:`_sweep_successors`: relax columns ``c0:c1`` of four rows
+    through the ``b`` row-panel rows, four pivots per pass, setting ``nxt[i, j] = nxt[i, k]``
+    on every strict improvement. The pivots of a pass are tested in order, each with a strict
+    comparison, so the result is the textbook order's: the minimum, with the successor of the
+    first pivot that reaches it. (A tree that reduced the four candidates in pairs first did
+    not vectorise on AVX2: 4.2e9 against 11.1e9 relaxations/s on one core.)
+
+    The successors of columns ``c0:c1`` are ``M[m0 : m0 + c1 - c0]`` (``m0 = c0`` for a
+    successor row). The symmetric kernel records winners with it: ``M`` its chunk-relative
+    scratch rows in ``D``'s dtype (``m0 = 0``) and every ``s`` the pivot numbers."""
     Y0 = X0[c0:c1]
     Y1 = X1[c0:c1]
     Y2 = X2[c0:c1]
     Y3 = X3[c0:c1]
-    Z0 = M0[c0:c1]
-    Z1 = M1[c0:c1]
-    Z2 = M2[c0:c1]
-    Z3 = M3[c0:c1]
     m = c1 - c0
+    Z0 = M0[m0 : m0 + m]
+    Z1 = M1[m0 : m0 + m]
+    Z2 = M2[m0 : m0 + m]
+    Z3 = M3[m0 : m0 + m]
     k4 = b - b % 4
     for kk in range(0, k4, 4):
         R0 = R[kk][c0:c1]
@@ -412,6 +417,18 @@ def _sweep4_successors(
 
 
 @njit(cache=True)
+def _sweep8_rows(D, R, AV, rows, b, c0, c1):
+    """:func:`_sweep8_distances` on the eight rows ``rows`` of ``D``."""
+    i0, i1, i2, i3, i4, i5, i6, i7 = (
+        rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7]
+    )  # fmt: skip
+    _sweep8_distances(
+        D[i0], D[i1], D[i2], D[i3], D[i4], D[i5], D[i6], D[i7],
+        R, AV[i0], AV[i1], AV[i2], AV[i3], AV[i4], AV[i5], AV[i6], AV[i7], b, c0, c1,
+    )  # fmt: skip
+
+
+@njit(cache=True)
 def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
     """Phase 3 for the ``GROUP_DIST`` (distances) or ``GROUP_SUCC`` (successors) rows outside
     the block that come ``t0``-th and on, through the micro-kernels."""
@@ -431,60 +448,11 @@ def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
         if succ:
             i0, i1, i2, i3 = rows[0], rows[1], rows[2], rows[3]
             _sweep4_successors(
-                D[i0],
-                D[i1],
-                D[i2],
-                D[i3],
-                N[i0],
-                N[i1],
-                N[i2],
-                N[i3],
-                R,
-                AV[i0],
-                AV[i1],
-                AV[i2],
-                AV[i3],
-                SV[i0],
-                SV[i1],
-                SV[i2],
-                SV[i3],
-                b,
-                c0,
-                c1,
-            )
+                D[i0], D[i1], D[i2], D[i3], N[i0], N[i1], N[i2], N[i3],
+                R, AV[i0], AV[i1], AV[i2], AV[i3], SV[i0], SV[i1], SV[i2], SV[i3], b, c0, c1, c0,
+            )  # fmt: skip
         else:
-            i0, i1, i2, i3, i4, i5, i6, i7 = (
-                rows[0],
-                rows[1],
-                rows[2],
-                rows[3],
-                rows[4],
-                rows[5],
-                rows[6],
-                rows[7],
-            )
-            _sweep8_distances(
-                D[i0],
-                D[i1],
-                D[i2],
-                D[i3],
-                D[i4],
-                D[i5],
-                D[i6],
-                D[i7],
-                R,
-                AV[i0],
-                AV[i1],
-                AV[i2],
-                AV[i3],
-                AV[i4],
-                AV[i5],
-                AV[i6],
-                AV[i7],
-                b,
-                c0,
-                c1,
-            )
+            _sweep8_rows(D, R, AV, rows, b, c0, c1)
 
 
 @njit(cache=True)
@@ -682,75 +650,6 @@ def _lo_sq(x, s, u, t, q, v):
     return x, s, u
 
 
-@njit(cache=True, inline="always")
-def _lo_w(x, w, t, k):
-    """:func:`_lo` also returning the pivot ``k`` of a strict improvement (else ``w``)."""
-    if t < x:
-        return t, k
-    return x, w
-
-
-@njit(cache=True)
-def _sweep4_winners(X0, X1, X2, X3, W0, W1, W2, W3, R, IDS, a0, a1, a2, a3, b, c0, c1):
-    """Phase 3 micro-kernel of the symmetric kernel with successors: relax columns ``c0:c1``
-    of four rows through the ``b`` row-panel rows, four pivots per pass, each tested in order
-    with a strict comparison, and record in ``W[j - c0]`` (scratch rows of ``D``'s dtype) the
-    last pivot that improved the entry (``IDS[kk] = kk``).
-
-    The successors are written afterwards from the winners (:func:`_apply_winners`): both
-    ``nxt[i, j] = nxt[i, k]`` and ``nxt[j, i] = nxt[j, k]`` are the values of the last
-    improving pivot, so this gives the sequential result while the loop carries one select
-    per relaxation in ``D``'s own lanes instead of two narrow successor streams (measured on
-    one core, AVX2: 12.5e9 against 8.3e9 relaxations/s for the two-stream form)."""
-    Y0 = X0[c0:c1]
-    Y1 = X1[c0:c1]
-    Y2 = X2[c0:c1]
-    Y3 = X3[c0:c1]
-    m = c1 - c0
-    k4 = b - b % 4
-    for kk in range(0, k4, 4):
-        R0 = R[kk][c0:c1]
-        R1 = R[kk + 1][c0:c1]
-        R2 = R[kk + 2][c0:c1]
-        R3 = R[kk + 3][c0:c1]
-        f0, f1, f2, f3 = IDS[kk], IDS[kk + 1], IDS[kk + 2], IDS[kk + 3]
-        p00, p01, p02, p03 = a0[kk], a0[kk + 1], a0[kk + 2], a0[kk + 3]
-        p10, p11, p12, p13 = a1[kk], a1[kk + 1], a1[kk + 2], a1[kk + 3]
-        p20, p21, p22, p23 = a2[kk], a2[kk + 1], a2[kk + 2], a2[kk + 3]
-        p30, p31, p32, p33 = a3[kk], a3[kk + 1], a3[kk + 2], a3[kk + 3]
-        for j in range(m):
-            r0 = R0[j]
-            r1 = R1[j]
-            r2 = R2[j]
-            r3 = R3[j]
-            y, w = _lo_w(Y0[j], W0[j], p00 + r0, f0)
-            y, w = _lo_w(y, w, p01 + r1, f1)
-            y, w = _lo_w(y, w, p02 + r2, f2)
-            Y0[j], W0[j] = _lo_w(y, w, p03 + r3, f3)
-            y, w = _lo_w(Y1[j], W1[j], p10 + r0, f0)
-            y, w = _lo_w(y, w, p11 + r1, f1)
-            y, w = _lo_w(y, w, p12 + r2, f2)
-            Y1[j], W1[j] = _lo_w(y, w, p13 + r3, f3)
-            y, w = _lo_w(Y2[j], W2[j], p20 + r0, f0)
-            y, w = _lo_w(y, w, p21 + r1, f1)
-            y, w = _lo_w(y, w, p22 + r2, f2)
-            Y2[j], W2[j] = _lo_w(y, w, p23 + r3, f3)
-            y, w = _lo_w(Y3[j], W3[j], p30 + r0, f0)
-            y, w = _lo_w(y, w, p31 + r1, f1)
-            y, w = _lo_w(y, w, p32 + r2, f2)
-            Y3[j], W3[j] = _lo_w(y, w, p33 + r3, f3)
-    for kk in range(k4, b):
-        Rk = R[kk][c0:c1]
-        f = IDS[kk]
-        p0, p1, p2, p3 = a0[kk], a1[kk], a2[kk], a3[kk]
-        for j in range(m):
-            r = Rk[j]
-            Y0[j], W0[j] = _lo_w(Y0[j], W0[j], p0 + r, f)
-            Y1[j], W1[j] = _lo_w(Y1[j], W1[j], p1 + r, f)
-            Y2[j], W2[j] = _lo_w(Y2[j], W2[j], p2 + r, f)
-            Y3[j], W3[j] = _lo_w(Y3[j], W3[j], p3 + r, f)
-
-
 @njit(cache=True)
 def _apply_winners(Ni, Qi, W, sv, RS, c0, c1, idx):
     """Write the successors of the entries ``c0:c1`` of row ``i`` that a pivot improved:
@@ -800,9 +699,11 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
         if succ and count == g:
             for r in range(0, g, 4):
                 i0, i1, i2, i3 = rows[r], rows[r + 1], rows[r + 2], rows[r + 3]
-                _sweep4_winners(
+                # The winners: the successor micro-kernel with the pivot numbers as the
+                # "successors" and the scratch rows (chunk-relative) as the table.
+                _sweep4_successors(
                     D[i0], D[i1], D[i2], D[i3], WIN[r], WIN[r + 1], WIN[r + 2], WIN[r + 3],
-                    R, IDS, AV[i0], AV[i1], AV[i2], AV[i3], b, c0, c1,
+                    R, AV[i0], AV[i1], AV[i2], AV[i3], IDS, IDS, IDS, IDS, b, c0, c1, 0,
                 )  # fmt: skip
             for r in range(g):
                 i = rows[r]
@@ -817,38 +718,7 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
                     AV[i0], av1, SV[i0], SV[i1], b, c0, c1,
                 )  # fmt: skip
         elif count == g:
-            i0, i1, i2, i3, i4, i5, i6, i7 = (
-                rows[0],
-                rows[1],
-                rows[2],
-                rows[3],
-                rows[4],
-                rows[5],
-                rows[6],
-                rows[7],
-            )
-            _sweep8_distances(
-                D[i0],
-                D[i1],
-                D[i2],
-                D[i3],
-                D[i4],
-                D[i5],
-                D[i6],
-                D[i7],
-                R,
-                AV[i0],
-                AV[i1],
-                AV[i2],
-                AV[i3],
-                AV[i4],
-                AV[i5],
-                AV[i6],
-                AV[i7],
-                b,
-                c0,
-                c1,
-            )
+            _sweep8_rows(D, R, AV, rows, b, c0, c1)
         else:
             for r in range(0, count, 2):
                 i0 = rows[r]
