@@ -642,14 +642,6 @@ def _sweep_successors_lower(D0, D1, N0, N1, Q0, Q1, R, RS, av0, av1, sv0, sv1, b
                 P1[j] = Sk[j]
 
 
-@njit(cache=True, inline="always")
-def _lo_sq(x, s, u, t, q, v):
-    """:func:`_lo_s` carrying both successors along: ``(t, q, v)`` on a strict improvement."""
-    if t < x:
-        return t, q, v
-    return x, s, u
-
-
 @njit(cache=True)
 def _apply_winners(Ni, Qi, W, sv, RS, c0, c1, idx):
     """Write the successors of the entries ``c0:c1`` of row ``i`` that a pivot improved:
@@ -730,7 +722,7 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
 
 
 @njit(cache=True)
-def _symmetric_panels(D, N, Q, P, PN, R, RS, AV, SV, k0, b, k1):
+def _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1):
     """Phase 3, set-up: the private row panel ``R`` and successor panel ``RS`` left of and
     inside the block (the column panel below is not finished yet)."""
     succ = N.shape[0] > 0
@@ -832,7 +824,7 @@ def _fw_symmetric_impl(D, N, tile, chunk):
                 _row_panel_lower(D, N, Q, P, PN, k0, b, lo, hi)
             else:
                 _row_panel(D, N, P, PN, k0, b, lo, hi)
-        _symmetric_panels(D, N, Q, P, PN, R, RS, AV, SV, k0, b, k1)
+        _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1)
         # The column panel below the block, row by row, recording each row's pivot values.
         for i in prange(k1, n):
             if succ:
