@@ -77,6 +77,17 @@ def assert_close(actual: np.ndarray, expected: np.ndarray, dtype) -> None:
     np.testing.assert_allclose(actual[fin], expected[fin], rtol=rtol_for(dtype), atol=1e-9)
 
 
+def assert_exact_and_well_formed(W, dist, nxt, ref) -> None:
+    """Exact on small integer weights (they add up exactly in both dtypes), a zero diagonal,
+    and an int16 successor table with -1 exactly where no path is and ``nxt[i, i] = i``."""
+    if np.array_equal(W[np.isfinite(W)], np.round(W[np.isfinite(W)])):
+        np.testing.assert_array_equal(dist, ref)
+    assert (np.diagonal(dist) == 0).all()
+    assert nxt.dtype == np.int16
+    np.testing.assert_array_equal(nxt == -1, np.isinf(dist))
+    np.testing.assert_array_equal(np.diagonal(nxt), np.arange(W.shape[0]))
+
+
 # --------------------------------------------------------------------------- properties
 @SETTINGS
 @given(W=graphs(), dtype=st.sampled_from([np.float32, np.float64]))
@@ -88,13 +99,7 @@ def test_matches_reference_and_scipy(W, dtype):
     assert_close(dist, scipy_floyd_warshall(W), dtype)
     # Same kernel, same operations on D: distances-only gives the very same numbers.
     np.testing.assert_array_equal(floyd_warshall(W, successors=False, dtype=dtype), dist)
-    # Small integer weights add up exactly in both dtypes.
-    if np.array_equal(W[np.isfinite(W)], np.round(W[np.isfinite(W)])):
-        np.testing.assert_array_equal(dist, ref)
-    assert (np.diagonal(dist) == 0).all()
-    assert nxt.dtype == np.int16
-    np.testing.assert_array_equal(nxt == -1, np.isinf(dist))
-    np.testing.assert_array_equal(np.diagonal(nxt), np.arange(W.shape[0]))
+    assert_exact_and_well_formed(W, dist, nxt, ref)
 
 
 @SETTINGS
@@ -137,12 +142,7 @@ def test_symmetric_kernel_matches_reference_and_is_exactly_symmetric(W, dtype):
     np.testing.assert_array_equal(
         floyd_warshall(W, successors=False, dtype=dtype, symmetric=True), dist
     )
-    if np.array_equal(W[np.isfinite(W)], np.round(W[np.isfinite(W)])):
-        np.testing.assert_array_equal(dist, ref)
-    assert (np.diagonal(dist) == 0).all()
-    assert nxt.dtype == np.int16
-    np.testing.assert_array_equal(nxt == -1, np.isinf(dist))
-    np.testing.assert_array_equal(np.diagonal(nxt), np.arange(W.shape[0]))
+    assert_exact_and_well_formed(W, dist, nxt, ref)
     assert_close(walk_lengths(W, nxt, dist), dist.astype(np.float64), dtype)
 
 

@@ -714,11 +714,9 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
         else:
             for r in range(0, count, 2):
                 i0 = rows[r]
-                if r + 1 < count:
-                    i1 = rows[r + 1]
-                    _sweep_distances(D[i0], D[i1], R, AV[i0], AV[i1], b, c0, c1)
-                else:
-                    _sweep_distances(D[i0], D[i0], R, AV[i0], INF, b, c0, c1)
+                i1 = rows[r + 1] if r + 1 < count else i0
+                av1 = AV[i1] if r + 1 < count else INF
+                _sweep_distances(D[i0], D[i1], R, AV[i0], av1, b, c0, c1)
 
 
 @njit(cache=True)
