@@ -164,10 +164,12 @@ def test_paper_figure4_twin_matches(W):
 
 # --------------------------------------------------------------------------- kernel details
 #: The kernels by name: the parallel compile, an uncached serial twin, the module's own serial
-#: compile (used below SERIAL_BELOW vertices).
+#: compile (used below SERIAL_BELOW vertices), and the arguments after ``tile, chunk``.
+_SYMMETRIC = (_fw_symmetric, SYMMETRIC_SERIAL_KERNEL, _fw_symmetric_serial)
 KERNELS = {
-    "general": (_fw_blocked, SERIAL_KERNEL, _fw_blocked_serial),
-    "symmetric": (_fw_symmetric, SYMMETRIC_SERIAL_KERNEL, _fw_symmetric_serial),
+    "general": ((_fw_blocked, SERIAL_KERNEL, _fw_blocked_serial), ()),
+    "symmetric, block table": (_SYMMETRIC, (True,)),
+    "symmetric, carried": (_SYMMETRIC, (False,)),
 }
 
 
@@ -176,12 +178,15 @@ KERNELS = {
 @pytest.mark.parametrize("kind", sorted(KERNELS))
 def test_parallel_kernel_equals_serial_exactly(seed, successors, kind):
     # A small tile and chunk give many blocks and chunk edges on a small matrix.
-    W = make_graph(seed, 83 + seed, density=0.2, isolated=0.1, symmetric=kind == "symmetric")
+    symmetric = kind != "general"
+    W = make_graph(seed, 83 + seed, density=0.2, isolated=0.1, symmetric=symmetric)
+    kernels, extra = KERNELS[kind]
     runs = []
-    for kernel in KERNELS[kind]:
+    for kernel in kernels:
         D = W.copy()
         N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
-        kernel(D, N, 16, 40)
+        unresolved = kernel(D, N, 16, 40, *extra)
+        assert unresolved == (0 if symmetric else None)
         runs.append((D, N))
     for other in runs[1:]:
         np.testing.assert_array_equal(runs[0][0], other[0])
@@ -198,17 +203,43 @@ def test_symmetric_kernel_tile_and_chunk_sizes_are_exact(tile, chunk, n):
     expected = floyd_warshall_reference(W)[0]
     for kernel in (_fw_symmetric, _fw_symmetric_serial):
         D = W.copy()
-        kernel(D, np.empty((0, 0), np.int16), tile, chunk)
+        assert kernel(D, np.empty((0, 0), np.int16), tile, chunk, True) == 0
         np.testing.assert_array_equal(D, expected)
-        D = W.copy()
+        for blocks in (True, False):
+            D = W.copy()
+            N = initial_successors(D)
+            assert kernel(D, N, tile, chunk, blocks) == 0
+            np.testing.assert_array_equal(D, expected)
+            np.testing.assert_array_equal(walk_lengths(W, N, D), D)
+
+
+@SETTINGS
+@given(
+    W=graphs(symmetric=True),
+    dtype=st.sampled_from([np.float32, np.float64]),
+    tile=st.sampled_from([3, 16, TILE]),
+)
+def test_block_table_and_carried_successors_give_shortest_paths(W, dtype, tile):
+    # Both ways of keeping successors, on the same graph: the same distances as without
+    # successors, bit for bit, and every successor path as long as its distance.
+    D0 = W.astype(dtype)
+    _fw_symmetric_serial(D0, np.empty((0, 0), np.int16), tile, 40, True)
+    for blocks in (True, False):
+        D = W.astype(dtype)
         N = initial_successors(D)
-        kernel(D, N, tile, chunk)
-        np.testing.assert_array_equal(D, expected)
-        np.testing.assert_array_equal(walk_lengths(W, N, D), D)
+        assert _fw_symmetric_serial(D, N, tile, 40, blocks) == 0
+        np.testing.assert_array_equal(D, D0)
+        assert_exact_and_well_formed(W, D, N, floyd_warshall_reference(W)[0])
+        assert_close(walk_lengths(W, N, D), D.astype(np.float64), dtype)
 
 
-def test_symmetric_kernel_reads_only_the_lower_triangle_of_d():
-    W = make_graph(4, 70, density=0.2, integer=True, symmetric=True)
+@pytest.mark.parametrize("zero_weights", [False, True])
+def test_symmetric_kernel_reads_only_the_lower_triangle_of_d(zero_weights, monkeypatch):
+    # Zero weights make the kernel carry the successors; positive ones keep the block table
+    # (from BLOCK_TABLE_FROM vertices, here from any size).
+    monkeypatch.setattr(_fw, "BLOCK_TABLE_FROM", 0)
+    W = make_graph(4, 70, density=0.2, integer=True, symmetric=True, zero_weights=zero_weights)
+    assert _fw._block_table_resolves(*_fw._weight_range(W), 70, W.dtype) != zero_weights
     expected = floyd_warshall_reference(W)[0]
     for successors in (False, True):
         D = W.copy()
@@ -218,6 +249,92 @@ def test_symmetric_kernel_reads_only_the_lower_triangle_of_d():
         np.testing.assert_array_equal(D, expected)
         if nxt is not None:
             np.testing.assert_array_equal(walk_lengths(W, nxt, D), D)
+
+
+@pytest.mark.parametrize(
+    ("least", "greatest", "n", "dtype", "expected"),
+    [
+        (1.0, 85.0, 3500, np.float32, True),  # the paper's 60x60 field
+        (1.0, 141.0, 10_000, np.float32, True),  # 100x100
+        (0.0, 5.0, 10, np.float64, False),  # a zero weight: chains could stall
+        (1e-3, 1e4, 10_000, np.float32, False),  # lost in float32's rounding of 1e8
+        (1e-3, 1e4, 10_000, np.float64, True),
+        (1.0, 1e38, 10, np.float32, False),  # n * greatest overflows
+        (np.inf, 0.0, 5, np.float32, True),  # no edges
+    ],
+)
+def test_block_table_needs_weights_that_survive_rounding(least, greatest, n, dtype, expected):
+    assert _fw._block_table_resolves(least, greatest, n, dtype) is expected
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_weight_range_reads_the_lower_triangle(dtype):
+    W = np.array([[0, 9, 0.5], [2.5, 0, np.inf], [3, 7, 0]], dtype)
+    assert _fw._weight_range(W) == (2.5, 7.0)
+    assert _fw._weight_range(np.zeros((1, 1), dtype)) == (np.inf, 0.0)
+    assert _fw._weight_range(np.array([[0, 1], [np.inf, 0]], dtype)) == (np.inf, 0.0)
+    W = make_graph(2, 50, symmetric=True).astype(dtype)
+    lower = W[np.tril_indices(50, -1)]
+    assert _fw._weight_range(W) == (lower.min(), lower[np.isfinite(lower)].max())
+
+
+def test_block_pivot_is_the_first_pivot_on_a_shortest_path():
+    W = make_graph(11, 90, density=0.1, integer=True, symmetric=True)
+    D = floyd_warshall_reference(W)[0]
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        i, j = rng.integers(0, 90, 2)
+        k0 = int(rng.integers(0, 80))
+        b = int(rng.integers(1, 11))
+        expected = next(
+            (k for k in range(k0, k0 + b) if k not in (i, j) and D[i, k] + D[k, j] <= D[i, j]),
+            -1,
+        )
+        assert _fw._block_pivot(D[i], D[j], i, j, k0, b) == expected
+
+
+def test_resolve_row_follows_pivots_and_reports_what_does_not_resolve():
+    # Row 0 of a path 0 - 1 - 2 - 3 - 4: direct to 1, pivots 1 (for 2), 2 (for 3), 3 (for 4).
+    state, stack = np.empty(6, np.uint8), np.empty(6, np.int64)
+    row = np.array([0, 1, 1, 2, 3, -1], np.int16)
+    assert _fw._resolve_row(row, state, stack)
+    np.testing.assert_array_equal(row, [0, 1, 1, 1, 1, -1])
+    for bad in ([0, 1, 3, 2, 1, -1], [0, 1, 5, 1, 1, -1], [0, 1, -4, 1, 1, -1]):
+        # a cycle of pivots, a pivot without a path, a block code left
+        assert not _fw._resolve_row(np.array(bad, np.int16), state, stack)
+
+
+@pytest.mark.parametrize(
+    ("block_table_from", "zero_weights", "expected"),
+    [(0, False, True), (0, True, False), (41, False, False), (40, False, True)],
+)
+def test_the_block_table_is_chosen_for_large_tables_of_positive_weights(
+    monkeypatch, block_table_from, zero_weights, expected
+):
+    calls = []
+    kernel = _fw._fw_symmetric_serial
+
+    def spy(D, N, tile, chunk, blocks):
+        calls.append(blocks)
+        return kernel(D, N, tile, chunk, blocks)
+
+    monkeypatch.setattr(_fw, "_fw_symmetric_serial", spy)
+    monkeypatch.setattr(_fw, "BLOCK_TABLE_FROM", block_table_from)
+    W = make_graph(5, 40, density=0.2, integer=True, symmetric=True, zero_weights=zero_weights)
+    dist, nxt = floyd_warshall(W, symmetric=True)
+    assert calls == [expected]
+    np.testing.assert_array_equal(dist, floyd_warshall_reference(W)[0])
+    np.testing.assert_array_equal(walk_lengths(W, nxt, dist), dist)
+    floyd_warshall(W, successors=False, symmetric=True)
+    assert calls == [expected, False]
+
+
+def test_an_unresolved_block_table_is_an_error_not_a_wrong_table(monkeypatch):
+    monkeypatch.setattr(_fw, "BLOCK_TABLE_FROM", 0)
+    monkeypatch.setattr(_fw, "_fw_symmetric_serial", lambda *args: 3)
+    W = make_graph(1, 12, symmetric=True)
+    with pytest.raises(RuntimeError, match="3 rows of the block table did not resolve"):
+        floyd_warshall(W, symmetric=True)
 
 
 @pytest.mark.parametrize(("tile", "chunk"), [(1, 1), (5, 7), (16, 40), (200, 2048)])

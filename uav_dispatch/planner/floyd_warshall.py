@@ -21,9 +21,11 @@ phase 3 finishes the column panel first (each row's column part), copies it into
 row panel, and then sweeps each row ``i`` over the columns ``j < i`` only. The rows above
 the block read their pivot values ``D[i, k] = D[k, i]`` off the row panel. The upper
 triangle is copied from the lower one at the end, so the table is exactly symmetric. The
-successors are not symmetric: the kernel keeps ``nxt[j, i]`` for ``j < i`` in a second
-lower-triangle matrix (see "symmetric kernel" below). Its distances are the same whether or
-not successors are kept, as for the general kernel.
+successors are not symmetric, but the block through which a pair last improved is: the
+kernel records that block for each entry of the lower triangle, and at the end finds a pivot
+of the block from the final distances and resolves the pivots into successors (see "symmetric
+kernel" below; weights that rounding could lose make it carry the successors instead). Its
+distances are the same whether or not successors are kept, as for the general kernel.
 
 ``docs/DESIGN.md`` ("Kernels") holds the measurements behind these choices: 1-D row views
 with loops from 0, private copies of the row panel, and no slice assignment in parallel code.
@@ -84,10 +86,15 @@ def successor_dtype(n: int) -> np.dtype:
 
 # --------------------------------------------------------------------------- kernel pieces
 @njit(cache=True)
-def _diag_tile(D, N, P, PN, k0, b):
-    """Phase 1: the textbook algorithm on the diagonal tile, through the scratch tile ``P``."""
+def _diag_tile(D, N, P, PN, k0, b, codes):
+    """Phase 1: the textbook algorithm on the diagonal tile, through the scratch tile ``P``.
+
+    A non-empty ``codes`` (the block's code, once per pivot, ``N``'s dtype) makes ``N``
+    record it on every improvement instead of the successor (the symmetric kernel's block
+    table; see :func:`_resolve_row`)."""
     inf = np.inf
     succ = N.shape[0] > 0
+    blocks = codes.shape[0] > 0
     for r in range(b):
         Dr = D[k0 + r]
         for c in range(b):
@@ -106,7 +113,7 @@ def _diag_tile(D, N, P, PN, k0, b):
             if r == kk or a == inf:
                 continue
             PNr = PN[r]
-            s = PNr[kk]
+            s = codes[kk] if blocks else PNr[kk]
             for c in range(b):
                 t = a + row[c]
                 if t < Pr[c]:
@@ -122,12 +129,14 @@ def _diag_tile(D, N, P, PN, k0, b):
 
 
 @njit(cache=True)
-def _row_panel(D, N, P, PN, k0, b, lo, hi):
-    """Phase 2: relax columns ``lo:hi`` of the block's rows through the finished diagonal tile."""
+def _row_panel(D, N, P, PN, k0, b, lo, hi, codes):
+    """Phase 2: relax columns ``lo:hi`` of the block's rows through the finished diagonal tile
+    (``codes``: as in :func:`_diag_tile`)."""
     inf = np.inf
     if hi <= lo:
         return
     succ = N.shape[0] > 0
+    blocks = codes.shape[0] > 0
     for kk in range(b):
         Rk = D[k0 + kk][lo:hi]
         for r in range(b):
@@ -136,13 +145,11 @@ def _row_panel(D, N, P, PN, k0, b, lo, hi):
                 continue
             Rr = D[k0 + r][lo:hi]
             if succ:
-                s = PN[r, kk]
+                s = codes[kk] if blocks else PN[r, kk]
                 Nr = N[k0 + r][lo:hi]
+                # Selects, not a branch: they vectorise (1e9 relaxations/s with the branch).
                 for j in range(hi - lo):
-                    t = a + Rk[j]
-                    if t < Rr[j]:
-                        Rr[j] = t
-                        Nr[j] = s
+                    Rr[j], Nr[j] = _lo_s(Rr[j], Nr[j], a + Rk[j], s)
             else:
                 for j in range(hi - lo):
                     t = a + Rk[j]
@@ -151,11 +158,13 @@ def _row_panel(D, N, P, PN, k0, b, lo, hi):
 
 
 @njit(cache=True)
-def _column_part(Di, Ni, R, k0, b, av, sv):
+def _column_part(Di, Ni, R, k0, b, av, sv, codes):
     """Phase 3, first part: finish ``D[i, k0:k0+b]`` and record ``D[i, k]`` (and ``nxt[i, k]``)
-    as step k of the textbook recurrence reads them, for the full-row sweep that follows."""
+    as step k of the textbook recurrence reads them, for the full-row sweep that follows
+    (``codes``: as in :func:`_diag_tile`, and ``sv`` is not written)."""
     inf = np.inf
     succ = Ni.shape[0] > 0
+    blocks = codes.shape[0] > 0
     Dk = Di[k0 : k0 + b]
     for kk in range(b):
         a = Dk[kk]
@@ -165,13 +174,13 @@ def _column_part(Di, Ni, R, k0, b, av, sv):
         Rk = R[kk][k0 : k0 + b]
         if succ:
             Nk = Ni[k0 : k0 + b]
-            s = Nk[kk]
-            sv[kk] = s
-            for j in range(b):
-                t = a + Rk[j]
-                if t < Dk[j]:
-                    Dk[j] = t
-                    Nk[j] = s
+            if blocks:
+                s = codes[kk]
+            else:
+                s = Nk[kk]
+                sv[kk] = s
+            for j in range(b):  # selects: see _row_panel
+                Dk[j], Nk[j] = _lo_s(Dk[j], Nk[j], a + Rk[j], s)
         else:
             for j in range(b):
                 t = a + Rk[j]
@@ -442,7 +451,7 @@ def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
     no_row = N.reshape(-1)[:0]
     for r in range(g):
         i = rows[r]
-        _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], SV[i])
+        _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], SV[i], no_row)
     for c0 in range(0, n, chunk):
         c1 = min(c0 + chunk, n)
         if succ:
@@ -462,13 +471,13 @@ def _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk):
     succ = N.shape[0] > 0
     no_row = N.reshape(-1)[:0]
     N0 = N[i0] if succ else no_row
-    _column_part(D[i0], N0, R, k0, b, AV[i0], SV[i0])
+    _column_part(D[i0], N0, R, k0, b, AV[i0], SV[i0], no_row)
     if i1 >= 0:
         D1 = D[i1]
         N1 = N[i1] if succ else no_row
         av1 = AV[i1]
         sv1 = SV[i1]
-        _column_part(D1, N1, R, k0, b, av1, sv1)
+        _column_part(D1, N1, R, k0, b, av1, sv1, no_row)
     else:
         # A lone row: the partner's pivot values are all inf, so only row i0 is touched.
         D1 = D[i0]
@@ -496,16 +505,17 @@ def _fw_blocked_impl(D, N, tile, chunk):
     INF = np.empty(B, D.dtype)
     for kk in range(B):
         INF[kk] = np.inf
+    no_ids = np.empty(0, N.dtype)
     n_panel = (n + PANEL_CHUNK - 1) // PANEL_CHUNK
     for k0 in range(0, n, B):
         k1 = min(k0 + B, n)
         b = k1 - k0
-        _diag_tile(D, N, P, PN, k0, b)
+        _diag_tile(D, N, P, PN, k0, b, no_ids)
         for c in prange(n_panel):
             lo = c * PANEL_CHUNK
             hi = min(lo + PANEL_CHUNK, n)
-            _row_panel(D, N, P, PN, k0, b, lo, min(hi, k0))
-            _row_panel(D, N, P, PN, k0, b, max(lo, k1), hi)
+            _row_panel(D, N, P, PN, k0, b, lo, min(hi, k0), no_ids)
+            _row_panel(D, N, P, PN, k0, b, max(lo, k1), hi, no_ids)
         # The row panel does not change in phase 3; a private copy lets the sweeps vectorise.
         for r in range(b):
             Dr = D[k0 + r]
@@ -530,21 +540,34 @@ def _fw_blocked_impl(D, N, tile, chunk):
 
 
 # --------------------------------------------------------------------------- symmetric kernel
-# Only the lower triangle (j < i) of D and N is kept current. With successors, Q[i, j] holds
-# nxt[j, i] for j < i, the successor the other way round: when the pair (i, j) improves
-# through k, nxt[i, j] becomes nxt[i, k] (a value per row and pivot, as in the general
-# kernel) and nxt[j, i] becomes nxt[j, k], a value per column and pivot: the successor panel
-# RS[kk, j] = nxt[j, k0 + kk], which is read like the row panel R.
+# Only the lower triangle (j < i) of D and N is kept current. Successors come one of two ways.
+#
+# The block table (``blocks``; whenever _block_table_resolves accepts the weights): N records
+# for each entry the block of its last improvement, as the code -2 - q for block q (a direct
+# edge keeps j, no path -1). Phase 3 is then the distances' 8-row sweep plus one compare per
+# entry and block (_record_block). After the last block, each code becomes a pivot of that
+# block found from the final distances (_pivots_from_blocks), and each row's pivots resolve
+# into successors (_resolve_row): nxt[i, j] = nxt[i, k].
+#
+# Carried successors (otherwise): Q[i, j] holds nxt[j, i] for j < i, the successor the other
+# way round: when the pair (i, j) improves through k, nxt[i, j] becomes nxt[i, k] (a value per
+# row and pivot, as in the general kernel) and nxt[j, i] becomes nxt[j, k], a value per column
+# and pivot: the successor panel RS[kk, j] = nxt[j, k0 + kk], which is read like the row panel
+# R.
 @njit(cache=True)
-def _mirror_diagonal_tile(D, N, Q, k0, b):
-    """Fill the diagonal tile's upper triangle from the lower one (``N`` from ``Q``)."""
+def _mirror_diagonal_tile(D, N, Q, k0, b, blocks):
+    """Fill the diagonal tile's upper triangle from the lower one (``N`` from ``Q``, or with
+    ``blocks`` from ``N``'s own lower triangle, see :func:`_mirrored_pivot`)."""
     succ = N.shape[0] > 0
     for r in range(b):
         Dr = D[k0 + r]
         for c in range(r + 1, b):
             Dr[k0 + c] = D[k0 + c, k0 + r]
             if succ:
-                N[k0 + r, k0 + c] = Q[k0 + c, k0 + r]
+                if blocks:
+                    N[k0 + r, k0 + c] = _mirrored_pivot(N[k0 + c, k0 + r], k0 + r, k0 + c)
+                else:
+                    N[k0 + r, k0 + c] = Q[k0 + c, k0 + r]
 
 
 @njit(cache=True)
@@ -664,14 +687,18 @@ def _apply_winners(Ni, Qi, W, sv, RS, c0, c1, idx):
 
 
 @njit(cache=True)
-def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
+def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, code, k0, b, t0, m, chunk):
     """Phase 3 of the symmetric kernel for the rows outside the block that come ``t0``-th to
     ``t0 + GROUP_DIST - 1``-th (of ``m``), over the columns left of the group's last row.
 
-    The few columns past a row's own diagonal that the group's shared extent also relaxes lie
-    in the upper triangle, which is never read and is overwritten at the end."""
+    With successors, a ``code`` below -1 makes ``N`` the block table: every entry this pass
+    improves gets ``code`` (see :func:`_resolve_row`); otherwise the successors are carried
+    (``Q``). The few columns past a row's own diagonal that the group's shared extent also
+    relaxes lie in the upper triangle, which is never read and is overwritten at the end."""
     g = GROUP_DIST
     succ = N.shape[0] > 0
+    blocks = succ and code < -1
+    carried = succ and not blocks
     rows = np.empty(g, np.int64)
     count = min(g, m - t0)
     for r in range(count):
@@ -679,16 +706,19 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
         rows[r] = t if t < k0 else t + b
     # Columns j < i of the last row i (D[i, i] stays 0).
     c_end = rows[count - 1]
-    if succ and count == g:
+    width = min(chunk, c_end)
+    if carried and count == g:
         # The winners' scratch rows: -1 (no pivot), as _apply_winners leaves them.
-        WIN = np.empty((g, min(chunk, c_end)), D.dtype)
+        WIN = np.empty((g, width), D.dtype)
         for r in range(g):
-            for j in range(WIN.shape[1]):
+            for j in range(width):
                 WIN[r, j] = -1
-        IDX = np.empty(WIN.shape[1], np.int64)
+        IDX = np.empty(width, np.int64)
+    if blocks:
+        OLD = np.empty((count, width), D.dtype)
     for c0 in range(0, c_end, chunk):
         c1 = min(c0 + chunk, c_end)
-        if succ and count == g:
+        if carried and count == g:
             for r in range(0, g, 4):
                 i0, i1, i2, i3 = rows[r], rows[r + 1], rows[r + 2], rows[r + 3]
                 # The winners: the successor micro-kernel with the pivot numbers as the
@@ -700,7 +730,8 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
             for r in range(g):
                 i = rows[r]
                 _apply_winners(N[i], Q[i], WIN[r], SV[i], RS, c0, c1, IDX)
-        elif succ:
+            continue
+        if carried:
             for r in range(0, count, 2):
                 i0 = rows[r]
                 i1 = rows[r + 1] if r + 1 < count else i0
@@ -709,7 +740,11 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
                     D[i0], D[i1], N[i0], N[i1], Q[i0], Q[i1], R, RS,
                     AV[i0], av1, SV[i0], SV[i1], b, c0, c1,
                 )  # fmt: skip
-        elif count == g:
+            continue
+        if blocks:
+            for r in range(count):
+                OLD[r, : c1 - c0] = D[rows[r], c0:c1]
+        if count == g:
             _sweep8_rows(D, R, AV, rows, b, c0, c1)
         else:
             for r in range(0, count, 2):
@@ -717,19 +752,35 @@ def _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, t0, m, chunk):
                 i1 = rows[r + 1] if r + 1 < count else i0
                 av1 = AV[i1] if r + 1 < count else INF
                 _sweep_distances(D[i0], D[i1], R, AV[i0], av1, b, c0, c1)
+        if blocks:
+            for r in range(count):
+                i = rows[r]
+                _record_block(D[i], N[i], OLD[r], code, c0, c1)
 
 
 @njit(cache=True)
-def _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1):
-    """Phase 3, set-up: the private row panel ``R`` and successor panel ``RS`` left of and
-    inside the block (the column panel below is not finished yet)."""
-    succ = N.shape[0] > 0
+def _record_block(Di, Ni, old, code, c0, c1):
+    """``N[i, j] = code`` where the sweep lowered ``D[i, j]`` below ``old`` (columns c0:c1)."""
+    X = Di[c0:c1]
+    M = Ni[c0:c1]
+    for j in range(c1 - c0):
+        # Read into a local first: the select on the loaded value vectorises (0.15 ns per
+        # entry against 0.6 ns for ``code if ... else M[j]``, one core).
+        m = M[j]
+        M[j] = code if X[j] < old[j] else m
+
+
+@njit(cache=True)
+def _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1, carried):
+    """Phase 3, set-up: the private row panel ``R`` and (``carried`` successors) the
+    successor panel ``RS`` left of and inside the block (the column panel below is not
+    finished yet)."""
     for r in range(b):
         Dr = D[k0 + r]
         Rr = R[r]
         for j in range(k1):
             Rr[j] = Dr[j]
-        if succ:
+        if carried:
             Qr = Q[k0 + r]
             Sr = RS[r]
             for j in range(k0):
@@ -739,17 +790,16 @@ def _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1):
 
 
 @njit(cache=True)
-def _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1):
+def _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1, carried):
     """Phase 3, set-up: the panels right of the block are the finished column panel
     transposed, and the rows above the block read their pivot values off them
     (``D[i, k] = D[k, i]``, ``nxt[i, k]`` from the successor panel)."""
     n = D.shape[0]
-    succ = N.shape[0] > 0
     for j in range(k1, n):
         Dj = D[j]
         for r in range(b):
             R[r, j] = Dj[k0 + r]
-        if succ:
+        if carried:
             Nj = N[j]
             for r in range(b):
                 RS[r, j] = Nj[k0 + r]
@@ -757,17 +807,26 @@ def _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1):
         Ai = AV[i]
         for r in range(b):
             Ai[r] = R[r, i]
-        if succ:
+        if carried:
             Si = SV[i]
             for r in range(b):
                 Si[r] = RS[r, i]
 
 
+@njit(cache=True, inline="always")
+def _mirrored_pivot(v, j, i):
+    """Entry ``(j, i)`` of the block table from entry ``(i, j)``: the same block code (the
+    pair improved together), ``-1`` for no path, and ``i`` (the column) for a direct edge,
+    marked ``j`` at ``(i, j)``."""
+    return i if v == j else v
+
+
 @njit(cache=True)
-def _transpose_band(src, dst, p, B, lower):
+def _transpose_band(src, dst, p, B, lower, blocks):
     """``dst[i, j] = src[j, i]`` for the rows ``i`` of band ``p`` (``B`` rows) and the
     columns ``j < i`` (``lower``) or ``j > i``, tile by tile so that the transposed reads stay
-    in cache (column reads across whole rows cost a cache line per entry)."""
+    in cache (column reads across whole rows cost a cache line per entry); ``blocks``: through
+    :func:`_mirrored_pivot`."""
     n = src.shape[0]
     i0 = p * B
     i1 = min(i0 + B, n)
@@ -777,40 +836,129 @@ def _transpose_band(src, dst, p, B, lower):
         for i in range(i0, i1):
             di = dst[i]
             lo, hi = (j0, min(j1, i)) if lower else (max(j0, i + 1), j1)
-            for j in range(lo, hi):
-                di[j] = src[j, i]
+            if blocks:
+                for j in range(lo, hi):
+                    di[j] = _mirrored_pivot(src[j, i], i, j)
+            else:
+                for j in range(lo, hi):
+                    di[j] = src[j, i]
 
 
-def _fw_symmetric_impl(D, N, tile, chunk):
-    # Parallel code: explicit loops only (see _fw_blocked_impl).
+@njit(cache=True)
+def _block_pivot(Di, Dj, i, j, k0, b):
+    """A pivot of block ``k0:k0+b`` for ``(i, j)``, from the final distances: the first
+    ``k`` (not ``i`` or ``j``) with ``D[i, k] + D[k, j] <= D[i, j]``; -1 if there is none."""
+    d = Di[j]
+    for k in range(k0, k0 + b):
+        if Di[k] + Dj[k] <= d and k != i and k != j:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def _pivots_from_blocks(D, N, p, B):
+    """Replace the block codes in the lower triangle of band ``p`` (``B`` rows) of the block
+    table with pivots (:func:`_block_pivot`; a code stays where there is none), tile by tile
+    so that the rows ``D[j]`` read stay in cache (row by row, each entry read a row of D from
+    memory: 50 ns per entry). ``D`` is the full, final table."""
+    n = D.shape[0]
+    i0 = p * B
+    i1 = min(i0 + B, n)
+    for j0 in range(0, i1, B):
+        j1 = min(j0 + B, i1)
+        for i in range(i0, i1):
+            Di = D[i]
+            Ni = N[i]
+            for j in range(j0, min(j1, i)):
+                code = Ni[j]
+                if code < -1:
+                    k0 = (-2 - code) * B
+                    k = _block_pivot(Di, D[j], i, j, k0, min(B, n - k0))
+                    if k >= 0:
+                        Ni[j] = k
+
+
+@njit(cache=True)
+def _resolve_row(Ni, state, stack):
+    """Turn row ``i`` of the pivot table into successors, in place; False if it does not
+    resolve (it always does under :func:`_block_table_resolves`).
+
+    ``Ni[j]`` is ``j`` for a direct edge (``i`` on the diagonal), ``-1`` for no path, else a
+    pivot ``k`` of ``(i, j)`` (:func:`_pivots_from_blocks`), and ``nxt[i, j] = nxt[i, k]``:
+    each entry follows its chain of pivots, each strictly closer to ``i``, to a direct edge,
+    and every entry on the chain gets that edge's end. ``state``: 0 not seen, 1 on the
+    chain, 2 resolved."""
+    n = Ni.shape[0]
+    for j in range(n):
+        state[j] = 0
+    for j in range(n):
+        if state[j] == 2:
+            continue
+        top = 0
+        x = j
+        while True:
+            v = Ni[x]
+            if v < -1:
+                return False  # a block code left: no pivot passed the test
+            if v < 0 or v == x:  # no path, or a direct edge: x is its own successor entry
+                state[x] = 2
+                break
+            state[x] = 1
+            stack[top] = x
+            top += 1
+            if state[v] == 1:
+                return False  # a cycle of pivots (ruled out by the descent)
+            x = v
+            if state[x] == 2:
+                break
+        value = Ni[x]
+        if top > 0 and value < 0:
+            return False  # a path through a vertex that has none
+        for t in range(top):
+            Ni[stack[t]] = value
+            state[stack[t]] = 2
+    return True
+
+
+def _fw_symmetric_impl(D, N, tile, chunk, blocks):
+    # Parallel code: explicit loops only (see _fw_blocked_impl). Returns the number of rows
+    # whose block table did not resolve (0 without successors or ``blocks``).
     n = D.shape[0]
     succ = N.shape[0] > 0
+    blocks = blocks and succ
+    carried = succ and not blocks
     B = min(tile, n)
-    m_succ = n if succ else 0
-    Q = np.empty((m_succ, m_succ), N.dtype)
+    m_carried = n if carried else 0
+    Q = np.empty((m_carried, m_carried), N.dtype)
     P = np.empty((B, B), D.dtype)
     PN = np.empty((B, B), N.dtype)
     R = np.empty((B, n), D.dtype)
-    RS = np.empty((B if succ else 0, n), N.dtype)
+    RS = np.empty((B if carried else 0, n), N.dtype)
     AV = np.empty((n, B), D.dtype)
-    SV = np.empty((m_succ, B), N.dtype)
+    SV = np.empty((m_carried, B), N.dtype)
     sv_dummy = np.empty(B, N.dtype)
     no_row = N.reshape(-1)[:0]
     INF = np.empty(B, D.dtype)
     IDS = np.empty(B, D.dtype)
+    # The block's code in the block table, once per pivot for the tile and panel phases.
+    CODES = np.empty(B, N.dtype)
     for kk in range(B):
         INF[kk] = np.inf
         IDS[kk] = kk
+    codes = CODES if blocks else CODES[:0]
     bands = (n + B - 1) // B
-    if succ:
+    if carried:
         for p in prange(bands):
-            _transpose_band(N, Q, p, B, True)
+            _transpose_band(N, Q, p, B, True, False)
     for k0 in range(0, n, B):
         k1 = min(k0 + B, n)
         b = k1 - k0
-        _mirror_diagonal_tile(D, N, Q, k0, b)
-        _diag_tile(D, N, P, PN, k0, b)
-        if succ:
+        for kk in range(B):
+            CODES[kk] = -2 - k0 // B if blocks else 0
+        code = CODES[0]
+        _mirror_diagonal_tile(D, N, Q, k0, b, blocks)
+        _diag_tile(D, N, P, PN, k0, b, codes)
+        if carried:
             _keep_upper_successors(N, Q, k0, b)
         # Phase 2 on the lower triangle only: the block's rows left of the block. Right of it
         # the row panel is the transpose of the column panel, which phase 3 finishes first.
@@ -818,31 +966,52 @@ def _fw_symmetric_impl(D, N, tile, chunk):
         for c in prange(n_panel):
             lo = c * PANEL_CHUNK
             hi = min(lo + PANEL_CHUNK, k0)
-            if succ:
+            if carried:
                 _row_panel_lower(D, N, Q, P, PN, k0, b, lo, hi)
             else:
-                _row_panel(D, N, P, PN, k0, b, lo, hi)
-        _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1)
+                _row_panel(D, N, P, PN, k0, b, lo, hi, codes)
+        _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1, carried)
         # The column panel below the block, row by row, recording each row's pivot values.
         for i in prange(k1, n):
-            if succ:
+            if carried:
                 _column_part_lower(D[i], N[i], Q[i], R, RS, k0, b, AV[i], SV[i])
             else:
-                _column_part(D[i], no_row, R, k0, b, AV[i], sv_dummy)
-        _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1)
+                _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], sv_dummy, codes)
+        _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1, carried)
         # Row i's work grows with i: each task takes one group from each end.
         m = n - b
         groups = (m + GROUP_DIST - 1) // GROUP_DIST
         for p in prange((groups + 1) // 2):
-            _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, GROUP_DIST * p, m, chunk)
+            _symmetric_group(
+                D, N, Q, R, RS, AV, SV, INF, IDS, code, k0, b, GROUP_DIST * p, m, chunk
+            )
             q = groups - 1 - p
             if q != p:
-                _symmetric_group(D, N, Q, R, RS, AV, SV, INF, IDS, k0, b, GROUP_DIST * q, m, chunk)
+                _symmetric_group(
+                    D, N, Q, R, RS, AV, SV, INF, IDS, code, k0, b, GROUP_DIST * q, m, chunk
+                )
     # The upper triangle from the lower one.
     for p in prange(bands):
-        _transpose_band(D, D, p, B, False)
-        if succ:
-            _transpose_band(Q, N, p, B, False)
+        _transpose_band(D, D, p, B, False, False)
+        if carried:
+            _transpose_band(Q, N, p, B, False, False)
+    bad = np.zeros(bands, np.int64)
+    if blocks:
+        # Pivots from the final distances on the lower triangle (the pivot of (i, j) is that
+        # of (j, i)), band p's work growing with p: one band from each end per task.
+        for p in prange((bands + 1) // 2):
+            _pivots_from_blocks(D, N, p, B)
+            if bands - 1 - p != p:
+                _pivots_from_blocks(D, N, bands - 1 - p, B)
+        for p in prange(bands):
+            _transpose_band(N, N, p, B, False, True)
+        for p in prange(bands):
+            state = np.empty(n, np.uint8)
+            stack = np.empty(n, np.int64)
+            for i in range(p * B, min(p * B + B, n)):
+                if not _resolve_row(N[i], state, stack):
+                    bad[p] += 1
+    return bad.sum()
 
 
 #: The symmetric kernel (``N`` of shape (0, 0): distances only), parallel and serial.
@@ -861,6 +1030,12 @@ _fw_blocked, _fw_blocked_serial = parallel_and_serial(_fw_blocked_impl)
 #: free core to gain, and a sleeping worker costs milliseconds). The switch sits where the idle
 #: gain is large and a worker's wake-up is small beside the run.
 SERIAL_BELOW = 1024
+#: From this many vertices the symmetric kernel keeps successors in the block table (where
+#: the weights allow it), below it it carries them: the block table's O(n^2) passes cost more
+#: than they save on small tables. Measured on the paper's fields (serial below 1,024, AMD
+#: EPYC, load 0.9-1.4, median of 7): 0.38 / 5.6 / 55.8 / 153 ms for the block table against
+#: 0.26 / 4.6 / 53.6 / 172 ms carried at 80 / 300 / 800 / 1,500 vertices.
+BLOCK_TABLE_FROM = 1024
 #: Below this many rows the O(n^2) helpers (gather, successor set-up and remap) run their
 #: serial compiles. Measured as above: serial / parallel 1.6-2.4 at 429-924 rows and 1.7-3.7 at
 #: 1,500-2,400 as found, but 0.06-0.8 at 1,500-2,400 with the other core busy, where a
@@ -1077,8 +1252,14 @@ def floyd_warshall_inplace(
             ``None`` computes distances only (about 1.5x faster at n = 3,600).
         symmetric: ``D`` is an undirected graph's (only its lower triangle is read): the
             symmetric kernel relaxes the lower triangle and mirrors it, about half the work,
-            and returns an exactly symmetric table. With ``nxt`` it allocates one more n x n
-            successor matrix of ``nxt``'s dtype while it runs.
+            and returns an exactly symmetric table. With ``nxt`` and a zero weight (or
+            weights so far apart that float rounding could lose the smallest in the longest
+            distance), it allocates one more n x n successor matrix of ``nxt``'s dtype while
+            it runs.
+
+    Raises:
+        RuntimeError: If the symmetric kernel's block table does not resolve into successors
+            (ruled out by the check that chooses it; it would mean a bug, not bad input).
     """
     assert D.ndim == 2 and D.shape[0] == D.shape[1], "D must be square"
     assert D.dtype in _FLOAT_DTYPES and D.flags.c_contiguous, "D must be C-contiguous float"
@@ -1088,13 +1269,60 @@ def floyd_warshall_inplace(
         assert nxt.shape == D.shape, "nxt must have the shape of D"
         assert nxt.dtype in _INT_DTYPES and nxt.flags.c_contiguous, "nxt: C-contiguous int16/32"
         N = nxt
-    if D.shape[0] > 0:
-        serial = run_serially(D.shape[0], SERIAL_BELOW)
-        if symmetric:
-            kernel = _fw_symmetric_serial if serial else _fw_symmetric
-        else:
-            kernel = _fw_blocked_serial if serial else _fw_blocked
-        kernel(D, N, TILE, CHUNK * 4 // D.itemsize)
+    if D.shape[0] == 0:
+        return
+    serial = run_serially(D.shape[0], SERIAL_BELOW)
+    chunk = CHUNK * 4 // D.itemsize
+    if not symmetric:
+        (_fw_blocked_serial if serial else _fw_blocked)(D, N, TILE, chunk)
+        return
+    blocks = (
+        nxt is not None
+        and D.shape[0] >= BLOCK_TABLE_FROM
+        and _block_table_resolves(*_weight_range(D), D.shape[0], D.dtype)
+    )
+    bad = (_fw_symmetric_serial if serial else _fw_symmetric)(D, N, TILE, chunk, blocks)
+    if bad:
+        # Unreachable under _block_table_resolves (docs/DESIGN.md, "The symmetric kernel").
+        raise RuntimeError(f"{bad} rows of the block table did not resolve into successors")
+
+
+@njit(cache=True)
+def _bit_range(V, inf_bits):
+    """Least and greatest entry below ``inf_bits`` of the lower triangle of ``V``, the bits
+    of non-negative floats as integers (they order alike; integer reductions vectorise: 2.6 ms
+    against 28 ms for the float loop at n = 3,500)."""
+    lo = inf_bits
+    hi = inf_bits - inf_bits
+    for i in range(V.shape[0]):
+        Vi = V[i]
+        for j in range(i):
+            x = Vi[j]
+            lo = min(lo, x)
+            hi = max(hi, x if x < inf_bits else hi - hi)
+    return lo, hi
+
+
+def _weight_range(D: np.ndarray) -> tuple[float, float]:
+    """The least and the greatest finite entry below the diagonal of a float matrix of
+    non-negative entries (``inf, 0`` if none)."""
+    bits = np.dtype(f"i{D.itemsize}")
+    inf_bits = np.array(np.inf, D.dtype).view(bits)[()]
+    lo, hi = _bit_range(D.view(bits), inf_bits)
+    return float(np.array(lo, bits).view(D.dtype)), float(np.array(hi, bits).view(D.dtype))
+
+
+def _block_table_resolves(least: float, greatest: float, n: int, dtype: DTypeLike) -> bool:
+    """Whether the symmetric kernel may record pivots instead of successors (see
+    :func:`_resolve_row`) for ``n`` vertices whose off-diagonal weights lie in
+    ``[least, greatest]`` (finite part): every weight is positive and at least two units of
+    rounding of ``n * greatest``, a bound on any distance. Then a distance grows strictly with
+    every hop added, in ``dtype``'s rounding too, so each chain of pivots descends in distance
+    and ends at a direct edge. Zero weights, or a weight lost in the rounding of the longest
+    paths, make the kernel carry the successors instead."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        bound = 2 * float(np.spacing(np.asarray(n * greatest, dtype=dtype)))
+    return bool(least > 0 and least >= bound)
 
 
 def initial_successors(D: np.ndarray) -> np.ndarray:
@@ -1165,8 +1393,8 @@ def floyd_warshall(
             graph is). The symmetric kernel then relaxes one triangle and mirrors it: about
             half the work, and ``dist`` is exactly symmetric (the general kernel sums the
             hops of ``i -> j`` and ``j -> i`` in different orders, so float entries may
-            differ in the last bit). With successors it needs one more n x n successor
-            matrix while it runs.
+            differ in the last bit). Equal-length paths may get other successors than from
+            the general kernel.
 
     Returns:
         ``dist`` of shape (n, n) in ``dtype`` (``inf``: unreachable), and when ``successors``

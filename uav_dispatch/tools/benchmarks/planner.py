@@ -138,9 +138,9 @@ def _warm_up() -> None:
         floyd_warshall(weights, symmetric=symmetric)
     # An 8x8 field runs the serial compiles; the big fields run the parallel ones, which would
     # otherwise compile inside the first timed run (6.65 s at 40x40 from a cold cache).
-    for kernel in (_fw._fw_blocked, _fw._fw_symmetric):
+    for kernel, extra in ((_fw._fw_blocked, ()), (_fw._fw_symmetric, (True,))):
         for nxt in (np.empty((0, 0), np.int16), initial_successors(weights)):
-            kernel(weights.copy(), nxt, _fw.TILE, _fw.CHUNK)
+            kernel(weights.copy(), nxt, _fw.TILE, _fw.CHUNK, *extra)
     dense_dijkstra(weights, 0)
     scipy_floyd_warshall(weights.astype(np.float64), return_predecessors=True)
     oracle = Oracle(field, engine="floyd_warshall")
