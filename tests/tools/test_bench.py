@@ -13,6 +13,7 @@ import pytest
 
 from uav_dispatch import Field
 from uav_dispatch.cli import main
+from uav_dispatch.tools.benchmarks.planner import floyd_warshall_lines
 from uav_dispatch.tools.benchmarks.study import engines as study_engines
 from uav_dispatch.tools.benchmarks.study import run as study_run
 from uav_dispatch.tools.benchmarks.study.engines import Measurement
@@ -206,6 +207,18 @@ def test_total_budget_limits_measured_seconds(monkeypatch):
     assert len(scipy) == 11
 
 
+def test_floyd_warshall_lines_put_the_kernels_beside_scipy():
+    lines = floyd_warshall_lines(size=10, repeats=1)
+    by_work = {what.split(", this project")[0].split(", scipy")[0]: (s, v) for what, s, v in lines}
+    assert len(lines) == 6 and all(seconds > 0 for _, seconds, _ in lines)
+    scipy = {what: seconds for what, seconds, _ in lines if ", scipy, " in what}
+    assert len(scipy) == 2 and all("peer" in verdict for what, _, verdict in lines if what in scipy)
+    seconds, verdict = by_work["Floyd-Warshall, distances + successors, symmetric kernel"]
+    pred = next(s for what, s in scipy.items() if "predecessors" in what)
+    assert verdict.startswith(f"{pred / seconds:.1f}x scipy; target 25x: ")
+    assert "10x10, 20 obstacles (n = 80)" in lines[0][0]
+
+
 # --------------------------------------------------------------------------- CLI errors
 @pytest.mark.parametrize(
     "argv",
@@ -217,6 +230,7 @@ def test_total_budget_limits_measured_seconds(monkeypatch):
         ["bench", "scenario2", "--seed", "-1"],
         ["bench", "planner", "--out", "table.txt"],
         ["bench", "planner", "--out", "/dev/null/table.md"],  # a file where a folder belongs
+        ["bench", "planner", "--no-planner"],
         ["bench"],
     ],
 )

@@ -82,9 +82,10 @@ LANDMARKS_MIN_FREE = 8192
 #: the simulation gives Floyd-Warshall by default (``sim.routes.FIXED_FIELD_TABLE_MAX_FREE``)
 #: and every field of the vector envs, which read the next hops toward every free cell (one
 #: O(n^2) table read instead of n recoveries of ~30 ms). Above it the kernel runs on distances
-#: only (measured at 100x100, 9,900 free cells, symmetric kernel: the stage 17.8 s against
-#: 30.2 s with successors, AMD EPYC, load average 1.2-1.3; with the general kernel it was
-#: 25-29 s against 38.6-39.5 s) and next hops and paths are recovered
+#: only (measured at 100x100, 9,900 free cells, symmetric kernel with the block table: the
+#: stage 16.6 s against 21.4 s with successors, AMD EPYC, load average 1.2-1.5; 17.8 s
+#: against 30.2 s when it carried them; with the general kernel 25-29 s against
+#: 38.6-39.5 s) and next hops and paths are recovered
 #: from the distances and the neighbour lists (:mod:`uav_dispatch.planner.hops`); equal-length
 #: paths may then differ from the successor table's (the longest hop wins a tie there).
 SUCCESSOR_TABLE_MAX_FREE = 4096

@@ -10,7 +10,8 @@
   planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
 - ``uav-dispatch bench env [--config SCENARIO] [--duration S] [--num-envs N]``: dispatch env
   decisions per second and reset times, then the native vector env beside ``SyncVectorEnv``
-  (N envs, default 512); see :mod:`uav_dispatch.tools.benchmarks.env`.
+  (N envs, default 512), then Floyd-Warshall on the 60x60 field against scipy
+  (``--no-planner`` skips it); see :mod:`uav_dispatch.tools.benchmarks.env`.
 - ``uav-dispatch bench fleet [--config SCENARIO] [--duration S] [--num-envs N]``: fleet env
   steps per second, single and batched (N fleets, default 256); see
   :mod:`uav_dispatch.tools.benchmarks.fleet`.
@@ -98,6 +99,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         f"for env, {DEFAULT_FLEETS} for fleet)",
     )
     parser.add_argument(
+        "--no-planner",
+        action="store_true",
+        help="env: skip Floyd-Warshall on the 60x60 field against scipy (about 90 s)",
+    )
+    parser.add_argument(
         "--quick",
         action="store_true",
         help="small sizes only, for CI (planner < 30 s, study < 1 min)",
@@ -152,6 +158,8 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--budget-scale must be positive and finite, got {args.budget_scale}")
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be positive and finite, got {args.duration}")
+    if args.no_planner and args.what != "env":
+        raise ValueError(f"--no-planner is only for bench env, not bench {args.what}")
 
 
 def _planner(args: argparse.Namespace, outs: list) -> None:
@@ -188,7 +196,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
         run_env_bench(
-            args.config or "paper_60x60", args.duration, args.num_envs or DEFAULT_NUM_ENVS
+            args.config or "paper_60x60",
+            args.duration,
+            args.num_envs or DEFAULT_NUM_ENVS,
+            planner=not args.no_planner,
         )
     elif args.what == "fleet":
         fleets = args.num_envs or DEFAULT_FLEETS

@@ -11,13 +11,16 @@ Then the vector envs, measured in the same run: decisions per second of the nati
 beside gymnasium's ``SyncVectorEnv`` over the single env, both with ``--num-envs`` envs,
 under random actions and under the batched oracle (the native env's ``oracle_actions()``,
 ``soonest_rows`` of ``info["etas"]`` for the sync env), with their ratio and the machine's
-load (``uptime``).
+load (``uptime``). Last, the planner against its peer: Floyd-Warshall on the paper's 60x60
+field beside scipy, from the planner benchmark (:func:`~uav_dispatch.tools.benchmarks.planner.
+floyd_warshall_lines`; ``--no-planner`` skips it).
 
 Usage::
 
     uav-dispatch bench env                                 # all measurements
     uav-dispatch bench env --duration 2 --config paper_60x60
     uav-dispatch bench env --num-envs 64                   # vector envs of 64
+    uav-dispatch bench env --no-planner                    # without Floyd-Warshall vs scipy
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import numpy as np
 import uav_dispatch
 from uav_dispatch.envs import load_scenario
 from uav_dispatch.planner.rule import soonest_rows
+from uav_dispatch.tools.benchmarks.planner import floyd_warshall_lines
 
 #: Targets (decisions per second on 60x60; reset times in seconds).
 STEP_TARGET = 20_000
@@ -193,8 +197,11 @@ def run_vector(config: str, duration: float, num_envs: int) -> list[tuple[str, f
     return rows
 
 
-def run_env_bench(config: str, duration: float, num_envs: int = DEFAULT_NUM_ENVS) -> None:
-    """Print hardware, versions and the measurements (``uav-dispatch bench env``)."""
+def run_env_bench(
+    config: str, duration: float, num_envs: int = DEFAULT_NUM_ENVS, planner: bool = True
+) -> None:
+    """Print hardware, versions and the measurements (``uav-dispatch bench env``); with
+    ``planner``, then the paper field's Floyd-Warshall against scipy (about 90 s more)."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"--num-envs must be a positive integer, got {num_envs!r}")
     for key, text in hardware().items():
@@ -206,3 +213,7 @@ def run_env_bench(config: str, duration: float, num_envs: int = DEFAULT_NUM_ENVS
     for name, value, verdict in run_vector(config, duration, num_envs):
         print(f"{value:12,.3f}  {name}  ({verdict})")
     print(f"uptime: {uptime()}")
+    if planner:
+        for name, value, verdict in floyd_warshall_lines():
+            print(f"{value:12,.3f}  {name}  ({verdict})")
+        print(f"uptime: {uptime()}")

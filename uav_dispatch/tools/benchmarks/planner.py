@@ -63,6 +63,7 @@ _fw = importlib.import_module("uav_dispatch.planner.floyd_warshall")
 __all__ = [
     "Row",
     "compare_successor_free",
+    "floyd_warshall_lines",
     "oracle_step",
     "planner_markdown",
     "run_planner_bench",
@@ -229,6 +230,35 @@ def _fw_size(size: int, repeats: int, with_scipy: bool, with_python: bool) -> li
             Row(f"{key}/{size}", work, engine, label, n, runs, seconds, n**3 / seconds, ratio)
         )
     return rows
+
+
+#: Targets of the paper's field (symmetric kernel against scipy), by row key.
+FW_RATIO_TARGETS = {"fw_sym": 35.0, "fw_sym_succ": 25.0}
+
+
+def floyd_warshall_lines(size: int = 60, repeats: int = 3) -> list[tuple[str, float, str]]:
+    """Floyd-Warshall on the paper's ``size`` x ``size`` field against scipy in one run, as
+    ``(what, seconds, verdict)`` lines for ``uav-dispatch bench env``: this project's kernels
+    (general and symmetric, distances and with successors; median of ``repeats``) with their
+    ratio to scipy and, for the symmetric ones, the target; scipy's rows (one run each at
+    60x60, about 35 s) as the peer."""
+    _warm_up()
+    rows = _fw_size(size, repeats, with_scipy=True, with_python=False)
+    lines = []
+    for row in rows:
+        what = f"{row.work}, {row.engine}, {row.field} (n = {row.n:,}) [s]"
+        key = row.key.split("/")[0]
+        if row.engine == "scipy":
+            lines.append((what, row.seconds, f"peer, {row.runs} run(s)"))
+            continue
+        verdict = f"{row.vs_scipy:.1f}x scipy"
+        target = FW_RATIO_TARGETS.get(key)
+        if target is not None:
+            verdict += "; target " + (
+                f"{target:.0f}x: ok" if row.vs_scipy >= target else f"{target:.0f}x: below"
+            )
+        lines.append((what, row.seconds, verdict))
+    return lines
 
 
 def _visibility_rows(size: int, repeats: int) -> list[Row]:
@@ -456,9 +486,11 @@ def evaluate_targets(rows: Sequence[Row], big: dict | None) -> list[tuple[str, s
         seconds, peak = float(big["prepare_s"]), int(big["peak_rss_bytes"])
         big_result = f"{seconds:.1f} s, peak {peak / 1e9:.2f} GB", seconds < 40 and peak < 1.5e9
     checks = {
-        "FW 60x60 distances: >= 35x scipy": _symmetric_target(rows, "fw_sym/60", "fw_dist/60", 35),
+        "FW 60x60 distances: >= 35x scipy": _symmetric_target(
+            rows, "fw_sym/60", "fw_dist/60", FW_RATIO_TARGETS["fw_sym"]
+        ),
         "FW 60x60 with successors: >= 25x scipy with predecessors": _symmetric_target(
-            rows, "fw_sym_succ/60", "fw_succ/60", 25
+            rows, "fw_sym_succ/60", "fw_succ/60", FW_RATIO_TARGETS["fw_sym_succ"]
         ),
         "100x100 via the Oracle: < 40 s and peak memory < 1.5 GB": big_result,
         "visibility 60x60 < 0.5 s": _time_target(_get(rows, "visibility_free/60"), 0.5),
