@@ -248,15 +248,14 @@ def floyd_warshall_lines(size: int = 60, repeats: int = 3) -> list[tuple[str, fl
     for row in rows:
         what = f"{row.work}, {row.engine}, {row.field} (n = {row.n:,}) [s]"
         key = row.key.split("/")[0]
-        if row.engine == "scipy":
+        ratio = row.vs_scipy
+        if row.engine == "scipy" or ratio is None:
             lines.append((what, row.seconds, f"peer, {row.runs} run(s)"))
             continue
-        verdict = f"{row.vs_scipy:.1f}x scipy"
+        verdict = f"{ratio:.1f}x scipy"
         target = FW_RATIO_TARGETS.get(key)
         if target is not None:
-            verdict += "; target " + (
-                f"{target:.0f}x: ok" if row.vs_scipy >= target else f"{target:.0f}x: below"
-            )
+            verdict += f"; target {target:.0f}x: " + ("ok" if ratio >= target else "below")
         lines.append((what, row.seconds, verdict))
     return lines
 
