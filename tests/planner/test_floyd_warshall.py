@@ -35,7 +35,8 @@ from uav_dispatch.planner.reference import (
 
 _fw = importlib.import_module("uav_dispatch.planner.floyd_warshall")
 
-#: The same kernel source compiled without parallel=True (and without a cache).
+#: The same kernel source compiled without parallel=True (and without a cache), lazily: the
+#: first call compiles, and only the slow tier calls them.
 SERIAL_KERNEL = numba.njit(_fw_blocked_impl)
 SYMMETRIC_SERIAL_KERNEL = numba.njit(_fw_symmetric_impl)
 
@@ -163,26 +164,28 @@ def test_paper_figure4_twin_matches(W):
 
 
 # --------------------------------------------------------------------------- kernel details
-#: The kernels by name: the parallel compile, an uncached serial twin, the module's own serial
-#: compile (used below SERIAL_BELOW vertices), and the arguments after ``tile, chunk``.
-_SYMMETRIC = (_fw_symmetric, SYMMETRIC_SERIAL_KERNEL, _fw_symmetric_serial)
+#: The kernels by name: the parallel compile, the module's own serial compile (used below
+#: SERIAL_BELOW vertices), an uncached serial twin, and the arguments after ``tile, chunk``.
 KERNELS = {
-    "general": ((_fw_blocked, SERIAL_KERNEL, _fw_blocked_serial), ()),
-    "symmetric, block table": (_SYMMETRIC, (True,)),
-    "symmetric, carried": (_SYMMETRIC, (False,)),
+    "general": (_fw_blocked, _fw_blocked_serial, SERIAL_KERNEL, ()),
+    "symmetric, block table": (
+        _fw_symmetric,
+        _fw_symmetric_serial,
+        SYMMETRIC_SERIAL_KERNEL,
+        (True,),
+    ),
+    "symmetric, carried": (_fw_symmetric, _fw_symmetric_serial, SYMMETRIC_SERIAL_KERNEL, (False,)),
 }
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("successors", [False, True])
-@pytest.mark.parametrize("kind", sorted(KERNELS))
-def test_parallel_kernel_equals_serial_exactly(seed, successors, kind):
+def assert_compiles_agree(seed: int, successors: bool, kind: str, twin: bool, dtype) -> None:
     # A small tile and chunk give many blocks and chunk edges on a small matrix.
     symmetric = kind != "general"
     W = make_graph(seed, 83 + seed, density=0.2, isolated=0.1, symmetric=symmetric)
-    kernels, extra = KERNELS[kind]
+    W = W.astype(dtype)
+    parallel, serial, uncached, extra = KERNELS[kind]
     runs = []
-    for kernel in kernels:
+    for kernel in (parallel, serial, uncached) if twin else (parallel, serial):
         D = W.copy()
         N = initial_successors(D) if successors else np.empty((0, 0), np.int16)
         unresolved = kernel(D, N, 16, 40, *extra)
@@ -191,7 +194,26 @@ def test_parallel_kernel_equals_serial_exactly(seed, successors, kind):
     for other in runs[1:]:
         np.testing.assert_array_equal(runs[0][0], other[0])
         np.testing.assert_array_equal(runs[0][1], other[1])
-    assert_close(runs[0][0], floyd_warshall_reference(W)[0], np.float64)
+    assert_close(runs[0][0], floyd_warshall_reference(W)[0], dtype)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("successors", [False, True])
+@pytest.mark.parametrize("kind", sorted(KERNELS))
+def test_parallel_kernel_equals_serial_exactly(seed, successors, kind):
+    # float32, the planner's dtype: float64 adds two parallel compiles (20 s from a cold
+    # cache), which the slow tier's test below makes.
+    assert_compiles_agree(seed, successors, kind, twin=False, dtype=np.float32)
+
+
+@pytest.mark.slow  # full compiles of each kernel (10-17 s each from a cold cache)
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("successors", [False, True])
+@pytest.mark.parametrize("kind", sorted(KERNELS))
+def test_an_uncached_serial_twin_equals_the_cached_compiles(successors, kind, dtype):
+    # The same source compiled anew, without parallel=True or a disk cache: a cache entry
+    # that served another compile's machine code would differ from it.
+    assert_compiles_agree(0, successors, kind, twin=True, dtype=dtype)
 
 
 # Tiles of 1, 5 and 16 give 8-row groups that straddle the block and short last groups; n is
@@ -199,7 +221,8 @@ def test_parallel_kernel_equals_serial_exactly(seed, successors, kind):
 @pytest.mark.parametrize(("tile", "chunk"), [(1, 1), (5, 7), (16, 40), (200, 2048)])
 @pytest.mark.parametrize("n", [1, 2, 9, 61])
 def test_symmetric_kernel_tile_and_chunk_sizes_are_exact(tile, chunk, n):
-    W = make_graph(n + tile, n, density=0.15, integer=True, symmetric=True)
+    # float32 (exact on these integers): the parallel compile the planner uses.
+    W = make_graph(n + tile, n, density=0.15, integer=True, symmetric=True).astype(np.float32)
     expected = floyd_warshall_reference(W)[0]
     for kernel in (_fw_symmetric, _fw_symmetric_serial):
         D = W.copy()
@@ -339,7 +362,7 @@ def test_an_unresolved_block_table_is_an_error_not_a_wrong_table(monkeypatch):
 
 @pytest.mark.parametrize(("tile", "chunk"), [(1, 1), (5, 7), (16, 40), (200, 2048)])
 def test_kernel_tile_and_chunk_sizes_agree(tile, chunk):
-    W = make_graph(7, 61, density=0.15, integer=True)
+    W = make_graph(7, 61, density=0.15, integer=True).astype(np.float32)  # as above
     D = W.copy()
     N = initial_successors(D)
     _fw_blocked(D, N, tile, chunk)
@@ -347,6 +370,7 @@ def test_kernel_tile_and_chunk_sizes_agree(tile, chunk):
     np.testing.assert_array_equal(walk_lengths(W, N, D), D)
 
 
+@pytest.mark.slow  # int32 successors are a compile of their own (10 s from a cold cache)
 def test_inplace_entry_with_int32_successors_matches_public_api():
     W = make_graph(3, TILE + 9, density=0.1)
     D = W.astype(np.float32)
