@@ -771,7 +771,7 @@ def _record_block(Di, Ni, old, code, c0, c1):
 
 
 @njit(cache=True)
-def _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1, carried):
+def _symmetric_panels(D, Q, PN, R, RS, k0, b, k1, carried):
     """Phase 3, set-up: the private row panel ``R`` and (``carried`` successors) the
     successor panel ``RS`` left of and inside the block (the column panel below is not
     finished yet)."""
@@ -970,7 +970,7 @@ def _fw_symmetric_impl(D, N, tile, chunk, blocks):
                 _row_panel_lower(D, N, Q, P, PN, k0, b, lo, hi)
             else:
                 _row_panel(D, N, P, PN, k0, b, lo, hi, codes)
-        _symmetric_panels(D, N, Q, PN, R, RS, k0, b, k1, carried)
+        _symmetric_panels(D, Q, PN, R, RS, k0, b, k1, carried)
         # The column panel below the block, row by row, recording each row's pivot values.
         for i in prange(k1, n):
             if carried:
