@@ -68,7 +68,7 @@ from uav_dispatch.sim.flight import (
 from uav_dispatch.sim.flight_state import EVENT_EPS, episode_metrics
 from uav_dispatch.sim.incidents import IncidentSampler
 from uav_dispatch.sim.routes import routes_for_config
-from uav_dispatch.sim.simulator import spawn_episode_generators
+from uav_dispatch.sim.simulator import episode_seeds
 from uav_dispatch.world import Field
 
 #: Incident states (as :mod:`uav_dispatch.sim.flight_state`).
@@ -783,6 +783,47 @@ def observe_batch(
         )  # fmt: skip
 
 
+@nb.njit(cache=True, **NO_REFCOUNT)
+def reset_state(
+    e, width, bases, times, cells, service, pos, goal, home, targets, replan, seeking, serving,
+    motion, totals, leg_plan, leg_new, counters, q_head, q_tail, n_inc, inc_times, inc_cells,
+    inc_service, inc_uav, inc_state, inc_reached, inc_legs, ekey,
+) -> None:  # pragma: no cover - compiled  # fmt: skip
+    """Env ``e``'s state at the start of an episode (``FlightState.reset``): the UAVs at the
+    centres of their ``bases``, idle, heading home; the incidents ``times, cells, service``
+    waiting; counters, queues and :func:`entry_memo`'s keys cleared (a regenerated field:
+    its entries are new). One call instead of two dozen numpy writes (a reset was 180 us, half
+    of it those writes)."""
+    for k in range(bases.shape[0]):
+        cell = bases[k]
+        pos[e, k, 0] = goal[e, k, 0] = (cell % width) * LATTICE + _HALF
+        pos[e, k, 1] = goal[e, k, 1] = (cell // width) * LATTICE + _HALF
+        home[e, k] = targets[e, k] = cell
+        replan[e, k] = True
+        seeking[e, k] = serving[e, k] = leg_new[e, k] = False
+        leg_plan[e, k] = 0.0
+        for c in range(motion.shape[2]):
+            motion[e, k, c] = 0.0
+        for c in range(totals.shape[2]):
+            totals[e, k, c] = 0.0
+        q_head[e, k] = q_tail[e, k] = 0
+        for c in range(ekey.shape[2]):
+            ekey[e, k, c] = -1
+    for c in range(counters.shape[1]):
+        counters[e, c] = 0
+    n_inc[e] = times.shape[0]
+    for i in range(inc_uav.shape[1]):
+        if i < times.shape[0]:
+            inc_times[e, i] = times[i]
+            inc_cells[e, i] = cells[i]
+            inc_service[e, i] = service[i]
+        inc_uav[e, i] = -1
+        inc_state[e, i] = WAITING
+        inc_reached[e, i] = np.nan
+        for c in range(inc_legs.shape[2]):
+            inc_legs[e, i, c] = np.nan
+
+
 # ---------------------------------------------------------------------- the batch's state
 class FlightBatch:
     """N fleets of one scenario, their state in ``(env, uav)`` arrays, stepped by
@@ -873,37 +914,23 @@ class FlightBatch:
     def reset_env(self, e: int, rng: np.random.Generator) -> None:
         """Draw env ``e``'s next episode from ``rng`` (as ``FlightState.reset``)."""
         config = self.config
-        field_rng, base_rng, incident_rng = spawn_episode_generators(rng)
+        seeds = episode_seeds(rng)
         rng.integers(0, 2**63 - 1)  # FlightState.reset's dispatcher seed: keeps rng in step
         if config.field.regenerate:
-            self._use_field(e, config.field.build(field_rng))
+            self._use_field(e, config.field.build(np.random.default_rng(seeds[0])))
         field = self.fields[e]
         sampler = self._samplers[e]
         assert field is not None and sampler is not None  # set above or in __init__
-        bases = config.uavs.draw_bases(field, base_rng)
-        stream = sampler.draw(incident_rng)
+        bases = config.uavs.draw_bases(field, np.random.default_rng(seeds[1]))
+        stream = sampler.draw(np.random.default_rng(seeds[2]))
         s = self.state
-        n_inc = len(stream)
-        s["n_inc"][e] = n_inc
-        for name, values in (("inc_times", stream.times), ("inc_cells", stream.cells),
-                             ("inc_service", stream.service)):  # fmt: skip
-            s[name][e, :n_inc] = values
-        s["inc_uav"][e] = -1
-        s["inc_state"][e] = WAITING
-        s["inc_reached"][e] = np.nan
-        s["inc_legs"][e] = np.nan
-        s["counters"][e] = 0
-        s["q_head"][e] = 0
-        s["q_tail"][e] = 0
-        centers = flight.cell_centers_lattice(bases, field.width)
-        s["pos"][e] = centers
-        s["goal"][e] = centers
-        s["home"][e] = bases
-        s["targets"][e] = bases
-        s["replan"][e] = True
-        for name in ("seeking", "serving", "motion", "totals", "leg_plan", "leg_new"):
-            s[name][e] = 0
-        self._memo[0][e] = -1  # a regenerated field: its entries are new
+        reset_state(
+            e, field.width, bases, stream.times, stream.cells, stream.service, s["pos"],
+            s["goal"], s["home"], s["targets"], s["replan"], s["seeking"], s["serving"],
+            s["motion"], s["totals"], s["leg_plan"], s["leg_new"], s["counters"], s["q_head"],
+            s["q_tail"], s["n_inc"], s["inc_times"], s["inc_cells"], s["inc_service"],
+            s["inc_uav"], s["inc_state"], s["inc_reached"], s["inc_legs"], self._memo[0],
+        )  # fmt: skip
 
     def _use_field(self, e: int, field: Field) -> None:
         config = self.config

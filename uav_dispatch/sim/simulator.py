@@ -55,13 +55,17 @@ class Outcome(NamedTuple):
     distance: float
 
 
-def spawn_episode_generators(rng: np.random.Generator) -> tuple[np.random.Generator, ...]:
-    """Three independent generators (field, bases, incidents) seeded from ``rng``.
+def episode_seeds(rng: np.random.Generator) -> list[int]:
+    """The seeds of an episode's three generators (field, bases, incidents): exactly three
+    integers drawn from ``rng`` whatever the configuration."""
+    seeds: list[int] = rng.integers(0, 2**63 - 1, size=3, dtype=np.int64).tolist()
+    return seeds
 
-    Exactly three integers are drawn from ``rng`` whatever the configuration.
-    """
-    seeds = rng.integers(0, 2**63 - 1, size=3, dtype=np.int64)
-    return tuple(np.random.default_rng(int(seed)) for seed in seeds)
+
+def spawn_episode_generators(rng: np.random.Generator) -> tuple[np.random.Generator, ...]:
+    """Three independent generators (field, bases, incidents) seeded by
+    :func:`episode_seeds`."""
+    return tuple(np.random.default_rng(seed) for seed in episode_seeds(rng))
 
 
 class DispatchSimulator:
