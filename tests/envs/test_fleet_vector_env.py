@@ -414,6 +414,43 @@ def test_copy_false_returns_the_buffer() -> None:
     assert obs is again
 
 
+@pytest.mark.parametrize("name", ["continuous", "no waypoint, no neighbours, K=1"])
+def test_the_kernel_writes_every_output_entry(name: str) -> None:
+    # vector_env hands the kernel new, uninitialised arrays: a stale entry must never leak.
+    results = []
+    for fill in (np.nan, 0.0):
+        vec = fleet_v0.vector_env(num_envs=3, **CONFIGS[name])
+        vec.reset(seed=3)
+        rng = np.random.default_rng(0)
+        shape = vec.action_shape
+        out = []
+        for _ in range(2 * CONFIGS[name]["max_cycles"]):  # across the autoresets
+            actions = rng.integers(0, 17, shape) if vec.discrete else rng.uniform(-1, 1, shape)
+            obs = np.full_like(vec._obs, fill)
+            rewards = np.full((3, vec.n_agents), fill)
+            ends = [np.full(3, bool(fill == 0.0)) for _ in range(2)]
+            vec.batch.step(vec._parse_actions(actions), obs, rewards, *ends)
+            assert not np.isnan(obs).any() and not np.isnan(rewards).any()
+            out.append((obs, rewards, *ends))
+            done = np.flatnonzero(ends[0] | ends[1])
+            if done.size:
+                vec._autoreset(done, obs)
+        results.append(out)
+    for poisoned, clean in zip(*results, strict=True):
+        for a, b in zip(poisoned, clean, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_copy_true_returns_new_arrays() -> None:
+    vec = fleet_v0.vector_env(num_envs=2, **SMALL)
+    obs, _ = vec.reset(seed=0)
+    first = vec.step(np.zeros((2, 3, 2)))[:4]
+    second = vec.step(np.zeros((2, 3, 2)))[:4]
+    assert obs is not vec._obs and first[0] is not vec._obs
+    for a, b in zip(first, second, strict=True):
+        assert not np.shares_memory(a, b)
+
+
 def _state(vec: Any) -> dict[str, np.ndarray]:
     return {name: array.copy() for name, array in vec.batch.state.items()}
 

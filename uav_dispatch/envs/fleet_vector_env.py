@@ -100,9 +100,6 @@ class FleetVectorEnv:
         self.batch = FlightBatch(cfg, self.num_envs, params, parallel=parallel)
         n, k, f = self.num_envs, self.n_agents, self.single._n_features
         self._obs = np.zeros((n, k, f), dtype=np.float32)
-        self._rewards = np.zeros((n, k))
-        self._terminated = np.zeros(n, dtype=np.bool_)
-        self._truncated = np.zeros(n, dtype=np.bool_)
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._started = False
         self.discrete = cfg.action_type == "discrete"
@@ -146,14 +143,18 @@ class FleetVectorEnv:
         if not self._started:
             raise RuntimeError("FleetVectorEnv.step() called before reset(); call reset() first")
         velocities = self._parse_actions(actions)
-        obs, rewards = self._obs, self._rewards
-        self.batch.step(velocities, obs, rewards, self._terminated, self._truncated)
-        terminated, truncated = self._terminated.copy(), self._truncated.copy()
+        # The kernel writes every entry of these, so new arrays need no zeros and nothing is
+        # copied after the step (a copy of the observations was 3 % of the step at N = 256).
+        obs = self._obs if not self.copy else np.empty_like(self._obs)
+        rewards = np.empty((self.num_envs, self.n_agents))
+        terminated = np.empty(self.num_envs, dtype=np.bool_)
+        truncated = np.empty(self.num_envs, dtype=np.bool_)
+        self.batch.step(velocities, obs, rewards, terminated, truncated)
         done = np.flatnonzero(terminated | truncated)
         infos: dict[str, Any] = {}
         if done.size:
-            infos = self._autoreset(done)
-        return self._out(obs), rewards.copy(), terminated, truncated, infos
+            infos = self._autoreset(done, obs)
+        return obs, rewards, terminated, truncated, infos
 
     def close(self) -> None:
         """Nothing to release."""
@@ -179,17 +180,19 @@ class FleetVectorEnv:
             return list(seed)
         raise TypeError(f"seed must be None, an int or a sequence of {n} seeds, got {seed!r}")
 
-    def _autoreset(self, done: np.ndarray) -> dict[str, Any]:
+    def _autoreset(self, done: np.ndarray, obs: np.ndarray) -> dict[str, Any]:
+        """Reset the envs ``done`` inside the step: their last observations move to
+        ``final_obs`` and ``obs`` gets their new episodes' first."""
         n = self.num_envs
-        final_obs = np.zeros_like(self._obs)
-        final_obs[done] = self._obs[done]
+        final_obs = np.zeros_like(obs)
+        final_obs[done] = obs[done]
         final_info = np.array([{} for _ in range(n)], dtype=object)
         mask = np.zeros(n, dtype=np.bool_)
         mask[done] = True
         for e in done.tolist():
             final_info[e] = {"metrics": self.batch.metrics(e)}
             self.batch.reset_env(e, self._rng(e))
-        self.batch.observe(done.astype(np.int64), self._obs)
+        self.batch.observe(done.astype(np.int64), obs)
         return {
             "final_obs": final_obs,
             "_final_obs": mask,
