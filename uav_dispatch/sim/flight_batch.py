@@ -251,7 +251,12 @@ def entry_table(
       cell, so the only closed squares it could meet are those 9;
     - a cell whose distance is not below the best is passed over without its ``hypot``: its
       value ``hypot / L + d`` rounds to at least ``d`` (rounding is monotone), so it cannot
-      win (ties keep the first cell).
+      win (ties keep the first cell);
+    - so is a cell whose value with the square root instead of ``hypot`` loses by a relative
+      1e-9: the squares are exact (integers), the root is correctly rounded and libm's
+      ``hypot`` within an ulp of the true length, so the two values differ by a few units in
+      the last place and ``hypot``'s loses too (5.8 ``hypot`` calls per scan down to 3.4,
+      counted over random flights on the paper's field).
     """
     width = grid.shape[1]
     r0 = py // LATTICE
@@ -268,7 +273,11 @@ def entry_table(
                 continue
             cx = c * LATTICE + _HALF
             cy = r * LATTICE + _HALF
-            value = math.hypot(px - cx, py - cy) / LATTICE + d
+            dx = float(px - cx)
+            dy = float(py - cy)
+            if math.sqrt(dx * dx + dy * dy) / LATTICE + d >= best * (1.0 + 1e-9):
+                continue  # hypot's value loses too (see above)
+            value = math.hypot(dx, dy) / LATTICE + d
             if value < best and (free or not segment_blocked_counts(counts, px, py, cx, cy)):
                 best = value
                 best_cell = r * width + c
