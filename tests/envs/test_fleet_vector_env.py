@@ -4,6 +4,7 @@ geometric twins of ``sim/flight.py``, seeding, autoreset and bad input."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -337,10 +338,12 @@ def test_moves_and_neighbours_match_the_single_kernels() -> None:
             np.testing.assert_array_equal(got, want)
         count = int(rng.choice([1, 4, k + 1]))  # k + 1: zero-padded
         for j in range(k):
-            want, got = np.ones(3 * count), np.ones(3 * count)
+            want = np.ones(3 * count)
             flight.fill_neighbors(pos, j, count, 60.0 * LATTICE, want)
-            flight_batch.fill_neighbors_at(pos, j, count, 60.0 * LATTICE, got, 0)
-            np.testing.assert_array_equal(got, want)
+            for keyed in (True, False):
+                got = np.ones(3 * count)
+                flight_batch.fill_neighbors_at(pos, j, count, 60.0 * LATTICE, got, 0, keyed)
+                np.testing.assert_array_equal(got, want)
 
 
 def test_neighbours_without_allocation_match_the_single_kernel() -> None:
@@ -352,11 +355,34 @@ def test_neighbours_without_allocation_match_the_single_kernel() -> None:
         for _ in range(30 if k < 63 else 4):
             pos = rng.integers(0, 3, (k, 2)) * LATTICE + LATTICE // 2
             for count in sorted({0, 1, 2, 3, 4, 5, k - 1, k, k + 1} - {-1}):  # 4 | 5: paths
-                for j in range(k):
+                for j, keyed in itertools.product(range(k), (True, False)):
                     want, got = np.ones(3 * count), np.ones(3 * count)
                     flight.fill_neighbors(pos, j, count, 3.0 * LATTICE, want)
-                    flight_batch.fill_neighbors_at(pos, j, count, 3.0 * LATTICE, got, 0)
-                    np.testing.assert_array_equal(got, want, err_msg=f"K={k} j={j} count={count}")
+                    flight_batch.fill_neighbors_at(pos, j, count, 3.0 * LATTICE, got, 0, keyed)
+                    where = f"K={k} j={j} count={count} keyed={keyed}"
+                    np.testing.assert_array_equal(got, want, err_msg=where)
+
+
+def test_keyed_neighbours_at_the_edge_of_exact_squares() -> None:
+    """The integer keys against flight.fill_neighbors on the largest field they serve
+    (63 x 63: squares just below 2**53), with UAVs at opposite corners and ties; the limit
+    itself (64 x 64, wider fields, 1,024 UAVs) goes to the float scan."""
+    side = 63 * LATTICE
+    assert flight_batch.exact_squares(63, 63, 1023)
+    assert not flight_batch.exact_squares(64, 64, 10)
+    assert not flight_batch.exact_squares(90, 30, 10)
+    assert flight_batch.exact_squares(80, 30, 10)
+    assert not flight_batch.exact_squares(10, 10, 1024)
+    assert not flight_batch.exact_squares(2000, 1, 2)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        k = int(rng.integers(2, 12))
+        pos = rng.choice([0, 1, side // 2, side - 1, side], (k, 2)).astype(np.int64)
+        for j, count in itertools.product(range(k), range(5)):
+            want, got = np.ones(3 * count), np.ones(3 * count)
+            flight.fill_neighbors(pos, j, count, 1.0, want)
+            flight_batch.fill_neighbors_at(pos, j, count, 1.0, got, 0, True)
+            np.testing.assert_array_equal(got, want)
 
 
 @nb.njit

@@ -410,16 +410,63 @@ def _move_one(
 
 @nb.njit(cache=True, **NO_REFCOUNT)
 def fill_neighbors_at(
-    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
+    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int, keyed: bool
 ) -> None:  # pragma: no cover - compiled
     """:func:`uav_dispatch.sim.flight.fill_neighbors` into ``out[at:]``, without its
     allocation (the kernels run without numba's reference counting, which cannot allocate):
-    up to 4 neighbours in one pass (:func:`_fill_neighbors_few`), more by repeated scans
-    (:func:`_fill_neighbors_many`)."""
-    if count <= 4:
+    up to 4 neighbours in one pass, on integer keys where ``keyed`` (see
+    :func:`exact_squares`; :func:`_fill_neighbors_keyed`) or else on floats
+    (:func:`_fill_neighbors_few`), more by repeated scans (:func:`_fill_neighbors_many`)."""
+    if count <= 4 and keyed:
+        _fill_neighbors_keyed(pos, k, count, scale, out, at)
+    elif count <= 4:
         _fill_neighbors_few(pos, k, count, scale, out, at)
     else:
         _fill_neighbors_many(pos, k, count, scale, out, at)
+
+
+#: Bits of a UAV's index in :func:`_fill_neighbors_keyed`'s keys (so at most 1,024 UAVs).
+_KEY_BITS = 10
+_NO_KEY = np.iinfo(np.int64).max
+
+
+@nb.njit(cache=True, **NO_REFCOUNT, inline="always")
+def exact_squares(height: int, width: int, k_count: int) -> bool:  # pragma: no cover
+    """Whether :func:`_fill_neighbors_keyed` serves a fleet of ``k_count`` UAVs on a
+    ``height x width`` field: every squared distance between two points of the field is
+    below 2**53, so the float squares of ``flight.fill_neighbors`` are exact and order as
+    the integers do, and a key (a square shifted by :data:`_KEY_BITS`, an index below
+    ``2**_KEY_BITS - 1``) fits an int64 below :data:`_NO_KEY`. That holds where
+    ``height**2 + width**2 < 8192``, 63 x 63 cells for a square field."""
+    if height > 1024 or width > 1024 or k_count >= 1 << _KEY_BITS:
+        return False  # (so the products below stay far from int64's range)
+    h = height * LATTICE
+    w = width * LATTICE
+    return h * h + w * w < 1 << 53
+
+
+@nb.njit(cache=True, **NO_REFCOUNT)
+def _fill_neighbors_keyed(
+    pos: np.ndarray, k: int, count: int, scale: float, out: np.ndarray, at: int
+) -> None:  # pragma: no cover - compiled
+    """:func:`fill_neighbors_at` for ``count <= 4`` where :func:`exact_squares`: each UAV's
+    key is its squared distance shifted left by :data:`_KEY_BITS`, its index in the low
+    bits, so the keys order as ``(distance, index)`` and the four least are kept by a chain
+    of integer minima and maxima instead of float compares and selects (37 ns per UAV
+    against 61 ns for :func:`_fill_neighbors_few`, 10 UAVs on 60 x 60, measured alone)."""
+    a0 = a1 = a2 = a3 = _NO_KEY
+    for j in range(pos.shape[0]):
+        dx = pos[j, 0] - pos[k, 0]
+        dy = pos[j, 1] - pos[k, 1]
+        x = _NO_KEY if j == k else ((dx * dx + dy * dy) << _KEY_BITS) | j
+        a0, x = min(a0, x), max(a0, x)
+        a1, x = min(a1, x), max(a1, x)
+        a2, x = min(a2, x), max(a2, x)
+        a3 = min(a3, x)
+    for n in range(count):
+        key = a0 if n == 0 else a1 if n == 1 else a2 if n == 2 else a3
+        best = -1 if key == _NO_KEY else key & ((1 << _KEY_BITS) - 1)
+        _put_neighbor(pos, k, best, scale, out, at + 3 * n)
 
 
 @nb.njit(cache=True, **NO_REFCOUNT)
@@ -636,6 +683,7 @@ def _observe_env(
     n_neighbors = iparams[2]
     with_wp = iparams[3] != 0
     p = pos[e]
+    keyed = exact_squares(height, width, p.shape[0])
     for k in range(p.shape[0]):
         px = p[k, 0]
         py = p[k, 1]
@@ -662,7 +710,7 @@ def _observe_env(
         replan[e, k] = False
         fill_patch_padded(padded, py // LATTICE, px // LATTICE, patch, o, j)
         j += patch * patch
-        fill_neighbors_at(p, k, n_neighbors, side, o, j)
+        fill_neighbors_at(p, k, n_neighbors, side, o, j, keyed)
         if leg_new[e, k]:
             leg_plan[e, k] = d
             leg_new[e, k] = False
