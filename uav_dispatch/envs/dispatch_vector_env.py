@@ -27,7 +27,7 @@ from uav_dispatch.sim.checks import check_keys
 from uav_dispatch.sim.config import UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler
 from uav_dispatch.sim.routes import Routes, routes_for_config
-from uav_dispatch.sim.simulator import episode_metrics
+from uav_dispatch.sim.simulator import episode_metrics, episode_seeds
 from uav_dispatch.world import Field
 
 #: Waypoints of a planned return the kernel stores (longer ones are walked at each decision).
@@ -130,8 +130,7 @@ def episode_generators(rng: np.random.Generator) -> list[np.random.Generator]:
     ``np.random.default_rng``'s argument dispatch: ``Generator(PCG64(seed))`` is what it
     builds from an int seed, so the streams are the same (the tests compare them); a third
     of the cost of an episode draw."""
-    seeds = rng.integers(0, 2**63 - 1, size=3, dtype=np.int64)
-    return [np.random.Generator(np.random.PCG64(seed)) for seed in seeds.tolist()]
+    return [np.random.Generator(np.random.PCG64(seed)) for seed in episode_seeds(rng)]
 
 
 def _check_engine(routes: Routes, where: str) -> None:

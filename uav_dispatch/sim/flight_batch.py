@@ -849,8 +849,8 @@ def reset_state(
     """Env ``e``'s state at the start of an episode (``FlightState.reset``): the UAVs at the
     centres of their ``bases``, idle, heading home; the incidents ``times, cells, service``
     waiting; counters, queues and :func:`entry_memo`'s keys cleared (a regenerated field:
-    its entries are new). One call instead of two dozen numpy writes (a reset was 180 us, half
-    of it those writes)."""
+    its entries are new). One call instead of two dozen numpy writes (a reset was 179 us,
+    135 us with it; numpy's draws are most of the rest)."""
     for k in range(bases.shape[0]):
         cell = bases[k]
         pos[e, k, 0] = goal[e, k, 0] = (cell % width) * LATTICE + _HALF
