@@ -86,15 +86,15 @@ def successor_dtype(n: int) -> np.dtype:
 
 # --------------------------------------------------------------------------- kernel pieces
 @njit(cache=True)
-def _diag_tile(D, N, P, PN, k0, b, codes):
+def _diag_tile(D, N, P, PN, k0, b, code):
     """Phase 1: the textbook algorithm on the diagonal tile, through the scratch tile ``P``.
 
-    A non-empty ``codes`` (the block's code, once per pivot, ``N``'s dtype) makes ``N``
-    record it on every improvement instead of the successor (the symmetric kernel's block
-    table; see :func:`_resolve_row`)."""
+    A ``code`` below -1 (the block's code, of ``N``'s dtype) makes ``N`` record it on every
+    improvement instead of the successor (the symmetric kernel's block table; see
+    :func:`_resolve_row`)."""
     inf = np.inf
     succ = N.shape[0] > 0
-    blocks = codes.shape[0] > 0
+    blocks = code < -1
     for r in range(b):
         Dr = D[k0 + r]
         for c in range(b):
@@ -113,7 +113,7 @@ def _diag_tile(D, N, P, PN, k0, b, codes):
             if r == kk or a == inf:
                 continue
             PNr = PN[r]
-            s = codes[kk] if blocks else PNr[kk]
+            s = code if blocks else PNr[kk]
             for c in range(b):
                 t = a + row[c]
                 if t < Pr[c]:
@@ -129,14 +129,14 @@ def _diag_tile(D, N, P, PN, k0, b, codes):
 
 
 @njit(cache=True)
-def _row_panel(D, N, P, PN, k0, b, lo, hi, codes):
+def _row_panel(D, N, P, PN, k0, b, lo, hi, code):
     """Phase 2: relax columns ``lo:hi`` of the block's rows through the finished diagonal tile
-    (``codes``: as in :func:`_diag_tile`)."""
+    (``code``: as in :func:`_diag_tile`)."""
     inf = np.inf
     if hi <= lo:
         return
     succ = N.shape[0] > 0
-    blocks = codes.shape[0] > 0
+    blocks = code < -1
     for kk in range(b):
         Rk = D[k0 + kk][lo:hi]
         for r in range(b):
@@ -145,7 +145,7 @@ def _row_panel(D, N, P, PN, k0, b, lo, hi, codes):
                 continue
             Rr = D[k0 + r][lo:hi]
             if succ:
-                s = codes[kk] if blocks else PN[r, kk]
+                s = code if blocks else PN[r, kk]
                 Nr = N[k0 + r][lo:hi]
                 # Selects, not a branch: they vectorise (1e9 relaxations/s with the branch).
                 for j in range(hi - lo):
@@ -158,13 +158,13 @@ def _row_panel(D, N, P, PN, k0, b, lo, hi, codes):
 
 
 @njit(cache=True)
-def _column_part(Di, Ni, R, k0, b, av, sv, codes):
+def _column_part(Di, Ni, R, k0, b, av, sv, code):
     """Phase 3, first part: finish ``D[i, k0:k0+b]`` and record ``D[i, k]`` (and ``nxt[i, k]``)
     as step k of the textbook recurrence reads them, for the full-row sweep that follows
-    (``codes``: as in :func:`_diag_tile`, and ``sv`` is not written)."""
+    (``code``: as in :func:`_diag_tile`, and then ``sv`` is not written)."""
     inf = np.inf
     succ = Ni.shape[0] > 0
-    blocks = codes.shape[0] > 0
+    blocks = code < -1
     Dk = Di[k0 : k0 + b]
     for kk in range(b):
         a = Dk[kk]
@@ -175,7 +175,7 @@ def _column_part(Di, Ni, R, k0, b, av, sv, codes):
         if succ:
             Nk = Ni[k0 : k0 + b]
             if blocks:
-                s = codes[kk]
+                s = code
             else:
                 s = Nk[kk]
                 sv[kk] = s
@@ -438,9 +438,10 @@ def _sweep8_rows(D, R, AV, rows, b, c0, c1):
 
 
 @njit(cache=True)
-def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
+def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk, no_code):
     """Phase 3 for the ``GROUP_DIST`` (distances) or ``GROUP_SUCC`` (successors) rows outside
-    the block that come ``t0``-th and on, through the micro-kernels."""
+    the block that come ``t0``-th and on, through the micro-kernels (``no_code``: -1 of
+    ``N``'s dtype, see :func:`_diag_tile`)."""
     n = D.shape[0]
     succ = N.shape[0] > 0
     g = GROUP_SUCC if succ else GROUP_DIST
@@ -451,7 +452,7 @@ def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
     no_row = N.reshape(-1)[:0]
     for r in range(g):
         i = rows[r]
-        _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], SV[i], no_row)
+        _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], SV[i], no_code)
     for c0 in range(0, n, chunk):
         c1 = min(c0 + chunk, n)
         if succ:
@@ -465,19 +466,20 @@ def _outer_group(D, N, R, AV, SV, k0, b, t0, chunk):
 
 
 @njit(cache=True)
-def _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk):
-    """Phase 3 for rows ``i0`` and ``i1`` of the block starting at ``k0`` (``i1 < 0``: i0 only)."""
+def _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk, no_code):
+    """Phase 3 for rows ``i0`` and ``i1`` of the block starting at ``k0`` (``i1 < 0``: i0 only;
+    ``no_code``: as in :func:`_outer_group`)."""
     n = D.shape[0]
     succ = N.shape[0] > 0
     no_row = N.reshape(-1)[:0]
     N0 = N[i0] if succ else no_row
-    _column_part(D[i0], N0, R, k0, b, AV[i0], SV[i0], no_row)
+    _column_part(D[i0], N0, R, k0, b, AV[i0], SV[i0], no_code)
     if i1 >= 0:
         D1 = D[i1]
         N1 = N[i1] if succ else no_row
         av1 = AV[i1]
         sv1 = SV[i1]
-        _column_part(D1, N1, R, k0, b, av1, sv1, no_row)
+        _column_part(D1, N1, R, k0, b, av1, sv1, no_code)
     else:
         # A lone row: the partner's pivot values are all inf, so only row i0 is touched.
         D1 = D[i0]
@@ -505,17 +507,20 @@ def _fw_blocked_impl(D, N, tile, chunk):
     INF = np.empty(B, D.dtype)
     for kk in range(B):
         INF[kk] = np.inf
-    no_ids = np.empty(0, N.dtype)
+    # No block code (-1, of N's dtype like a successor, so the selects keep one type).
+    NO_CODE = np.empty(1, N.dtype)
+    NO_CODE[0] = -1
+    no_code = NO_CODE[0]
     n_panel = (n + PANEL_CHUNK - 1) // PANEL_CHUNK
     for k0 in range(0, n, B):
         k1 = min(k0 + B, n)
         b = k1 - k0
-        _diag_tile(D, N, P, PN, k0, b, no_ids)
+        _diag_tile(D, N, P, PN, k0, b, no_code)
         for c in prange(n_panel):
             lo = c * PANEL_CHUNK
             hi = min(lo + PANEL_CHUNK, n)
-            _row_panel(D, N, P, PN, k0, b, lo, min(hi, k0), no_ids)
-            _row_panel(D, N, P, PN, k0, b, max(lo, k1), hi, no_ids)
+            _row_panel(D, N, P, PN, k0, b, lo, min(hi, k0), no_code)
+            _row_panel(D, N, P, PN, k0, b, max(lo, k1), hi, no_code)
         # The row panel does not change in phase 3; a private copy lets the sweeps vectorise.
         for r in range(b):
             Dr = D[k0 + r]
@@ -529,14 +534,14 @@ def _fw_blocked_impl(D, N, tile, chunk):
         for p in prange((m + g - 1) // g):
             t0 = g * p
             if t0 + g <= m:
-                _outer_group(D, N, R, AV, SV, k0, b, t0, chunk)
+                _outer_group(D, N, R, AV, SV, k0, b, t0, chunk, no_code)
             else:
                 for t in range(t0, m, 2):
                     i0 = t if t < k0 else t + b
                     i1 = -1
                     if t + 1 < m:
                         i1 = t + 1 if t + 1 < k0 else t + 1 + b
-                    _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk)
+                    _outer_rows(D, N, R, AV, SV, INF, k0, b, i0, i1, chunk, no_code)
 
 
 # --------------------------------------------------------------------------- symmetric kernel
@@ -940,12 +945,11 @@ def _fw_symmetric_impl(D, N, tile, chunk, blocks):
     no_row = N.reshape(-1)[:0]
     INF = np.empty(B, D.dtype)
     IDS = np.empty(B, D.dtype)
-    # The block's code in the block table, once per pivot for the tile and panel phases.
-    CODES = np.empty(B, N.dtype)
+    # The block's code in the block table (0 when there is none), of N's dtype.
+    CODE = np.empty(1, N.dtype)
     for kk in range(B):
         INF[kk] = np.inf
         IDS[kk] = kk
-    codes = CODES if blocks else CODES[:0]
     bands = (n + B - 1) // B
     if carried:
         for p in prange(bands):
@@ -953,11 +957,10 @@ def _fw_symmetric_impl(D, N, tile, chunk, blocks):
     for k0 in range(0, n, B):
         k1 = min(k0 + B, n)
         b = k1 - k0
-        for kk in range(B):
-            CODES[kk] = -2 - k0 // B if blocks else 0
-        code = CODES[0]
+        CODE[0] = -2 - k0 // B if blocks else 0
+        code = CODE[0]
         _mirror_diagonal_tile(D, N, Q, k0, b, blocks)
-        _diag_tile(D, N, P, PN, k0, b, codes)
+        _diag_tile(D, N, P, PN, k0, b, code)
         if carried:
             _keep_upper_successors(N, Q, k0, b)
         # Phase 2 on the lower triangle only: the block's rows left of the block. Right of it
@@ -969,14 +972,14 @@ def _fw_symmetric_impl(D, N, tile, chunk, blocks):
             if carried:
                 _row_panel_lower(D, N, Q, P, PN, k0, b, lo, hi)
             else:
-                _row_panel(D, N, P, PN, k0, b, lo, hi, codes)
+                _row_panel(D, N, P, PN, k0, b, lo, hi, code)
         _symmetric_panels(D, Q, PN, R, RS, k0, b, k1, carried)
         # The column panel below the block, row by row, recording each row's pivot values.
         for i in prange(k1, n):
             if carried:
                 _column_part_lower(D[i], N[i], Q[i], R, RS, k0, b, AV[i], SV[i])
             else:
-                _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], sv_dummy, codes)
+                _column_part(D[i], N[i] if succ else no_row, R, k0, b, AV[i], sv_dummy, code)
         _symmetric_transposed_panels(D, N, R, RS, AV, SV, k0, b, k1, carried)
         # Row i's work grows with i: each task takes one group from each end.
         m = n - b
