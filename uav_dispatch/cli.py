@@ -103,7 +103,12 @@ def _main(args_list: list[str], chosen: str | None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        return int(_load(COMMANDS[args.command][0]).run(args) or 0)
+        # Folders a command writes carry its name (uav_dispatch.tools.io: it replaces only
+        # its own).
+        from uav_dispatch.tools.io import running_command
+
+        with running_command(args.command):
+            return int(_load(COMMANDS[args.command][0]).run(args) or 0)
     except CliError as error:
         print(str(error), file=sys.stderr)
         return 2

@@ -50,7 +50,9 @@ def test_end_to_end_writes_every_file(tiny, tmp_path, capsys):
     for name in POLICY_LIST.split(","):
         assert any(line.startswith(name) for line in printed.splitlines())
     names = ["response_times.png", "results.csv", "summary.csv", "summary.json"]
-    assert sorted(p.name for p in out.iterdir()) == names  # and no temporary file
+    # ... and no temporary file; the mark lists exactly what the command wrote.
+    assert sorted(p.name for p in out.iterdir()) == [".uav-dispatch.json", *names]
+    assert json.loads((out / ".uav-dispatch.json").read_text())["files"] == names
 
     rows = read_csv(out / "results.csv")
     assert [(r["policy"], r["seed"]) for r in rows] == [

@@ -47,7 +47,8 @@ def make_folder(path: Path, files: dict[str, str]) -> Path:
 
 
 def contents(path: Path) -> dict[str, str]:
-    return {p.name: p.read_text() for p in sorted(path.iterdir())}
+    """The files of ``path`` and their text, the ownership mark left out."""
+    return {p.name: p.read_text() for p in sorted(path.iterdir()) if p.name != io.MARK_NAME}
 
 
 # ---------------------------------------------------------------------------- folders
@@ -64,6 +65,7 @@ def test_replace_folder_swaps_the_whole_folder(tmp_path, monkeypatch, exchange):
 
 def test_staged_folder_replaces_on_success_and_keeps_the_old_on_error(tmp_path):
     target = make_folder(tmp_path / "out", {"a.txt": "old"})
+    io.write_mark(target)  # the Python API's own folder: it may replace it
     with pytest.raises(RuntimeError), io.staged_folder(target) as staging:
         (staging / "a.txt").write_text("half")
         raise RuntimeError("boom")
@@ -78,9 +80,13 @@ def test_staged_folder_replaces_on_success_and_keeps_the_old_on_error(tmp_path):
 def test_a_kill_between_the_two_renames_is_recovered(tmp_path):
     # The state a SIGKILL leaves between "old aside" and "new in": no target, the old aside.
     make_folder(tmp_path / ".out.old-abc", {"a.txt": "old"})
-    make_folder(tmp_path / ".out.tmp-def", {"a.txt": "half"})
+    io.write_mark(make_folder(tmp_path / ".out.tmp-def", {"a.txt": "half"}))  # as staged
     io.recover_folder(tmp_path / "out")
     assert contents(tmp_path / "out") == {"a.txt": "old"} and leftovers(tmp_path) == []
+    # A folder of that name that this package did not make (no mark) is never deleted.
+    make_folder(tmp_path / ".out.tmp-user", {"notes.txt": "mine"})
+    io.recover_folder(tmp_path / "out")
+    assert contents(tmp_path / ".out.tmp-user") == {"notes.txt": "mine"}
 
 
 def test_check_output_folder(tmp_path):
@@ -90,7 +96,11 @@ def test_check_output_folder(tmp_path):
     with pytest.raises(ValueError, match="is a file, not a folder"):
         io.check_output_folder(tmp_path / "afile" / "sub")
     target = io.check_output_folder(tmp_path / "a" / "b" / "out")
-    assert target.parent.is_dir() and not target.exists() and leftovers(tmp_path) == []
+    # Only checked: the missing folders are made once the work starts (the lock, the stage).
+    assert not (tmp_path / "a").exists() and leftovers(tmp_path) == []
+    with io.output_lock(target), io.staged_folder(target) as staging:
+        (staging / "x.txt").write_text("x")
+    assert contents(target) == {"x.txt": "x"} and leftovers(tmp_path) == []
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")

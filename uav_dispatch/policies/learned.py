@@ -181,11 +181,16 @@ class SB3Policy(DispatchPolicy):
         self.deterministic = bool(deterministic)
         self.masked = self.algo == "maskable_ppo"
 
-    def reset(self, env: Any, seed: int | None = None) -> None:
-        """Check that the model fits the env (``ValueError`` otherwise)."""
+    def check(self, env: Any) -> None:
+        """Check that the model fits the env (``ValueError`` otherwise); ``evaluate`` calls it
+        before the first episode."""
         check_spaces(
             self.model, env.observation_space, env.action_space, str(self.path), _env_label(env)
         )
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Check that the model fits the env (``ValueError`` otherwise)."""
+        self.check(env)
 
     def act(self, obs: Any, info: Mapping[str, Any]) -> int:
         """The model's action for ``obs`` (masked by ``info["action_mask"]`` if it learned so)."""
@@ -222,6 +227,11 @@ class SB3FlightPolicy(FlightPolicy):
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Check the spaces against the env's agents' (``ValueError`` otherwise)."""
         self.env = env
+        self.check(env)
+
+    def check(self, env: Any) -> None:
+        """Check the spaces against the env's agents' (``ValueError`` otherwise);
+        ``evaluate-fleet`` calls it before the first episode."""
         agent = env.possible_agents[0]
         check_spaces(
             self.model,

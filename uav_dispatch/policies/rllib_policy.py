@@ -163,6 +163,11 @@ class RLlibPolicy(DispatchPolicy):
 
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Check that the checkpoint fits the env (``ValueError`` otherwise)."""
+        self.check(env)
+
+    def check(self, env: Any) -> None:
+        """Check that the checkpoint fits the env (``ValueError`` otherwise); ``evaluate``
+        calls it before the first episode."""
         self.action_space = env.action_space
         label = env.spec.id if getattr(env, "spec", None) is not None else "the env"
         _check_env(self.meta, self.path, env.observation_space, env.action_space, label)
@@ -198,6 +203,11 @@ class RLlibFlightPolicy(FlightPolicy):
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Check the spaces against the env's agents' (``ValueError`` otherwise)."""
         self.env = env
+        self.check(env)
+
+    def check(self, env: Any) -> None:
+        """Check the spaces against the env's agents' (``ValueError`` otherwise);
+        ``evaluate-fleet`` calls it before the first episode."""
         agent = env.possible_agents[0]
         self.action_space = env.action_space(agent)
         _check_env(

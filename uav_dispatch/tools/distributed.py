@@ -17,13 +17,23 @@ bandwidth (see docs/DISTRIBUTED.md).
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import socket
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-__all__ = ["RAY_ADDRESS_HELP", "check_address", "check_workers", "connect", "run_episodes"]
+__all__ = [
+    "RAY_ADDRESS_HELP",
+    "RAY_EXTRA",
+    "check_address",
+    "check_worker_options",
+    "check_workers",
+    "connect",
+    "require_ray",
+    "run_episodes",
+]
 
 S = TypeVar("S")
 T = TypeVar("T")
@@ -45,6 +55,31 @@ def check_workers(workers: object, name: str = "--workers") -> int:
     if workers < 1:
         raise ValueError(f"{name} must be >= 1, got {workers}")
     return workers
+
+
+#: How to install what the parallel runs need.
+RAY_EXTRA = "pip install 'uav-dispatch[ray]'"
+
+
+def require_ray(what: str) -> None:
+    """Refuse ``what`` (an option, e.g. ``--workers 2``) in one line naming the ``ray`` extra
+    when Ray is not installed, before any work (instead of a ModuleNotFoundError later)."""
+    if importlib.util.find_spec("ray") is None:
+        raise ValueError(f"{what} needs Ray, which is not installed: {RAY_EXTRA}")
+
+
+def check_worker_options(workers: object, address: str | None) -> tuple[int, str | None]:
+    """``--workers`` and ``--ray-address`` of a command, checked together before any work:
+    each valid, Ray installed when more than one worker is asked for, and no address for a
+    serial run (where it would mean nothing)."""
+    count, address = check_workers(workers), check_address(address)
+    if address is not None and count == 1:
+        raise ValueError(
+            "--ray-address is used only with --workers N > 1 (the run is serial otherwise)"
+        )
+    if count > 1:
+        require_ray(f"--workers {count}")
+    return count, address
 
 
 def check_address(address: str | None) -> str | None:

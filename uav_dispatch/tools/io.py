@@ -10,9 +10,31 @@ place in one step (Linux ``renameat2(RENAME_EXCHANGE)``; elsewhere the old folde
 aside to ``.<name>.old-*``, the new one renamed in, the old one deleted). A reader sees the
 old folder, then the new one, never a mix; a process killed between the two renames leaves no
 folder and the old one aside, which the next :func:`staged_folder` for that target puts back.
-:func:`check_output_folder` checks a target before any work starts, and :func:`output_lock`
-keeps a second run from writing the same target at the same time (it would append to the same
-progress file and delete the first run's temporary folder as stale).
+
+**Never delete what the command did not write.** Every folder a command writes carries a
+mark, :data:`MARK_NAME` (``.uav-dispatch.json``: the command, the package version, the time
+and the files it wrote). A command replaces only a folder that is missing, empty, or marked
+by that same command and holding nothing its mark does not list (:func:`foreign_entry`);
+anything else (a folder of notes, a training run, another command's results, results with a
+file saved into them since) is refused in one line naming the folder and ``--overwrite``,
+which forces the replacement and is never the default. The rule lives here, so a command
+gets it by using these functions:
+
+- :func:`check_output_folder` ``(path, option, overwrite=, command=)``: before any work;
+  resolves a link once (the target is written, the link stays), refuses ``.`` and the folders
+  above the current one, a file in the way, an unwritable place and a folder that is not the
+  command's; returns the folder to write.
+- :func:`output_lock` ``(target)``: one run per target at a time.
+- :func:`staged_folder` ``(target, then=, overwrite=, command=)``: the folder to write into;
+  at the end it is marked and replaces the target (the ownership is checked again).
+- :func:`claim_folder` / :func:`mark_written`: for a command that adds files into its folder
+  over several runs instead (the ``bench`` studies); nothing in it is deleted.
+- :func:`running_command` names the command (the CLI sets the subcommand's name, so
+  ``evaluate`` never replaces ``report``'s folder); the Python API's default is ``python``.
+
+The names beside a target (``.<name>.tmp-*``, ``.old-*``, ``.lock``, probe files, the
+progress file) come from :func:`side_name`, which shortens and hashes a long name so that
+each stays within the file system's 255-byte limit.
 """
 
 from __future__ import annotations
@@ -21,14 +43,17 @@ import contextlib
 import csv
 import ctypes
 import dataclasses
+import hashlib
 import json
 import math
 import os
 import shutil
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import IO, Any
 
@@ -41,16 +66,24 @@ if sys.platform != "win32":
     import fcntl
 
 __all__ = [
+    "MARK_NAME",
     "atomic_open",
     "atomic_path",
     "check_output_folder",
+    "claim_folder",
+    "current_command",
+    "foreign_entry",
     "jsonable",
     "output_lock",
+    "read_mark",
     "replace_folder",
+    "running_command",
     "save_figure",
+    "side_name",
     "staged_folder",
     "write_csv",
     "write_json",
+    "write_mark",
     "write_text",
 ]
 
@@ -149,45 +182,242 @@ def jsonable(value: object) -> object:
     return repr(value)
 
 
-# ---------------------------------------------------------------------------- folders
-def check_output_folder(path: str | os.PathLike[str], option: str = "--out") -> Path:
-    """Check that a folder of outputs can be written at ``path``, before any work starts.
+# ---------------------------------------------------------------------------- ownership
+#: The mark a command leaves in every folder it writes (see the module docstring).
+MARK_NAME = ".uav-dispatch.json"
+#: A folder with more entries than this is not walked: it is refused as not this command's.
+MAX_MARKED_ENTRIES = 100_000
+#: The longest file name (bytes) the usual file systems allow (ext4, XFS, btrfs, APFS, NTFS).
+NAME_LIMIT = 255
+#: Room kept for the random part ``tempfile`` adds (8 characters) and a separator.
+_RANDOM_ROOM = 10
 
-    Creates the missing parent folders and writes (and removes) a probe file beside the
-    target, so an unwritable place fails now rather than after the work.
+_COMMAND: ContextVar[str] = ContextVar("uav_dispatch_command", default="python")
+
+
+@contextmanager
+def running_command(name: str) -> Iterator[None]:
+    """Name the command that writes folders meanwhile (the CLI sets it to the subcommand, so
+    ``evaluate`` replaces only folders marked by ``evaluate``); the default is ``python``."""
+    token = _COMMAND.set(name)
+    try:
+        yield
+    finally:
+        _COMMAND.reset(token)
+
+
+def current_command() -> str:
+    """The command named by :func:`running_command` (``python`` outside the CLI)."""
+    return _COMMAND.get()
+
+
+def side_name(target: str | os.PathLike[str], tag: str, hidden: bool = True) -> str:
+    """The name of a file beside ``target`` that belongs to it: ``.<name>.<tag>`` (hidden) or
+    ``<name>.<tag>``, with ``<name>`` shortened and a hash of it added when the whole would
+    pass the file system's :data:`NAME_LIMIT` (255 bytes) once ``tempfile`` adds its random
+    part, so a 250-character folder name still gets its temporary, lock and progress files."""
+    name = Path(target).name
+    prefix = "." if hidden else ""
+    whole = f"{prefix}{name}.{tag}"
+    if len(os.fsencode(whole)) + _RANDOM_ROOM <= NAME_LIMIT:
+        return whole
+    digest = hashlib.sha256(os.fsencode(name)).hexdigest()[:16]
+    room = NAME_LIMIT - _RANDOM_ROOM - len(os.fsencode(f"{prefix}~{digest}.{tag}"))
+    short = os.fsdecode(os.fsencode(name)[: max(room, 0)])
+    # A cut through a multi-byte character leaves surrogates: drop them.
+    short = "".join(c for c in short if not 0xDC80 <= ord(c) <= 0xDCFF)
+    return f"{prefix}{short}~{digest}.{tag}"
+
+
+def read_mark(folder: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The mark of ``folder`` (``command``, ``version``, ``time``, ``files``), or ``None``
+    when it has none or an unreadable one."""
+    path = Path(folder) / MARK_NAME
+    try:
+        if not path.is_file() or path.stat().st_size > 16 * 1024 * 1024:
+            return None
+        mark = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(mark, dict) or not isinstance(mark.get("command"), str):
+        return None
+    files = mark.get("files")
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        return None
+    return mark
+
+
+def folder_entries(folder: str | os.PathLike[str]) -> list[str] | None:
+    """Every file and folder under ``folder`` as a relative POSIX path, sorted (the mark
+    left out); ``None`` beyond :data:`MAX_MARKED_ENTRIES`. Links are entries, not followed."""
+    root = Path(folder)
+    entries: list[str] = []
+    for parent, dirs, files in os.walk(root):
+        base = Path(parent).relative_to(root)
+        for name in (*dirs, *files):
+            relative = (base / name).as_posix()
+            if relative != MARK_NAME:
+                entries.append(relative)
+                if len(entries) > MAX_MARKED_ENTRIES:
+                    return None
+    return sorted(entries)
+
+
+def write_mark(
+    folder: str | os.PathLike[str], command: str | None = None, files: Sequence[str] | None = None
+) -> Path:
+    """Mark ``folder`` as written by ``command`` (default :func:`current_command`): the file
+    :data:`MARK_NAME` naming the command, the package version, the time and the ``files`` it
+    wrote (default: everything in the folder now)."""
+    from uav_dispatch import __version__
+
+    listed = folder_entries(folder) if files is None else sorted(files)
+    mark = {
+        "command": command or current_command(),
+        "version": __version__,
+        "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "files": listed or [],
+    }
+    return write_text(Path(folder) / MARK_NAME, json.dumps(mark, indent=1) + "\n")
+
+
+def foreign_entry(folder: str | os.PathLike[str], command: str | None = None) -> str | None:
+    """Why ``command`` (default :func:`current_command`) may not replace ``folder``, or
+    ``None`` when it may: the folder is missing or empty, or it carries the mark of
+    ``command`` and holds only the files that mark lists."""
+    command = command or current_command()
+    target = Path(folder)
+    if not target.is_dir():
+        return None
+    entries = folder_entries(target)
+    if entries is None:
+        return f"it holds more than {MAX_MARKED_ENTRIES} files"
+    mark = read_mark(target)
+    if mark is None:
+        if not entries and not (target / MARK_NAME).exists():
+            return None
+        return "it was not written by uav-dispatch"
+    if mark["command"] != command:
+        return f"it was written by uav-dispatch {mark['command']}, not {command}"
+    listed = set(mark["files"])
+    for entry in entries:
+        if entry not in listed:
+            return f"it holds {entry!r}, which uav-dispatch {command} did not write"
+    return None
+
+
+def _refusal(label: str, why: str, option: str) -> ValueError:
+    return ValueError(
+        f"{label} exists and {why}: refusing to replace it; choose another {option}, or add "
+        f"--overwrite to replace it and everything in it"
+    )
+
+
+# ---------------------------------------------------------------------------- folders
+def check_output_folder(
+    path: str | os.PathLike[str],
+    option: str = "--out",
+    *,
+    overwrite: bool = False,
+    command: str | None = None,
+) -> Path:
+    """Check that a folder of outputs can be written at ``path``, before any work starts;
+    returns the folder to write (a link is resolved once: its target is written, the link
+    stays).
+
+    Refuses a folder that this command may not replace (:func:`foreign_entry`) unless
+    ``overwrite``, the current folder or one above it, and a file in the way. Writes (and
+    removes) a probe file in the nearest existing folder on the way, so an unwritable place
+    fails now rather than after the work; creates nothing.
 
     Raises:
-        ValueError: ``path`` is a file, or a parent of it is.
+        ValueError: ``path`` is a file, a parent of it is, or the folder is not this
+            command's (without ``overwrite``).
         PermissionError: The folder (or its parent) cannot be written.
     """
-    target = Path(path)
-    label = f"{option} {str(target)!r}"
+    given = Path(path)
+    label = f"{option} {str(given)!r}"
+    if not str(path).strip():
+        raise ValueError(f"{option} is empty: give a folder")
+    target = Path(os.path.realpath(given))
     if target.exists() and not target.is_dir():
         raise ValueError(f"{label} exists and is not a folder")
-    parent = target.absolute().parent
-    ancestor = parent
+    if not target.name or Path.cwd().resolve().is_relative_to(target):
+        raise ValueError(
+            f"{label} is the current folder or one above it: the outputs replace the folder "
+            f"as a whole, so name a folder of their own (e.g. {option} results)"
+        )
+    resolved = given.absolute() != target
+    if resolved:  # a link on the way: name both
+        label = f"{option} {str(given)!r} (-> {str(target)!r})"
+    ancestor = target.parent
     while not ancestor.exists() and ancestor != ancestor.parent:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise ValueError(f"{label}: {str(ancestor)!r} is a file, not a folder")
     if target.is_dir() and not os.access(target, os.W_OK | os.X_OK):
         raise PermissionError(f"{label}: the folder is not writable")
+    if not overwrite:
+        why = foreign_entry(target, command)
+        if why is not None:
+            raise _refusal(label, why, option)
+    # The probe goes into the nearest folder that exists: bad input found after this check
+    # leaves no new folder behind (output_lock and staged_folder make the missing ones).
+    parent = ancestor
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-        handle, probe = tempfile.mkstemp(dir=parent, prefix=f".{target.name}.probe-")
+        handle, probe = tempfile.mkstemp(dir=parent, prefix=side_name(target, "probe-"))
         os.close(handle)
         os.unlink(probe)
     except OSError as error:
         raise PermissionError(
             f"{label}: cannot write in {str(parent)!r} ({error.strerror})"
         ) from None
-    return target
+    return target if resolved else given
+
+
+def claim_folder(
+    path: str | os.PathLike[str],
+    option: str = "--out",
+    *,
+    overwrite: bool = False,
+    command: str | None = None,
+) -> Path:
+    """For a command that adds files into a folder over several runs (``bench`` studies)
+    instead of replacing it: check ``path`` as :func:`check_output_folder` does (the same
+    refusal of a folder that is not ``command``'s, unless ``overwrite``), create it and mark
+    it; returns the folder. Nothing in it is deleted; after writing, list the new files in
+    the mark with :func:`mark_written`."""
+    command = command or current_command()
+    folder = check_output_folder(path, option, overwrite=overwrite, command=command)
+    folder.mkdir(exist_ok=True)
+    mark_written(folder, [], command)
+    return folder
+
+
+def mark_written(
+    folder: str | os.PathLike[str],
+    written: Iterable[str | os.PathLike[str]],
+    command: str | None = None,
+) -> Path:
+    """Add the paths ``written`` (inside ``folder``) to the files its mark lists as
+    ``command``'s, keeping those listed before (a mark of another command is replaced)."""
+    command = command or current_command()
+    root = Path(folder)
+    mark = read_mark(root)
+    listed = set(mark["files"]) if mark is not None and mark["command"] == command else set()
+    for item in written:
+        relative = Path(item)
+        if relative.is_absolute():
+            relative = relative.relative_to(root.absolute())
+        parts = relative.parts
+        listed.update(Path(*parts[: i + 1]).as_posix() for i in range(len(parts)))
+    return write_mark(root, command, sorted(listed))
 
 
 def lock_path(target: str | os.PathLike[str]) -> Path:
     """The lock file of output ``target``: ``.<name>.lock`` beside it."""
     target = Path(target)
-    return target.absolute().parent / f".{target.name}.lock"
+    return target.absolute().parent / side_name(target, "lock")
 
 
 @contextmanager
@@ -206,6 +436,7 @@ def output_lock(target: str | os.PathLike[str], option: str = "--out") -> Iterat
         yield
         return
     path = lock_path(target)
+    path.parent.mkdir(parents=True, exist_ok=True)
     while True:
         handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
@@ -239,21 +470,44 @@ def output_lock(target: str | os.PathLike[str], option: str = "--out") -> Iterat
 
 @contextmanager
 def staged_folder(
-    path: str | os.PathLike[str], then: Callable[[], object] | None = None
+    path: str | os.PathLike[str],
+    then: Callable[[], object] | None = None,
+    *,
+    overwrite: bool = False,
+    command: str | None = None,
+    option: str = "--out",
 ) -> Iterator[Path]:
-    """Yield a new empty folder beside ``path``; when the block succeeds it replaces
-    ``path`` as a whole (:func:`replace_folder`). On an exception it is deleted and
-    ``path`` is untouched. The swap and the cleanup hold SIGINT / SIGTERM back
+    """Yield a new empty folder beside ``path``; when the block succeeds it is marked as
+    ``command``'s (:func:`write_mark`, listing what the block wrote) and replaces ``path`` as
+    a whole (:func:`replace_folder`). On an exception it is deleted and ``path`` is untouched.
+
+    ``path`` is replaced only when ``command`` may replace it (:func:`foreign_entry`: missing,
+    empty, or marked by ``command`` and holding only what it wrote), checked again after the
+    block, or when ``overwrite``. The swap and the cleanup hold SIGINT / SIGTERM back
     (:func:`uav_dispatch.tools.signals.deferred`), and so does ``then()``, called right after
-    the swap (to delete what the finished folder makes obsolete, such as a progress file)."""
-    target = Path(path)
+    the swap (to delete what the finished folder makes obsolete, such as a progress file).
+
+    Raises:
+        ValueError: ``path`` is not ``command``'s to replace (and not ``overwrite``).
+    """
+    target = Path(os.path.realpath(path))
+    command = command or current_command()
+    if not overwrite and (why := foreign_entry(target, command)) is not None:
+        raise _refusal(f"{option} {str(path)!r}", why, option)
+    target.parent.mkdir(parents=True, exist_ok=True)
     recover_folder(target)
-    staging = Path(tempfile.mkdtemp(dir=target.absolute().parent, prefix=f".{target.name}.tmp-"))
+    staging = Path(tempfile.mkdtemp(dir=target.parent, prefix=side_name(target, "tmp-")))
     try:
         # mkdtemp makes the folder private (0700); give it the mode a plain mkdir() would.
         os.chmod(staging, 0o777 & ~_umask())
+        # Marked at once, so that recover_folder knows a stale one as this package's.
+        write_mark(staging, command, files=[])
         yield staging
+        # The folder may have changed while the work ran (a file saved into it).
+        if not overwrite and (why := foreign_entry(target, command)) is not None:
+            raise _refusal(f"{option} {str(path)!r}", why, option)
         with deferred():
+            write_mark(staging, command)
             replace_folder(staging, target)
             if then is not None:
                 then()
@@ -264,32 +518,47 @@ def staged_folder(
 
 def replace_folder(new: str | os.PathLike[str], target: str | os.PathLike[str]) -> None:
     """Put folder ``new`` at ``target`` (same file system), replacing a folder there in one
-    step where the OS can (Linux: exchange the two, then delete the old one, now at ``new``)."""
+    step where the OS can (Linux: exchange the two, then delete the old one, now at ``new``).
+    It does not check whose ``target`` is: :func:`staged_folder` does."""
     new, target = Path(new), Path(target)
     if not target.exists():
         os.rename(new, target)
     elif _exchange(new, target):
         shutil.rmtree(new, ignore_errors=True)
     else:
-        old = Path(tempfile.mkdtemp(dir=target.absolute().parent, prefix=f".{target.name}.old-"))
+        old = Path(tempfile.mkdtemp(dir=target.absolute().parent, prefix=side_name(target, "old-")))
         os.replace(target, old)  # onto the empty folder mkdtemp made
         os.rename(new, target)
         shutil.rmtree(old, ignore_errors=True)
     _sync_folder(target.absolute().parent)
 
 
+def _beside(target: Path, tag: str) -> list[Path]:
+    """The folders beside ``target`` named by :func:`side_name` with ``tag`` (no glob: a name
+    may hold ``[`` or ``*``)."""
+    prefix = side_name(target, tag)
+    parent = target.absolute().parent
+    try:
+        names = [n for n in os.listdir(parent) if n.startswith(prefix)]
+    except OSError:
+        return []
+    return [parent / n for n in names if (parent / n).is_dir() and not (parent / n).is_symlink()]
+
+
 def recover_folder(target: str | os.PathLike[str]) -> None:
     """Clean up after a process killed while replacing ``target``: put an old folder set
-    aside back when ``target`` is missing, and delete stale temporary folders."""
+    aside back when ``target`` is missing, and delete stale temporary folders (only those
+    that carry this package's mark or are empty: nothing else is ever deleted)."""
     target = Path(target)
-    parent = target.absolute().parent
-    if not parent.is_dir():
+    if not target.absolute().parent.is_dir():
         return
-    olds = sorted(parent.glob(f".{target.name}.old-*"), key=lambda p: p.stat().st_mtime)
+    olds = sorted(_beside(target, "old-"), key=lambda p: p.stat().st_mtime)
     if olds and not target.exists():
         os.rename(olds.pop(), target)
-    for stale in [*olds, *parent.glob(f".{target.name}.tmp-*")]:
-        shutil.rmtree(stale, ignore_errors=True)
+    stale = [*olds, *_beside(target, "tmp-")]
+    for folder in stale:
+        if folder in olds or read_mark(folder) is not None or not any(folder.iterdir()):
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 #: Linux ``renameat2`` flag that swaps two paths atomically.

@@ -52,7 +52,8 @@ from uav_dispatch.tools.benchmarks.study.timing import (
     check_folder,
     run_study,
 )
-from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
+from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_worker_options
+from uav_dispatch.tools.io import mark_written
 from uav_dispatch.tools.options import show_progress
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
@@ -128,6 +129,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default results/)",
     )
     parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="study / full: write into --out even when another command or a person wrote it",
+    )
+    parser.add_argument(
         "--no-progress",
         action="store_true",
         help="no progress bar (study; there is none anyway when stderr is not a terminal)",
@@ -160,6 +166,11 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--duration must be positive and finite, got {args.duration}")
     if args.no_planner and args.what != "env":
         raise ValueError(f"--no-planner is only for bench env, not bench {args.what}")
+    if args.overwrite and args.what in ("planner", "env", "fleet", "city", "soak"):
+        raise ValueError(
+            f"--overwrite is only for the studies' folders (bench full, all, scenario2-4), "
+            f"not bench {args.what}"
+        )
 
 
 def _planner(args: argparse.Namespace, outs: list) -> None:
@@ -180,14 +191,14 @@ def _study(args: argparse.Namespace, what: str) -> None:
         progress=show_progress(args.no_progress),
         workers=args.workers,
         address=args.ray_address,
+        overwrite=args.overwrite,
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the chosen benchmark; returns the exit code."""
     _check(args)
-    check_workers(args.workers)
-    check_address(args.ray_address)
+    check_worker_options(args.workers, args.ray_address)
     set_threads(args.threads)
     if args.what == "planner":
         out = check_out(args.out)
@@ -215,8 +226,9 @@ def run(args: argparse.Namespace) -> int:
     elif args.what == "soak":
         return run_soak(args.steps, args.fleet_steps, not args.no_progress and sys.stderr.isatty())
     elif args.what == "full":
-        folder = check_folder(args.out or "results")
+        folder = check_folder(args.out or "results", args.overwrite)
         _planner(args, [folder / "planner.md", folder / "planner.json"])
+        mark_written(folder, ["planner.md", "planner.json"])
         _study(args, "all")
     else:
         _study(args, args.what)

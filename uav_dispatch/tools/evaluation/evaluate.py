@@ -46,7 +46,12 @@ from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.sim.yaml_io import parse_yaml
-from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
+from uav_dispatch.tools.distributed import (
+    RAY_ADDRESS_HELP,
+    check_address,
+    check_worker_options,
+    check_workers,
+)
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
 from uav_dispatch.tools.io import (
@@ -245,6 +250,15 @@ def _resolve_policies(policies: Sequence[str | DispatchPolicy]) -> list[Dispatch
     return made
 
 
+def check_policies(env: Any, policies: Sequence[Any]) -> None:
+    """Run every policy's ``check(env)`` (a learned policy's spaces against the env's), so a
+    policy that cannot play ``env`` fails before the first episode of any policy runs."""
+    for policy in policies:
+        check = getattr(policy, "check", None)
+        if callable(check):
+            check(env)
+
+
 def _check_count(value: object, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} must be an integer, got {value!r}")
@@ -295,6 +309,7 @@ def evaluate(
     # The passive checker only inspects the first steps; the env has its own check_env tests.
     env = make_env(env_id, disable_env_checker=True, **kwargs)
     try:
+        check_policies(env, made)  # a model that does not fit fails before the first episode
         return _run(env, env_id, kwargs, made, episodes, seed, progress, log, (workers, address))
     finally:
         env.close()
@@ -529,10 +544,21 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     plays episodes (``evaluate``, ``evaluate-fleet``)."""
     add_threads_argument(parser)
     add_worker_arguments(parser)
+    add_overwrite_argument(parser)
     parser.add_argument(
         "--resume",
         action="store_true",
         help="continue an interrupted run of the same command from <out>.progress.jsonl",
+    )
+
+
+def add_overwrite_argument(parser: argparse.ArgumentParser) -> None:
+    """``--overwrite``: replace an ``--out`` folder this command did not write (see
+    :mod:`uav_dispatch.tools.io`; without it such a folder is refused before any work)."""
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace --out even when this command did not write it (deleting what is in it)",
     )
 
 
@@ -575,7 +601,7 @@ def run(args: argparse.Namespace) -> int:
     config = resolve_scenario(args.config)
     episodes = _check_count(args.episodes, "--episodes", 1)
     seed = _check_count(args.seed, "--seed", 0)
-    workers, address = check_workers(args.workers), check_address(args.ray_address)
+    workers, address = check_worker_options(args.workers, args.ray_address)
     policies = _resolve_policies(args.policies)
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
@@ -583,7 +609,7 @@ def run(args: argparse.Namespace) -> int:
         env_kwargs = apply_overrides({**registered_kwargs(env_id), **env_kwargs}, args.env_kwarg)
         # Checked here so that a bad value is named plainly, not inside gymnasium's wrapper.
         check_dispatch_kwargs(env_id, env_kwargs, "--env-kwarg")
-    out = check_output_folder(args.out)
+    out = check_output_folder(args.out, overwrite=args.overwrite)
     with output_lock(out):
         fingerprint = {
             "command": "evaluate",
@@ -604,7 +630,7 @@ def run(args: argparse.Namespace) -> int:
             )  # fmt: skip
         print(format_table(result))
         extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
-        with staged_folder(out, then=log.discard) as staging:
+        with staged_folder(out, then=log.discard, overwrite=args.overwrite) as staging:
             names = [path.name for path in write_outputs(result, staging, extra)]
         for name in names:
             print(f"wrote {out / name}")

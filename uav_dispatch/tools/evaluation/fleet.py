@@ -33,8 +33,18 @@ from uav_dispatch import fleet_v0
 from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
 from uav_dispatch.render.charts import plot_response_times
-from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
-from uav_dispatch.tools.evaluation.evaluate import add_run_arguments, mean_interval, run_logged
+from uav_dispatch.tools.distributed import (
+    check_address,
+    check_worker_options,
+    check_workers,
+    run_episodes,
+)
+from uav_dispatch.tools.evaluation.evaluate import (
+    add_run_arguments,
+    check_policies,
+    mean_interval,
+    run_logged,
+)
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, normal, progress_path
 from uav_dispatch.tools.io import (
     check_output_folder,
@@ -136,6 +146,7 @@ def evaluate_fleet(
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     workers, address = check_workers(workers, "workers"), check_address(address)
     env = fleet_v0.parallel_env(**dict(env_kwargs))
+    check_policies(env, made)  # a model that does not fit fails before the first episode
     if workers == 1:
         setup = functools.partial(tuple, (env, made))
     else:
@@ -299,7 +310,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Check the inputs and ``--out``, evaluate (logging each episode), write the folder as a
     whole, print the table; returns the exit code."""
-    workers, address = check_workers(args.workers), check_address(args.ray_address)
+    workers, address = check_worker_options(args.workers, args.ray_address)
     _, kwargs = load_fleet_scenario(args.config)
     policies = [p for p in args.policies.split(",") if p.strip()]
     made = [make_flight_policy(p) for p in policies]
@@ -308,7 +319,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-    out = check_output_folder(args.out)
+    out = check_output_folder(args.out, overwrite=args.overwrite)
     with output_lock(out):
         fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,
                        "seed": args.seed}  # fmt: skip
@@ -321,7 +332,7 @@ def run(args: argparse.Namespace) -> int:
                 log, lambda: evaluate_fleet(kwargs, made, args.episodes, args.seed, workers,
                                             address, log)
             )  # fmt: skip
-        with staged_folder(out, then=log.discard) as staging:
+        with staged_folder(out, then=log.discard, overwrite=args.overwrite) as staging:
             summary = write_fleet_outputs(rows, kwargs, args.episodes, args.seed, staging)
         print(format_fleet_table(summary))
     return 0

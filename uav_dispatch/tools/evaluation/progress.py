@@ -19,7 +19,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from uav_dispatch.tools.io import jsonable
+from uav_dispatch.tools.io import jsonable, side_name
 
 __all__ = ["EpisodeLog", "normal", "progress_path"]
 
@@ -27,7 +27,8 @@ __all__ = ["EpisodeLog", "normal", "progress_path"]
 def progress_path(out: str | os.PathLike[str]) -> Path:
     """The progress file of output folder ``out``: ``<out>.progress.jsonl`` beside it."""
     out = Path(out)
-    return out.with_name(f"{out.name}.progress.jsonl")
+    # side_name: a long folder name is shortened and hashed to stay within 255 bytes.
+    return out.parent / side_name(out, "progress.jsonl", hidden=False)
 
 
 def normal(data: object) -> Any:

@@ -5,7 +5,9 @@ env; PPO with parameter sharing on the fleet env through SuperSuit. The hyperpar
 (``configs/train/*.yml``) follow rl-baselines3-zoo: see :mod:`uav_dispatch.tools.training.config`.
 
 Each run writes into one new folder ``<out>/<algo>-<scenario>-s<seed>`` (``-2``, ``-3``, ...
-when taken; an explicit ``--name`` that exists is an error), never into an existing one::
+when taken; an explicit ``--name`` that exists is an error unless it is empty or
+``--overwrite`` is given; a name is one folder inside ``--out``), never into an existing one,
+and marks it as ``train``'s (``.uav-dispatch.json``, :mod:`uav_dispatch.tools.io`)::
 
     model.zip            the final model (written atomically)
     config.yaml          the resolved spec (algorithm, env kwargs, hyperparameters, run keys)
@@ -35,11 +37,15 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
+import shutil
 import sys
 from pathlib import Path
 
 from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
-from uav_dispatch.tools.io import check_output_folder
+from uav_dispatch.tools.distributed import require_ray
+from uav_dispatch.tools.io import NAME_LIMIT, write_mark
+from uav_dispatch.tools.options import out_folder
 from uav_dispatch.tools.threads import add_threads_argument
 from uav_dispatch.tools.training.checkpoints import (
     is_complete,
@@ -145,24 +151,83 @@ def dry_build(spec: TrainSpec) -> None:
         env.close()
 
 
-def new_run_dir(out: str | Path, base: str, explicit: bool = False) -> Path:
-    """Create and return a new run folder ``out/base`` (``-2``, ``-3`` ... when taken).
+def check_run_name(name: str, option: str = "--name") -> str:
+    """A run folder name: one plain path component (no ``/``, ``..`` or ``.``), so that the
+    run folder stays inside ``--out``, within the file system's 255-byte name limit."""
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"{option} must be a non-empty folder name, got {name!r}")
+    if name in (".", "..") or "/" in name or "\\" in name or "\0" in name:
+        raise ValueError(
+            f"{option} {name!r} must be one folder name inside --out (no '/', '..' or '.')"
+        )
+    if len(os.fsencode(name)) > NAME_LIMIT:
+        raise ValueError(f"{option} is {len(os.fsencode(name))} bytes long, over {NAME_LIMIT}")
+    return name
+
+
+def check_run_dir(
+    out: str | Path,
+    base: str,
+    explicit: bool = False,
+    overwrite: bool = False,
+    keep: Path | None = None,
+) -> Path:
+    """Check, before any work, that a run folder ``out/base`` can be made; returns ``out``
+    resolved (a link is followed once: the run goes into its target, the link stays).
+
+    ``out`` is the parent folder of runs (anything may be in it; nothing there is touched).
+    An explicit name that exists is refused unless it is an empty folder, or ``overwrite``
+    (then the folder is replaced; never the one holding ``keep``, the checkpoint resumed).
 
     Raises:
-        ValueError: ``explicit`` and ``out/base`` exists, or ``out`` is a file.
+        ValueError: A bad name, ``out`` or a parent is a file, or ``out/base`` is taken.
     """
-    out = check_output_folder(out)
+    check_run_name(base)
+    given = Path(out)
+    if not str(out).strip():
+        raise ValueError("--out is empty: give the parent folder of the runs")
+    folder = Path(os.path.realpath(given))
+    out_folder(folder, create=False)
+    candidate = folder / base
+    if explicit and (candidate.exists() or candidate.is_symlink()):
+        if candidate.is_symlink() or not candidate.is_dir():
+            raise ValueError(f"run folder {str(candidate)!r} exists and is not a folder")
+        if keep is not None and Path(os.path.realpath(keep)).is_relative_to(candidate):
+            raise ValueError(
+                f"run folder {str(candidate)!r} holds the checkpoint --resume continues: "
+                "choose another --name"
+            )
+        if any(candidate.iterdir()) and not overwrite:
+            raise ValueError(
+                f"run folder {str(candidate)!r} exists: choose another --name, or add "
+                "--overwrite to replace it and everything in it"
+            )
+    return folder
+
+
+def new_run_dir(
+    out: str | Path, base: str, explicit: bool = False, overwrite: bool = False
+) -> Path:
+    """Create and return a new run folder ``out/base`` (``-2``, ``-3`` ... when taken), marked
+    as ``train``'s (:func:`uav_dispatch.tools.io.write_mark`).
+
+    Raises:
+        ValueError: As :func:`check_run_dir`.
+    """
+    out = check_run_dir(out, base, explicit, overwrite)
     out.mkdir(parents=True, exist_ok=True)
     for index in range(1, 10_000):
         candidate = out / (base if index == 1 else f"{base}-{index}")
         try:
             candidate.mkdir()
         except FileExistsError:
-            if explicit:
-                raise ValueError(
-                    f"run folder {str(candidate)!r} exists; choose another --name"
-                ) from None
-            continue
+            if not explicit:
+                continue
+            # check_run_dir let it through: an empty folder, or --overwrite.
+            if any(candidate.iterdir()):
+                shutil.rmtree(candidate)
+                candidate.mkdir()
+        write_mark(candidate, "train", files=[])
         return candidate
     raise ValueError(f"too many runs named {base!r} in {out}")
 
@@ -176,6 +241,7 @@ def train(
     progress: bool = False,
     threads: int = 1,
     eval_episodes: int = 0,
+    overwrite: bool = False,
 ) -> TrainResult:
     """Train one run (see the module docstring for the folder it writes).
 
@@ -188,6 +254,7 @@ def train(
         threads: torch and numba threads here and numba threads in env workers (see
             :func:`~uav_dispatch.tools.training.envs.limit_threads`).
         eval_episodes: After training, compare with the baselines on this many episodes.
+        overwrite: An explicit ``name`` that exists is replaced (else refused).
 
     Raises:
         FileNotFoundError, ValueError: Bad input, before anything is written.
@@ -197,20 +264,26 @@ def train(
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
     if eval_episodes < 0:
         raise ValueError(f"--eval-episodes must be >= 0, got {eval_episodes}")
+    if name is not None:
+        check_run_name(name)
     checked = check_resume(spec, resume)
-    if checked is None:
-        dry_build(spec)
-    elif checked.note:
-        print(checked.note, flush=True)
     fleet = "fleet-" if spec.is_fleet else ""
     base = name or f"{spec.algo}-{fleet}{spec.scenario_name}-s{spec.seed}"
     if checked is not None and name is None:
         base = f"{checked.path.parent.parent.name}-resume"
-    run_dir = new_run_dir(out, base, explicit=name is not None)
+    keep = checked.path if checked is not None else None
+    check_run_dir(out, base, explicit=name is not None, overwrite=overwrite, keep=keep)
+    if checked is None:
+        dry_build(spec)
+    elif checked.note:
+        print(checked.note, flush=True)
+    run_dir = new_run_dir(out, base, explicit=name is not None, overwrite=overwrite)
     with limit_threads(threads):
-        return run_training(
+        result = run_training(
             spec, run_dir, checked, progress=progress, eval_episodes=eval_episodes, threads=threads
         )
+    write_mark(run_dir, "train")  # lists what the finished run wrote
+    return result
 
 
 # ---------------------------------------------------------------------------- command line
@@ -229,7 +302,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "native (the batched env of either kind, one numba call per step)",
     )
     parser.add_argument("--out", default="runs", help="parent folder of the run (./runs)")
-    parser.add_argument("--name", help="run folder name (default <algo>-<scenario>-s<seed>)")
+    parser.add_argument(
+        "--name",
+        help="run folder name inside --out (default <algo>-<scenario>-s<seed>; must not exist)",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run folder --name when it exists (deleting what is in it)",
+    )
     parser.add_argument(
         "--resume",
         help="checkpoint .zip to continue (same config), or a run folder: its last complete one",
@@ -266,6 +347,7 @@ def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Resolve the config, train, print where everything went."""
     if args.backend == "rllib":
+        require_ray("--backend rllib")
         # By name: rllib_backend imports this module (new_run_dir), and needs the ray extra.
         return importlib.import_module("uav_dispatch.tools.training.rllib_backend").run(args)
     spec = load_train_config(
@@ -286,6 +368,7 @@ def run(args: argparse.Namespace) -> int:
         progress=progress,
         threads=args.threads,
         eval_episodes=args.eval_episodes,
+        overwrite=args.overwrite,
     )
     if result.table:
         print(result.table)

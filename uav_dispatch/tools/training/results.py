@@ -4,7 +4,9 @@ Runs are grouped by scenario. For each dispatch scenario every run's model is ev
 to the baselines on the same seeded episodes of the *plain* scenario (``configs/<name>.yaml``,
 without the training config's reward scaling: response times do not depend on it), with
 :func:`uav_dispatch.tools.evaluation.evaluate.evaluate`; for each fleet scenario with
-:func:`uav_dispatch.tools.evaluation.fleet.compare_fleet`. It writes, into ``--out``::
+:func:`uav_dispatch.tools.evaluation.fleet.compare_fleet`. It replaces ``--out`` as a whole
+(only a folder an earlier report wrote, unless ``--overwrite``: :mod:`uav_dispatch.tools.io`)
+with::
 
     results.md                       Markdown tables (evaluation, then the training runs)
     training_runs.csv                one row per run: steps, wall time, steps/s, machine load
@@ -36,10 +38,17 @@ from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import DispatchPolicy, OraclePolicy, make_policy
 from uav_dispatch.policies.learned import SB3Policy
 from uav_dispatch.sim.yaml_io import load_yaml
-from uav_dispatch.tools.evaluation.evaluate import evaluate, write_outputs
+from uav_dispatch.tools.evaluation.evaluate import add_overwrite_argument, evaluate, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet
-from uav_dispatch.tools.io import save_figure, write_csv, write_json, write_text
-from uav_dispatch.tools.options import out_folder
+from uav_dispatch.tools.io import (
+    check_output_folder,
+    output_lock,
+    save_figure,
+    staged_folder,
+    write_csv,
+    write_json,
+    write_text,
+)
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 from uav_dispatch.tools.training.config import TrainSpec, spec_from_dict
 from uav_dispatch.tools.training.report import (
@@ -315,14 +324,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--runs", nargs="+", required=True, help="run folders")
     parser.add_argument("--episodes", type=int, default=100, help="paired episodes per policy")
     parser.add_argument("--seed", type=int, default=COMPARE_SEED, help="seed of episode 0")
-    parser.add_argument("--out", default="docs/results", help="output folder")
+    parser.add_argument("--out", default="docs/results", help="output folder, replaced as a whole")
+    add_overwrite_argument(parser)
     add_threads_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Collect the runs into tables and plots; returns the exit code."""
-    out = out_folder(args.out, create=False)  # collect makes it once the runs are read
+    out = check_output_folder(args.out, overwrite=args.overwrite)
+    for run_dir in args.runs:  # read now: a bad run is refused before any folder is made
+        load_run(Path(run_dir))
     set_threads(args.threads)
-    path = collect([Path(r) for r in args.runs], args.episodes, out, args.seed)
-    print(f"wrote {path}")
+    # Written into a staging folder that then replaces --out as a whole (no earlier
+    # report's sub-folders left beside a results.md that no longer lists them).
+    with output_lock(out), staged_folder(out, overwrite=args.overwrite) as staging:
+        path = collect([Path(r) for r in args.runs], args.episodes, staging, args.seed)
+    print(f"wrote {out / path.name}")
     return 0

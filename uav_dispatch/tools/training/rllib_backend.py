@@ -68,10 +68,10 @@ from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.tools.distributed import check_address, connect
 from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet, format_fleet_table
-from uav_dispatch.tools.io import save_figure, write_csv, write_json
+from uav_dispatch.tools.io import save_figure, write_csv, write_json, write_mark
 from uav_dispatch.tools.machine import machine_info
 from uav_dispatch.tools.signals import interruption
-from uav_dispatch.tools.training.command import new_run_dir
+from uav_dispatch.tools.training.command import check_run_dir, new_run_dir
 from uav_dispatch.tools.training.config import read_blocks
 from uav_dispatch.tools.training.envs import env_spaces, limit_threads
 from uav_dispatch.tools.training.report import (
@@ -402,6 +402,7 @@ def train_rllib(
     threads: int = 1,
     eval_episodes: int = 0,
     address: str | None = None,
+    overwrite: bool = False,
 ) -> RLlibResult:
     """Train one RLlib run (see the module docstring for its folder).
 
@@ -418,12 +419,14 @@ def train_rllib(
     base = name or f"rllib_{spec.algo}-{fleet}{spec.scenario_name}-s{spec.seed}"
     if checked is not None and name is None:
         base = f"{checked.path.resolve().parent.parent.name}-resume"
+    keep = checked.path if checked is not None else None
+    check_run_dir(out, base, explicit=name is not None, overwrite=overwrite, keep=keep)
     with limit_threads(threads), _ray_session(address):
         algo = build_algorithm(spec)
         try:
             if checked is not None:
                 algo.restore_from_path(str(checked.path.resolve()))
-            run_dir = new_run_dir(out, base, explicit=name is not None)
+            run_dir = new_run_dir(out, base, explicit=name is not None, overwrite=overwrite)
             for folder in ("logs", "checkpoints"):
                 (run_dir / folder).mkdir()
             record = _record(spec, checked, threads, address)
@@ -434,6 +437,7 @@ def train_rllib(
         finally:
             algo.stop()
     table = _finish(spec, run_dir, record, eval_episodes, model)
+    write_mark(run_dir, "train")  # lists what the finished run wrote
     return RLlibResult(run_dir, model, steps, wall, table)
 
 
@@ -639,6 +643,7 @@ def run(args: argparse.Namespace) -> int:
         threads=args.threads,
         eval_episodes=args.eval_episodes,
         address=args.ray_address,
+        overwrite=args.overwrite,
     )
     if result.table:
         print(result.table)

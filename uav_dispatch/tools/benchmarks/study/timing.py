@@ -36,7 +36,7 @@ from uav_dispatch.tools.benchmarks.study.run import CSV_COLUMNS, Study, budgets_
 from uav_dispatch.tools.benchmarks.study.scenarios import SCENARIOS, scenario
 from uav_dispatch.tools.benchmarks.study.summary import summary_markdown
 from uav_dispatch.tools.distributed import check_address, check_workers, run_episodes
-from uav_dispatch.tools.io import write_csv, write_json, write_text
+from uav_dispatch.tools.io import claim_folder, mark_written, write_csv, write_json, write_text
 from uav_dispatch.tools.machine import PeakMemory, machine_info
 
 __all__ = [
@@ -65,17 +65,15 @@ def resolve_scenarios(what: str) -> tuple[str, ...]:
     return (what,)
 
 
-def check_folder(out: str | Path) -> Path:
-    """The output folder, created if missing.
+def check_folder(out: str | Path, overwrite: bool = False) -> Path:
+    """The output folder, created if missing and marked as this command's; the study adds
+    its files to it (:func:`uav_dispatch.tools.io.claim_folder`: a folder another command or
+    a person wrote is refused unless ``overwrite``).
 
     Raises:
-        ValueError: ``out`` exists and is not a folder.
+        ValueError: ``out`` exists and is not a folder, or is not this command's.
     """
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise ValueError(f"--out {str(path)!r} exists and is not a folder")
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    return claim_folder(out, overwrite=overwrite)
 
 
 def _config(names: Sequence[str], study: Study, elapsed: float, workers: int = 1) -> dict[str, str]:
@@ -126,6 +124,7 @@ def run_study(
     progress: bool = True,
     workers: int = 1,
     address: str | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Path]:
     """Run the scenarios ``names`` and write their files into ``out``; returns the paths.
 
@@ -140,6 +139,7 @@ def run_study(
         workers: Scenarios run on this many Ray workers at once (1: serially, the default
             and the published study's; more: see :mod:`uav_dispatch.tools.distributed`).
         address: Ray cluster address (``None``: a local Ray when ``workers > 1``).
+        overwrite: Write into ``out`` even when another command or a person wrote it.
 
     Raises:
         ValueError: Bad arguments, before anything runs.
@@ -147,7 +147,7 @@ def run_study(
     names = [n for what in names for n in resolve_scenarios(what)]
     workers, address = check_workers(workers), check_address(address)
     study = Study(repeats, seed, quick, budget_scale, progress)
-    folder = check_folder(out)
+    folder = check_folder(out, overwrite)
     start = time.perf_counter()
     warm_up()
     machine = machine_info()
@@ -173,5 +173,6 @@ def run_study(
     text = summary_markdown(results, machine, config, probe.method)
     paths["summary"] = write_text(folder / "summary.md", text)
     paths["machine"] = write_json(folder / "machine.json", machine)
+    mark_written(folder, [path.name for path in paths.values()])
     print(f"summary -> {paths['summary']}")
     return paths

@@ -1,0 +1,224 @@
+"""No command deletes what it did not write: every subcommand that takes ``--out``, run as
+real processes on a folder holding a user's file (``uav_dispatch.tools.io``'s ownership
+rule), and the replacement of a command's own folder, ``--overwrite``, links and long names.
+
+One child process runs the whole matrix of refusals through ``uav_dispatch.cli.main`` (one
+import of the package instead of one per case); the cases that must write run the same
+``main`` in this process (1 episode each), in a folder of their own.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io as io_module
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uav_dispatch.cli import main
+from uav_dispatch.tools import io
+
+ROOT = Path(__file__).resolve().parents[2]
+TRAIN_CONFIG = str(ROOT / "configs" / "train" / "ppo.yml")
+EVALUATE = ["evaluate", "--config", "tiny", "--episodes", "1", "--policies", "oracle"]
+FLEET = ["evaluate-fleet", "--config", "fleet/tiny", "--episodes", "1", "--policies",
+         "straight_line"]  # fmt: skip
+
+#: Every subcommand that takes --out, pointed at the folder ``notes`` that holds a user's
+#: file: each must exit 2 with one line and leave the file (and nothing else) there.
+REFUSED = {
+    "evaluate": [*EVALUATE, "--out", "notes"],
+    "evaluate-fleet": [*FLEET, "--out", "notes"],
+    "report": ["report", "--runs", "no-such-run", "--episodes", "1", "--out", "notes"],
+    "train --name": [
+        "train",
+        "--config",
+        TRAIN_CONFIG,
+        "--scenario",
+        "tiny",
+        "--timesteps",
+        "64",
+        "--out",
+        ".",
+        "--name",
+        "notes",
+    ],
+    "train --name ../x": [
+        "train",
+        "--config",
+        TRAIN_CONFIG,
+        "--scenario",
+        "tiny",
+        "--out",
+        "notes",
+        "--name",
+        "../escape",
+    ],
+    "bench scenario2": ["bench", "scenario2", "--quick", "--out", "notes"],
+    "bench full": ["bench", "full", "--quick", "--out", "notes"],
+    "bench planner": ["bench", "planner", "--quick", "--out", "notes"],
+    "bench city": ["bench", "city", "--quick", "--out", "notes"],
+    "render": ["render", "--config", "tiny", "--out", "notes"],
+    "demo": ["demo", "--size", "8", "--obstacles", "4", "--uavs", "2", "--out", "notes"],
+    "evaluate --out .": [*EVALUATE, "--out", "."],
+}
+
+DRIVER = """
+import contextlib, io, json, sys
+from uav_dispatch.cli import main
+cases = json.loads(sys.argv[1])
+results = {}
+for name, argv in cases.items():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(argv)
+    results[name] = [code, err.getvalue()]
+print(json.dumps(results))
+"""
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "1"}
+
+
+def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``uav-dispatch ARGS`` in folder ``cwd``: its exit code and stderr."""
+    out, err = io_module.StringIO(), io_module.StringIO()
+    previous = Path.cwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(args)
+    finally:
+        os.chdir(previous)
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
+
+
+def _user_folder(parent: Path) -> Path:
+    notes = parent / "notes"
+    notes.mkdir()
+    (notes / "thesis.txt").write_text("a user's file\n")
+    return notes
+
+
+@pytest.fixture(scope="module")
+def refusals(tmp_path_factory):
+    cwd = tmp_path_factory.mktemp("refusals")
+    _user_folder(cwd)
+    child = subprocess.run(
+        [sys.executable, "-c", DRIVER, json.dumps(REFUSED)],
+        cwd=cwd, env=_env(), capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert child.returncode == 0, child.stderr[-2000:]
+    return cwd, json.loads(child.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("case", list(REFUSED))
+def test_a_users_folder_survives_every_subcommand(refusals, case):
+    cwd, results = refusals
+    code, err = results[case]
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, (code, err)
+    assert "Traceback" not in err and "PosixPath" not in err
+    # The user's file is intact, and nothing was added beside it or into its folder.
+    assert (cwd / "notes" / "thesis.txt").read_text() == "a user's file\n"
+    assert sorted(p.name for p in (cwd / "notes").iterdir()) == ["thesis.txt"]
+    assert sorted(p.name for p in cwd.iterdir()) == ["notes"]
+
+
+def test_the_refusals_say_what_to_do(refusals):
+    _, results = refusals
+    for case in ("evaluate", "evaluate-fleet", "report", "train --name", "bench scenario2"):
+        assert "--overwrite" in results[case][1] and "notes" in results[case][1], case
+    assert "one folder name inside --out" in results["train --name ../x"][1]
+    assert "must end in .gif" in results["render"][1] and "must end in .png" in results["demo"][1]
+    assert "current folder" in results["evaluate --out ."][1]
+
+
+def test_own_folders_are_replaced_and_others_only_with_overwrite(tmp_path):
+    notes = _user_folder(tmp_path)
+    ran = _run([*EVALUATE, "--out", "res"], tmp_path)
+    assert ran.returncode == 0, ran.stderr
+    mark = io.read_mark(tmp_path / "res")
+    assert mark is not None and mark["command"] == "evaluate"
+    assert mark["files"] == sorted(p.name for p in (tmp_path / "res").iterdir()
+                                   if p.name != io.MARK_NAME)  # fmt: skip
+    # A second run replaces its own folder; a file saved into it since makes it the user's.
+    (tmp_path / "res" / "results.csv").write_text("stale\n")
+    assert _run([*EVALUATE, "--out", "res"], tmp_path).returncode == 0
+    assert (tmp_path / "res" / "results.csv").read_text() != "stale\n"
+    (tmp_path / "res" / "mine.txt").write_text("keep\n")
+    ran = _run([*FLEET, "--out", "res"], tmp_path)  # another command's folder, too
+    assert ran.returncode == 2 and "evaluate" in ran.stderr, ran.stderr
+    assert (tmp_path / "res" / "mine.txt").read_text() == "keep\n"
+    # --overwrite forces it (and the folder is the new command's from then on).
+    ran = _run([*FLEET, "--out", "notes", "--overwrite"], tmp_path)
+    assert ran.returncode == 0, ran.stderr
+    assert not (notes / "thesis.txt").exists() and (notes / "fleet_summary.csv").is_file()
+    assert io.read_mark(notes)["command"] == "evaluate-fleet"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes", "res"]
+
+
+def test_a_linked_out_writes_the_target_and_keeps_the_link(tmp_path):
+    long_name = "r" * 250  # every temporary name beside it must stay within 255 bytes
+    (tmp_path / "link").symlink_to(long_name)
+    ran = _run([*EVALUATE, "--out", "link"], tmp_path)
+    assert ran.returncode == 0, ran.stderr
+    assert (tmp_path / "link").is_symlink() and os.readlink(tmp_path / "link") == long_name
+    assert (tmp_path / long_name / "summary.csv").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["link", long_name])
+
+
+def test_side_names_stay_within_the_name_limit(tmp_path):
+    for name in ("r" * 250, "é" * 127, "x"):
+        for tag in ("tmp-", "old-", "probe-", "lock", "progress.jsonl"):
+            side = io.side_name(tmp_path / name, tag)
+            assert len(os.fsencode(side)) + 10 <= 255 and side.endswith(tag)
+            side.encode("utf-8")  # no half character left by the cut
+    assert io.side_name(tmp_path / "res", "lock") == ".res.lock"
+    assert io.side_name("r" * 250, "lock") != io.side_name("r" * 249 + "s", "lock")
+
+
+def test_foreign_entry_rules(tmp_path):
+    folder = tmp_path / "out"
+    assert io.foreign_entry(folder, "evaluate") is None  # missing
+    folder.mkdir()
+    assert io.foreign_entry(folder, "evaluate") is None  # empty
+    (folder / "sub").mkdir()
+    (folder / "sub" / "a.csv").write_text("1\n")
+    assert "not written by uav-dispatch" in io.foreign_entry(folder, "evaluate")
+    io.write_mark(folder, "evaluate")
+    assert io.read_mark(folder)["files"] == ["sub", "sub/a.csv"]
+    assert io.foreign_entry(folder, "evaluate") is None
+    assert "written by uav-dispatch evaluate, not report" in io.foreign_entry(folder, "report")
+    (folder / "sub" / "b.txt").write_text("mine\n")
+    assert "'sub/b.txt'" in io.foreign_entry(folder, "evaluate")
+    (folder / io.MARK_NAME).write_text("{not json")
+    assert "not written by uav-dispatch" in io.foreign_entry(folder, "evaluate")
+
+
+def test_staged_folder_checks_again_after_the_work(tmp_path):
+    target = tmp_path / "out"
+    refused = pytest.raises(ValueError, match="not written by uav-dispatch")
+    with refused, io.staged_folder(target) as staging:
+        (staging / "a.txt").write_text("new")
+        target.mkdir()
+        (target / "late.txt").write_text("saved meanwhile")
+    assert (target / "late.txt").read_text() == "saved meanwhile"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_claim_folder_adds_and_keeps(tmp_path):
+    folder = io.claim_folder(tmp_path / "study", command="bench")
+    (folder / "a.csv").write_text("1\n")
+    io.mark_written(folder, ["a.csv"], "bench")
+    folder = io.claim_folder(tmp_path / "study", command="bench")
+    (folder / "b.csv").write_text("2\n")
+    io.mark_written(folder, [folder / "b.csv"], "bench")
+    assert io.read_mark(folder)["files"] == ["a.csv", "b.csv"]
+    with pytest.raises(ValueError, match="not evaluate"):
+        io.claim_folder(folder, command="evaluate")
