@@ -58,8 +58,34 @@ class CliError(Exception):
     """A problem to report to the user in one line."""
 
 
+#: The range of every integer option: a 64-bit integer (a count or a seed beyond it means
+#: nothing here; commands bound their counts further, e.g. ``--episodes``).
+INT_LIMIT = 2**63 - 1
+
+
+def _int(text: str) -> int:
+    """``int`` for argparse, refusing integers outside 64 bits in one line (a 400-digit
+    ``--seed`` would otherwise fail deep inside as an OverflowError)."""
+    value = int(text)
+    if abs(value) > INT_LIMIT:
+        digits = len(text.strip().lstrip("+-"))
+        raise argparse.ArgumentTypeError(
+            f"{digits}-digit integer, outside the 64-bit range (|value| <= {INT_LIMIT})"
+        )
+    return value
+
+
+_int.__name__ = "int"  # argparse names the type in its "invalid int value" message
+
+
 class _OneLineParser(argparse.ArgumentParser):
-    """argparse prints usage plus a message on bad arguments; we print one line."""
+    """argparse prints usage plus a message on bad arguments; we print one line. Integer
+    options are bounded to 64 bits (:data:`INT_LIMIT`)."""
+
+    def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(*args, **kwargs)
+        # argparse looks the type up in this registry, so ``type=int`` gets the bound.
+        self.register("type", int, _int)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise CliError(f"{self.prog}: {message}")

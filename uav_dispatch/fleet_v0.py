@@ -19,7 +19,8 @@ Every UAV is an agent flying to its incidents over an obstacle field (see
 
 The AEC form has no out-of-bounds wrapper: the env itself raises ``ValueError`` /
 ``TypeError`` for a bad action (``docs/DESIGN.md``, "Bad input") instead of clipping or
-asserting.
+asserting, in the ``step`` of the agent whose action it is (:class:`CheckedAEC`), which
+leaves the env as it was: that agent may act again.
 """
 
 from __future__ import annotations
@@ -27,13 +28,15 @@ from __future__ import annotations
 from typing import Any
 
 from pettingzoo import AECEnv
-from pettingzoo.utils.conversions import parallel_to_aec, parallel_to_aec_wrapper
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
 from uav_dispatch.envs.fleet_config import FleetEnvConfig
 from uav_dispatch.envs.fleet_env import FleetEnv
 from uav_dispatch.envs.fleet_vector_env import FleetVectorEnv
 
 __all__ = [
+    "CheckedAEC",
     "FleetEnv",
     "FleetEnvConfig",
     "FleetVectorEnv",
@@ -49,14 +52,28 @@ def parallel_env(**kwargs: Any) -> FleetEnv:
     return FleetEnv(**kwargs)
 
 
+class CheckedAEC(parallel_to_aec_wrapper):
+    """PettingZoo's ``parallel_to_aec_wrapper`` that checks each action in its agent's own
+    ``step`` (the plain wrapper stores it and the parallel env refuses it only when the last
+    agent acts: the error then names the wrong agent and the stored actions wedge the env)."""
+
+    def step(self, action: Any) -> None:
+        agent = self.agent_selection
+        live = not (self.terminations.get(agent) or self.truncations.get(agent))
+        if action is not None and live:
+            self.env.check_action(agent, action)  # raises before anything is stored
+        super().step(action)
+
+
 def raw_env(**kwargs: Any) -> AECEnv:
-    """The AEC form without wrappers (``parallel_to_aec_wrapper``)."""
-    return parallel_to_aec_wrapper(FleetEnv(**kwargs))
+    """The AEC form without wrappers (:class:`CheckedAEC`)."""
+    return CheckedAEC(FleetEnv(**kwargs))
 
 
 def env(**kwargs: Any) -> AECEnv:
-    """The AEC form: ``parallel_to_aec`` (which adds PettingZoo's ``OrderEnforcingWrapper``)."""
-    return parallel_to_aec(FleetEnv(**kwargs))
+    """The AEC form as ``parallel_to_aec`` makes it, with PettingZoo's
+    ``OrderEnforcingWrapper`` around :class:`CheckedAEC`."""
+    return OrderEnforcingWrapper(CheckedAEC(FleetEnv(**kwargs)))
 
 
 def vector_env(num_envs: int = 1, **kwargs: Any) -> FleetVectorEnv:

@@ -169,3 +169,23 @@ def test_an_unreadable_map_path_names_the_key(tmp_path) -> None:
         ScenarioConfig(field={"kind": "movingai", "path": str(tmp_path)})
     with pytest.raises(ValueError, match=r"cannot be read: No such file or directory"):
         ScenarioConfig(field={"kind": "movingai", "path": str(tmp_path / "none.map")})
+
+
+def test_a_huge_speed_is_blamed_on_speeds_not_the_rate() -> None:
+    for speeds in (1e308, [1.0, 1e308, 1.0]):
+        with pytest.raises(ValueError, match=r"^speeds: the fastest speed, 1e\+308") as caught:
+            ScenarioConfig(speeds=speeds)
+        assert "incidents.rate=" not in str(caught.value)
+
+
+def test_bases_as_a_numpy_array_are_accepted_like_speeds() -> None:
+    import numpy as np
+
+    from uav_dispatch.sim.config import UavConfig
+
+    listed = UavConfig(n_uavs=2, bases=[3, 5], speeds=[1.0, 2.0])
+    arrays = UavConfig(n_uavs=2, bases=np.array([3, 5]), speeds=np.array([1.0, 2.0]))
+    assert arrays.bases == listed.bases == (3, 5) and arrays.speeds == listed.speeds
+    assert UavConfig(n_uavs=2, bases=np.array([[0, 3], [0, 5]])).bases == ((0, 3), (0, 5))
+    with pytest.raises(ValueError, match=r"shape \(1, 1, 2\)"):
+        UavConfig(n_uavs=1, bases=np.zeros((1, 1, 2), dtype=int))

@@ -104,8 +104,8 @@ def test_env_kwarg_overrides_a_nested_key(tiny, tmp_path):
     [
         ({"--policies": "oracle,greedy"}, "unknown policy 'greedy'"),
         ({"--config": "missing.yaml"}, "not found"),
-        ({"--episodes": "0"}, "--episodes must be >= 1"),
-        ({"--episodes": "-3"}, "--episodes must be >= 1"),
+        ({"--episodes": "0"}, "--episodes must be within 1..1000000"),
+        ({"--episodes": "-3"}, "--episodes must be within 1..1000000"),
         ({"--seed": "-1"}, "--seed must be >= 0"),
         ({"--config": "bogus"}, "bogus"),
         ({"--env-kwarg": "n_uavs"}, "KEY=VALUE"),

@@ -130,7 +130,15 @@ class DispatchEnv(UavEnvBase, gym.Env):
 
     # ------------------------------------------------------------------ public state
     def action_masks(self) -> np.ndarray:
-        """The current ``info["action_mask"]`` (for sb3-contrib's ``MaskablePPO``)."""
+        """The current ``info["action_mask"]`` (for sb3-contrib's ``MaskablePPO``).
+
+        Raises:
+            RuntimeError: Before the first ``reset()`` (there is no decision yet to mask).
+        """
+        if not self._started:
+            raise RuntimeError(
+                "DispatchEnv.action_masks() called before reset(); call reset() first"
+            )
         return self._mask.copy()
 
     # ------------------------------------------------------------------ spaces

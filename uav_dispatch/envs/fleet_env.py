@@ -221,7 +221,9 @@ class FleetEnv(UavEnvBase, ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        """Start an episode (``options`` are accepted and unused)."""
+        """Start an episode. ``options`` must be a mapping or ``None``; its keys are not used
+        (and, unlike the dispatch env's, not refused: PettingZoo's own ``api_test`` and
+        ``parallel_api_test`` reset with ``options={"options": 1}`` and require it to work)."""
         if options is not None and not isinstance(options, Mapping):
             raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
         if seed is not None:
@@ -303,11 +305,30 @@ class FleetEnv(UavEnvBase, ParallelEnv):
             array = np.array(values, dtype=np.float64)
         except (TypeError, ValueError):
             array = None
+        if array is not None and any(_has_bool(value) for value in values):
+            array = None  # np.array reads True as 1.0: name the agent instead
         if array is None or array.shape != (len(values), 2) or not (np.abs(array) <= 1).all():
             for agent, value in zip(self.possible_agents, values, strict=True):
                 _check_box_action(agent, value)
             raise ValueError(f"actions must be {len(values)} arrays of shape (2,), got {values!r}")
         return array
+
+    def check_action(self, agent: str, action: Any) -> None:
+        """Check one agent's action as :meth:`step` would (the AEC form calls it in that
+        agent's own ``step``, so a bad action is blamed on it and the env stays usable).
+
+        Raises:
+            ValueError: An unknown agent, or an action outside the agent's space.
+            TypeError: An action of the wrong type (a bool, a string, ...).
+        """
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
+        if self.config.action_type == "discrete":
+            values = [0] * len(self.possible_agents)
+            values[self._index[agent]] = action
+            self._discrete(values)
+        else:
+            _check_box_action(agent, action)
 
     def _discrete(self, values: list[Any]) -> np.ndarray:
         n = len(flight.HEADINGS)
@@ -365,8 +386,23 @@ class FleetEnv(UavEnvBase, ParallelEnv):
         """Nothing to release (the shared window stays open for other envs)."""
 
 
+def _has_bool(value: Any) -> bool:
+    """Whether an action holds booleans (``True`` would pass as ``1.0``)."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype == np.bool_
+    if isinstance(value, (list, tuple)):
+        return any(isinstance(item, (bool, np.bool_)) for item in value)
+    return False
+
+
 def _check_box_action(agent: str, value: Any) -> None:
     """Raise the error that explains why ``value`` is not a ``Box(-1, 1, (2,))`` action."""
+    if _has_bool(value):
+        raise TypeError(
+            f"actions[{agent!r}] must be a numeric array of shape (2,), got booleans {value!r}"
+        )
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):

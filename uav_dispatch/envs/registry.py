@@ -135,6 +135,12 @@ def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs: Any) -
             would end before its last incident, without ``info["metrics"]``).
     """
     needed = episode_steps(env_id, kwargs)
+    if max_episode_steps is not None and (
+        isinstance(max_episode_steps, bool)
+        or not isinstance(max_episode_steps, int)
+        or max_episode_steps < 1
+    ):
+        raise ValueError(f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}")
     if max_episode_steps is not None and needed is not None:
         n = incident_count({**(gym_spec(env_id).kwargs or {}), **kwargs})
         if max_episode_steps < n:

@@ -31,6 +31,7 @@ from gymnasium import spaces
 
 from uav_dispatch.policies.dispatch import DispatchPolicy, register_policy
 from uav_dispatch.policies.flight import FlightPolicy
+from uav_dispatch.world.files import check_input_file
 
 if TYPE_CHECKING:
     # Only for the annotation: SB3 (and torch) are imported on first use, not with this module.
@@ -59,12 +60,20 @@ def algo_class(name: str) -> type[BaseAlgorithm]:
     return getattr(importlib.import_module(module), cls)
 
 
+#: The largest model file loaded (4 GiB) and the largest JSON ``data`` entry in it (64 MiB).
+MAX_MODEL_BYTES = 4 * 1024**3
+MAX_MODEL_DATA_BYTES = 64 * 1024**2
+
+
 def _model_data(path: Path) -> dict[str, Any]:
     """The JSON ``data`` entry of an SB3 zip (no unpickling)."""
-    if not path.is_file():
+    if not path.exists():
         raise FileNotFoundError(f"model file {str(path)!r} not found")
+    check_input_file(path, "model file", MAX_MODEL_BYTES)  # no FIFO, device or folder
     try:
         with zipfile.ZipFile(path) as archive:
+            if archive.getinfo("data").file_size > MAX_MODEL_DATA_BYTES:
+                raise ValueError(f"{path}: its 'data' entry is too large for a model file")
             return json.loads(archive.read("data"))
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError):
         raise ValueError(f"{path} is not a stable-baselines3 model file (.zip)") from None

@@ -241,7 +241,12 @@ class UavConfig(ConfigMixin):
         if isinstance(self.bases, str):
             if self.bases != "random":
                 raise ValueError(f"bases must be 'random' or a list of cells, got {self.bases!r}")
-        elif isinstance(self.bases, (list, tuple)):
+        elif isinstance(self.bases, (list, tuple, np.ndarray)):  # an array like speeds
+            if isinstance(self.bases, np.ndarray) and self.bases.ndim not in (1, 2):
+                raise ValueError(
+                    f"bases must be K cell indices or a (K, 2) array of (row, col), "
+                    f"got an array of shape {self.bases.shape}"
+                )
             if len(self.bases) != k:
                 raise ValueError(f"bases has {len(self.bases)} entries for n_uavs={k}")
             bases = tuple(
@@ -385,6 +390,15 @@ def check_time_resolution(incidents: IncidentConfig, uavs: UavConfig) -> None:
     spacing = float(np.spacing(end)) if np.isfinite(end) else float("inf")
     if spacing <= TIME_RESOLUTION * shortest:
         return
+    if spacing <= TIME_RESOLUTION:
+        # At one cell per time unit the clock would resolve flights: the speed is to blame.
+        fastest = float(uavs.speed_array().max())
+        raise ValueError(
+            f"speeds: the fastest speed, {fastest:g} cells per time unit, flies a cell in "
+            f"{shortest:.3g} time units, finer than float64 times resolve near the episode's "
+            f"end (t={end:.3g}, {spacing:.3g} apart): use speeds of at most "
+            f"{TIME_RESOLUTION / spacing:.3g} (or a shorter episode: a higher incidents.rate)"
+        )
     raise ValueError(
         f"incidents.rate={incidents.rate:g} (n_incidents={incidents.n_incidents}, "
         f"service_time={incidents.service_time:g}): the episode would end near t={end:.3g}, "

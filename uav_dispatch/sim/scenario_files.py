@@ -22,6 +22,7 @@ from typing import Any
 
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.yaml_io import load_yaml
+from uav_dispatch.world.files import check_input_file
 
 #: The folder of the shipped scenarios.
 SCENARIOS_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -51,6 +52,8 @@ def resolve_scenario(spec: str | os.PathLike[str]) -> Path:
     path = Path(spec)
     if path.is_file():
         return path
+    if path.exists() and not path.is_dir():
+        return check_input_file(path, "scenario")  # a FIFO or device: refused by name
     if path.is_dir():
         raise FileNotFoundError(f"scenario {str(spec)!r} is a directory, not a YAML file")
     name = str(spec).removesuffix(".yaml")

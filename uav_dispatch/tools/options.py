@@ -6,6 +6,8 @@
   leaves nothing behind.
 - :func:`show_progress`: a progress bar only when stderr is a terminal (a redirected log gets
   no bar) and ``--no-progress`` is not given.
+- :func:`check_count`: a count option within its documented range (``--episodes`` at most
+  :data:`MAX_EPISODES`): a clear error instead of a run that grows without bound.
 """
 
 from __future__ import annotations
@@ -14,6 +16,23 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+#: The most episodes per policy one command plays: every episode is a line of the progress
+#: file and a row of ``results.csv``, kept in memory until the end.
+MAX_EPISODES = 1_000_000
+#: The most steps of a soak run (``bench soak --steps``, ``--fleet-steps``).
+MAX_STEPS = 10**10
+
+
+def check_count(value: object, name: str, minimum: int = 1, maximum: int | None = None) -> int:
+    """``value`` as an int within ``minimum..maximum`` (``TypeError`` / ``ValueError`` naming
+    ``name`` and the range otherwise)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < minimum or (maximum is not None and value > maximum):
+        span = f">= {minimum}" if maximum is None else f"within {minimum}..{maximum}"
+        raise ValueError(f"{name} must be {span}, got {value}")
+    return int(value)
 
 
 def _check_folder(folder: Path, name: str, create: bool) -> None:

@@ -57,6 +57,9 @@ DEFAULT_POLICIES: dict[str, str] = {"dispatch": "oracle", "fleet": "oracle_fligh
 #: Frame side in pixels: large enough for the legend, small enough to keep frames in memory.
 SIZE_RANGE = (LEGEND_MIN_PX, 2048)
 MP4_HINT = "pip install imageio-ffmpeg"
+#: Frames per second: a GIF stores delays in hundredths of a second (10 ms at least, 655 s at
+#: most), so outside this range the file would not play at the rate asked for.
+FPS_RANGE = (0.01, 100.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -189,7 +192,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="reset seed (default 0)")
     parser.add_argument("--max-steps", type=int, default=200, help="steps at most (200)")
-    parser.add_argument("--fps", type=float, default=4.0, help="frames per second (4)")
+    parser.add_argument(
+        "--fps",
+        type=float,
+        default=4.0,
+        help=f"frames per second, {FPS_RANGE[0]:g}..{FPS_RANGE[1]:g} (4)",
+    )
     parser.add_argument("--size", type=int, default=480, help="frame side in pixels (480)")
     parser.add_argument(
         "--out",
@@ -213,8 +221,11 @@ def check_args(args: argparse.Namespace) -> Path:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")
     if args.max_steps < 1:
         raise ValueError(f"--max-steps must be a positive integer, got {args.max_steps}")
-    if not (math.isfinite(args.fps) and args.fps > 0):
-        raise ValueError(f"--fps must be positive and finite, got {args.fps}")
+    low, high = FPS_RANGE
+    if not (math.isfinite(args.fps) and low <= args.fps <= high):
+        raise ValueError(
+            f"--fps must be within {low:g}..{high:g} frames per second, got {args.fps}"
+        )
     low, high = SIZE_RANGE
     if not low <= args.size <= high:
         raise ValueError(f"--size must be within {low}..{high} pixels, got {args.size}")

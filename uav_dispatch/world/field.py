@@ -16,6 +16,7 @@ from typing import cast
 
 import numpy as np
 
+from uav_dispatch.world.files import read_input_file
 from uav_dispatch.world.memory import check_memory
 
 #: Characters read as obstacles by :meth:`Field.from_ascii`.
@@ -178,7 +179,8 @@ class Field:
             ValueError: The file is not a valid MovingAI map (file and line named).
         """
         path = Path(path)
-        lines = _ascii_lines(path.read_bytes(), path)
+        # A regular file of bounded size, checked before opening (a FIFO would block).
+        lines = _ascii_lines(read_input_file(path, "map"), path)
         header, start = _movingai_header(lines, path)
         height, width = check_shape(header["height"], header["width"])
         rows = lines[start:]

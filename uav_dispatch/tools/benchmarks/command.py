@@ -54,9 +54,11 @@ from uav_dispatch.tools.benchmarks.study.timing import (
 )
 from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_worker_options
 from uav_dispatch.tools.io import mark_written
-from uav_dispatch.tools.options import show_progress
+from uav_dispatch.tools.options import MAX_STEPS, check_count, show_progress
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
+#: The most repeats of one benchmark point.
+MAX_REPEATS = 10_000
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = (
     "planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city", "soak",
@@ -156,8 +158,11 @@ def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.repeats is not None and args.repeats < 1:
-        raise ValueError(f"--repeats must be a positive integer, got {args.repeats}")
+    if args.repeats is not None:
+        check_count(args.repeats, "--repeats", 1, MAX_REPEATS)
+    check_count(args.steps, "--steps", 1, MAX_STEPS)
+    check_count(args.fleet_steps, "--fleet-steps", 1, MAX_STEPS)
+    check_count(args.incidents, "--incidents", 1, MAX_STEPS)
     if args.seed < 0:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")
     if not (math.isfinite(args.budget_scale) and args.budget_scale > 0):
@@ -166,6 +171,11 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--duration must be positive and finite, got {args.duration}")
     if args.no_planner and args.what != "env":
         raise ValueError(f"--no-planner is only for bench env, not bench {args.what}")
+    for option, value in (("--num-envs", args.num_envs), ("--config", args.config)):
+        if value is not None and args.what not in ("env", "fleet"):
+            raise ValueError(
+                f"{option} is only for bench env and bench fleet, not bench {args.what}"
+            )
     if args.overwrite and args.what in ("planner", "env", "fleet", "city", "soak"):
         raise ValueError(
             f"--overwrite is only for the studies' folders (bench full, all, scenario2-4), "
@@ -209,11 +219,11 @@ def run(args: argparse.Namespace) -> int:
         run_env_bench(
             args.config or "paper_60x60",
             args.duration,
-            args.num_envs or DEFAULT_NUM_ENVS,
+            DEFAULT_NUM_ENVS if args.num_envs is None else args.num_envs,
             planner=not args.no_planner,
         )
     elif args.what == "fleet":
-        fleets = args.num_envs or DEFAULT_FLEETS
+        fleets = DEFAULT_FLEETS if args.num_envs is None else args.num_envs
         run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed, fleets)
     elif args.what == "city":
         if args.incidents < 1:

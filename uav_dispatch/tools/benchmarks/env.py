@@ -37,6 +37,7 @@ import numpy as np
 
 import uav_dispatch
 from uav_dispatch.envs import load_scenario
+from uav_dispatch.envs.fleet_config import FLEET_ENV_ID
 from uav_dispatch.planner.rule import soonest_rows
 from uav_dispatch.tools.benchmarks.planner import floyd_warshall_lines
 
@@ -204,6 +205,12 @@ def run_env_bench(
     ``planner``, then the paper field's Floyd-Warshall against scipy (about 90 s more)."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"--num-envs must be a positive integer, got {num_envs!r}")
+    env_id, _ = load_scenario(config)
+    if env_id == FLEET_ENV_ID:
+        raise ValueError(
+            f"--config {str(config)!r} is a fleet scenario: bench env times the dispatch env; "
+            "use bench fleet for it"
+        )
     for key, text in hardware().items():
         print(f"{key:>13}: {text}")
     print("note: timings on a shared machine vary; compare numbers from one run")

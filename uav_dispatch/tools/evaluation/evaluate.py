@@ -62,6 +62,7 @@ from uav_dispatch.tools.io import (
     write_csv,
     write_json,
 )
+from uav_dispatch.tools.options import MAX_EPISODES, check_count
 from uav_dispatch.tools.signals import interruption, with_hint
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
@@ -302,6 +303,7 @@ def evaluate(
     """
 
     episodes = _check_count(episodes, "episodes", 1)
+    check_count(episodes, "episodes", 1, MAX_EPISODES)  # the seeds are kept as a tuple
     seed = _check_count(seed, "seed", 0)
     made = _resolve_policies(policies)
     workers, address = check_workers(workers, "workers"), check_address(address)
@@ -599,7 +601,7 @@ def apply_overrides(kwargs: Mapping[str, Any], overrides: Sequence[str]) -> dict
 def run(args: argparse.Namespace) -> int:
     """Check every input, run the evaluation, print the table and write the files."""
     config = resolve_scenario(args.config)
-    episodes = _check_count(args.episodes, "--episodes", 1)
+    episodes = check_count(args.episodes, "--episodes", 1, MAX_EPISODES)
     seed = _check_count(args.seed, "--seed", 0)
     workers, address = check_worker_options(args.workers, args.ray_address)
     policies = _resolve_policies(args.policies)

@@ -54,6 +54,7 @@ from uav_dispatch.tools.io import (
     write_csv,
     write_json,
 )
+from uav_dispatch.tools.options import MAX_EPISODES, check_count
 from uav_dispatch.tools.threads import set_threads
 
 REFERENCE = "oracle_flight"
@@ -144,6 +145,8 @@ def evaluate_fleet(
         raise ValueError(f"policy names must be given and unique, got {names}")
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    if episodes > MAX_EPISODES:
+        raise ValueError(f"episodes must be at most {MAX_EPISODES}, got {episodes}")
     workers, address = check_workers(workers, "workers"), check_address(address)
     env = fleet_v0.parallel_env(**dict(env_kwargs))
     check_policies(env, made)  # a model that does not fit fails before the first episode
@@ -317,8 +320,7 @@ def run(args: argparse.Namespace) -> int:
     names = [p.name for p in made]
     if isinstance(args.seed, bool) or args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    check_count(args.episodes, "--episodes", 1, MAX_EPISODES)
     out = check_output_folder(args.out, overwrite=args.overwrite)
     with output_lock(out):
         fingerprint = {"command": "evaluate-fleet", "env_kwargs": kwargs, "policies": names,

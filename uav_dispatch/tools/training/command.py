@@ -45,7 +45,7 @@ from pathlib import Path
 from uav_dispatch.policies.learned import check_spaces, detect_algorithm, load_model
 from uav_dispatch.tools.distributed import require_ray
 from uav_dispatch.tools.io import NAME_LIMIT, write_mark
-from uav_dispatch.tools.options import out_folder
+from uav_dispatch.tools.options import MAX_EPISODES, check_count, out_folder
 from uav_dispatch.tools.threads import add_threads_argument
 from uav_dispatch.tools.training.checkpoints import (
     is_complete,
@@ -262,8 +262,7 @@ def train(
 
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
-    if eval_episodes < 0:
-        raise ValueError(f"--eval-episodes must be >= 0, got {eval_episodes}")
+    check_count(eval_episodes, "--eval-episodes", 0, MAX_EPISODES)
     if name is not None:
         check_run_name(name)
     checked = check_resume(spec, resume)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -306,7 +307,47 @@ def check_hyperparams(algo: str, hyperparams: Mapping[str, Any], where: str) -> 
         )
     for key, value in hyperparams.items():
         _check_type(key, value, signature.parameters[key].default, where)
+        _check_range(key, value, where)
     build_hyperparams(hyperparams, where)
+
+
+#: Hyperparameter -> (low, high, low included, high included); SB3 checks none of these
+#: until ``learn`` runs, or never (a gamma of 2 trains, on nonsense).
+HYPERPARAMETER_RANGES: dict[str, tuple[float, float, bool, bool]] = {
+    "gamma": (0.0, 1.0, False, True),
+    "gae_lambda": (0.0, 1.0, True, True),
+    "learning_rate": (0.0, math.inf, False, False),
+    "clip_range": (0.0, math.inf, False, False),
+    "clip_range_vf": (0.0, math.inf, False, False),
+    "ent_coef": (0.0, math.inf, True, False),
+    "vf_coef": (0.0, math.inf, True, False),
+    "max_grad_norm": (0.0, math.inf, False, False),
+    "target_kl": (0.0, math.inf, False, False),
+    "tau": (0.0, 1.0, False, True),
+    "exploration_fraction": (0.0, 1.0, True, True),
+    "exploration_initial_eps": (0.0, 1.0, True, True),
+    "exploration_final_eps": (0.0, 1.0, True, True),
+    "n_steps": (1, math.inf, True, False),
+    "batch_size": (1, math.inf, True, False),
+    "n_epochs": (1, math.inf, True, False),
+    "buffer_size": (1, math.inf, True, False),
+    "learning_starts": (0, math.inf, True, False),
+    "target_update_interval": (1, math.inf, True, False),
+}
+
+
+def _check_range(key: str, value: Any, where: str) -> None:
+    """A number within its :data:`HYPERPARAMETER_RANGES` entry (a schedule string, a
+    ``None`` or another type is checked elsewhere)."""
+    bounds = HYPERPARAMETER_RANGES.get(key)
+    if bounds is None or isinstance(value, bool) or not isinstance(value, (int, float)):
+        return
+    low, high, low_in, high_in = bounds
+    above = value >= low if low_in else value > low
+    below = value <= high if high_in else value < high
+    if not (math.isfinite(value) and above and below):
+        span = f"{'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
+        raise ValueError(f"{where}: {key} must be in {span}, got {value!r}")
 
 
 def _check_type(key: str, value: Any, default: Any, where: str) -> None:

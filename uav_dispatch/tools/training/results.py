@@ -49,6 +49,7 @@ from uav_dispatch.tools.io import (
     write_json,
     write_text,
 )
+from uav_dispatch.tools.options import MAX_EPISODES, check_count
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 from uav_dispatch.tools.training.config import TrainSpec, spec_from_dict
 from uav_dispatch.tools.training.report import (
@@ -331,6 +332,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Collect the runs into tables and plots; returns the exit code."""
+    check_count(args.episodes, "--episodes", 1, MAX_EPISODES)
+    check_count(args.seed, "--seed", 0)
     out = check_output_folder(args.out, overwrite=args.overwrite)
     for run_dir in args.runs:  # read now: a bad run is refused before any folder is made
         load_run(Path(run_dir))

@@ -70,6 +70,7 @@ from uav_dispatch.tools.evaluation.evaluate import evaluate, format_table, write
 from uav_dispatch.tools.evaluation.fleet import compare_fleet, format_fleet_table
 from uav_dispatch.tools.io import save_figure, write_csv, write_json, write_mark
 from uav_dispatch.tools.machine import machine_info
+from uav_dispatch.tools.options import MAX_EPISODES, check_count
 from uav_dispatch.tools.signals import interruption
 from uav_dispatch.tools.training.command import check_run_dir, new_run_dir
 from uav_dispatch.tools.training.config import read_blocks
@@ -411,8 +412,7 @@ def train_rllib(
     """
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
-    if eval_episodes < 0:
-        raise ValueError(f"--eval-episodes must be >= 0, got {eval_episodes}")
+    check_count(eval_episodes, "--eval-episodes", 0, MAX_EPISODES)
     address = check_address(address)
     checked = check_resume(spec, resume)
     fleet = "fleet-" if spec.is_fleet else ""
