@@ -30,6 +30,11 @@ SLOW_PREFIXES = (
     "evaluate-fleet-sb3-",
     "render-sb3-",
     "report-",
+    "out-train-",
+    "out-report-",
+    "count-train-",
+    "count-report-",
+    "flag-train-",
 )
 #: Cases that also run as a separate process; the first in the default tier, the rest slow.
 SUBPROCESS_CASES = (
@@ -76,15 +81,18 @@ def params() -> list[pytest.param]:
 
 def test_the_corpus_is_large_and_covers_every_subcommand() -> None:
     names = [name for name, _, _ in CASES]
-    assert len(names) == len(set(names)) >= 60
+    assert len(names) == len(set(names)) >= 260
     used = {shlex.split(argv)[0] for _, _, argv in CASES}
     assert used <= set(COMMANDS)
     assert set(COMMANDS) == used
     referenced = " ".join(argv for _, _, argv in CASES)
     for path in DATA.rglob("*"):
         if path.is_file() and path.name != "cases.tsv":
-            # Every corpus file is used by some case (a run's files by their folder).
-            used_as = path.parent if path.parent.parent.name == "runs" else path
+            # Every corpus file is used by some case (a run's files and an output folder's
+            # by their folder, a progress file by the --out it sits beside).
+            used_as = path.parent if path.parent.parent.name in ("runs", "outputs") else path
+            if path.name.endswith(".progress.jsonl"):
+                used_as = path.with_name(path.name.removesuffix(".progress.jsonl"))
             assert used_as.relative_to(DATA).as_posix() in referenced, path
 
 

@@ -82,8 +82,15 @@ class OracleFlightPolicy(_StateReader):
     home), then along ``oracle.path(entry, target)``. It stops on every waypoint (a step
     never cuts a corner), so with continuous actions it flies exactly the planner's distance
     from there and is never blocked: a segment between centres that see each other meets no
-    obstacle, and the env's lattice lands it on each centre exactly. With discrete headings
-    it steers to the nearest heading (approximate, may be blocked).
+    obstacle, and the env's lattice lands it on each centre exactly.
+
+    With discrete headings a UAV cannot stop on a waypoint (every move is a full step along
+    one of 16 headings), so it plans in the lattice of moves it actually flies: each step it
+    takes, among the headings whose move is not blocked, the one whose landing point is
+    nearest the target by the planner's distance from a point (:func:`flight.entry`: the
+    straight line to a centre it sees, then the planner), never landing twice on one point
+    of the current leg (no oscillation). It is never blocked and serves every reachable
+    incident of the shipped scenarios (tested on each).
     """
 
     name = "oracle_flight"
@@ -94,6 +101,11 @@ class OracleFlightPolicy(_StateReader):
         self._plans: list[np.ndarray | None] = [None] * k
         self._targets = [-1] * k
         self._next = [0] * k
+        # Discrete headings: the target's distance column, this leg's landing points, the
+        # moves of the 16 headings.
+        self._column: list[np.ndarray | None] = [None] * k
+        self._visited: list[set[tuple[int, int]]] = [set() for _ in range(k)]
+        self._moves: list[np.ndarray | None] = [None] * k
 
     def plan(self, k: int) -> np.ndarray:
         """Lattice waypoints ``(N, 2)`` of UAV ``k`` from where it is to its target."""
@@ -106,6 +118,42 @@ class OracleFlightPolicy(_StateReader):
         cells = oracle.path(int(start), target)
         return flight.cell_centers_lattice(np.array(cells), self.env.field.width)
 
+    def heading_moves(self, k: int) -> np.ndarray:
+        """The lattice move ``(16, 2)`` of each heading for UAV ``k``, rounded exactly as the
+        env's flight kernel rounds it (:func:`flight._move_one`)."""
+        scale = float(self.sim.step_len[k]) * flight.LATTICE
+        moves = np.empty((16, 2), dtype=np.int64)
+        for h in range(16):
+            ax, ay = float(flight.HEADINGS[h, 0]), float(flight.HEADINGS[h, 1])
+            factor = scale / max(math.hypot(ax, ay), 1.0)
+            moves[h] = (math.floor(ax * factor + 0.5), math.floor(ay * factor + 0.5))
+        return moves
+
+    def discrete_heading(self, k: int) -> int:
+        """UAV ``k``'s heading: the unblocked move that lands nearest its target by the
+        planner's distance from a point, avoiding points already visited on this leg."""
+        sim = self.sim
+        target = int(sim.targets[k])
+        if self._targets[k] != target or self._column[k] is None:
+            self._targets[k] = target
+            self._column[k] = self.env.oracle.distances_to(target)
+            self._visited[k] = set()
+            self._moves[k] = self.heading_moves(k)
+        column, moves, visited = self._column[k], self._moves[k], self._visited[k]
+        x0, y0 = int(sim.pos[k, 0]), int(sim.pos[k, 1])
+        visited.add((x0, y0))
+        best, best_h, fallback, fallback_h = math.inf, 16, math.inf, 16
+        for h in range(16):
+            x1, y1 = x0 + int(moves[h, 0]), y0 + int(moves[h, 1])
+            if flight.segment_blocked(sim.grid, x0, y0, x1, y1):
+                continue
+            value, _ = flight.entry(sim.grid, x1, y1, column)
+            if value < fallback:
+                fallback, fallback_h = value, h
+            if value < best and (x1, y1) not in visited:
+                best, best_h = value, h
+        return best_h if best < math.inf else fallback_h
+
     def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
         sim = self.sim
         actions = {}
@@ -113,6 +161,9 @@ class OracleFlightPolicy(_StateReader):
             k = self.env.agent_index(agent)
             if sim.serving[k]:
                 actions[agent] = self._hover()
+                continue
+            if self.discrete:
+                actions[agent] = self.discrete_heading(k)
                 continue
             if self._plans[k] is None or self._targets[k] != sim.targets[k]:
                 self._plans[k] = self.plan(k)

@@ -168,9 +168,9 @@ def spec_from_dict(data: Mapping[str, Any]) -> TrainSpec:
 
 def read_blocks(path: Path) -> dict[str, dict[str, Any]]:
     """The blocks of a hyperparameter file (``FileNotFoundError``, ``ValueError`` when bad)."""
-    if not path.is_file():
+    if not path.exists() or path.is_dir():
         raise FileNotFoundError(f"training config {str(path)!r} not found")
-    data = load_yaml(path)
+    data = load_yaml(path)  # a FIFO or a device is refused there, by name
     if not isinstance(data, Mapping) or not data:
         raise ValueError(f"{path}: a training config is a mapping of env id / scenario -> block")
     for key, block in data.items():
