@@ -222,3 +222,32 @@ def test_claim_folder_adds_and_keeps(tmp_path):
     assert io.read_mark(folder)["files"] == ["a.csv", "b.csv"]
     with pytest.raises(ValueError, match="not evaluate"):
         io.claim_folder(folder, command="evaluate")
+
+
+def test_render_removes_the_temporaries_a_killed_save_left(tmp_path):
+    from uav_dispatch.render.animation import atomic_path, stale_temporaries
+
+    target = tmp_path / "episode.gif"
+    # What a SIGKILL inside save_animation leaves: a temporary file atomic_path named.
+    with pytest.raises(RuntimeError), atomic_path(target) as temporary:
+        left = temporary.with_name(temporary.name)  # the same name, kept by a copy below
+        temporary.write_bytes(b"GIF89a half")
+        os.link(temporary, tmp_path / "copy")
+        raise RuntimeError("killed")
+    os.rename(tmp_path / "copy", left)
+    (tmp_path / ".episode.gif.notes.txt").write_text("mine")  # not a temporary: kept
+    assert stale_temporaries(target) == [left]
+    ran = _run(["render", "--config", "tiny", "--no-progress", "--max-steps", "2",
+                "--out", "episode.gif"], tmp_path)  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".episode.gif.notes.txt",
+                                                            "episode.gif"]  # fmt: skip
+
+
+def test_a_long_file_name_gets_its_temporary(tmp_path):
+    from uav_dispatch.render.animation import atomic_path
+
+    target = tmp_path / ("g" * 250 + ".gif")
+    with atomic_path(target) as temporary:
+        temporary.write_bytes(b"x")
+    assert target.read_bytes() == b"x" and sorted(tmp_path.iterdir()) == [target]

@@ -7,6 +7,7 @@ never sees a half-written animation and a failed write leaves nothing behind.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import importlib.util
 import math
 import os
@@ -20,6 +21,63 @@ import numpy as np
 FORMATS = {".gif": "gif", ".mp4": "mp4"}
 
 
+#: The longest file name (bytes) the usual file systems allow (ext4, XFS, btrfs, APFS, NTFS).
+NAME_LIMIT = 255
+#: Room kept for the random part ``tempfile`` adds (8 characters) and a separator.
+_RANDOM_ROOM = 10
+#: The end of a temporary file's name after ``tempfile``'s random part.
+_TMP = ".tmp"
+#: The characters of ``tempfile``'s random part.
+_RANDOM_CHARS = frozenset("abcdefghijklmnopqrstuvwxyz0123456789_")
+
+
+def side_name(target: str | os.PathLike[str], tag: str, hidden: bool = True, room: int = 0) -> str:
+    """The name of a file beside ``target`` that belongs to it: ``.<name>.<tag>`` (hidden) or
+    ``<name>.<tag>``, with ``<name>`` shortened and a hash of it added when the whole would
+    pass the file system's :data:`NAME_LIMIT` (255 bytes) once ``tempfile`` adds its random
+    part (and ``room`` bytes more, for a suffix the caller adds), so a 250-character name still
+    gets its temporary, lock and progress files."""
+    name = Path(target).name
+    prefix = "." if hidden else ""
+    whole = f"{prefix}{name}.{tag}"
+    if len(os.fsencode(whole)) + _RANDOM_ROOM + room <= NAME_LIMIT:
+        return whole
+    digest = hashlib.sha256(os.fsencode(name)).hexdigest()[:16]
+    keep = NAME_LIMIT - _RANDOM_ROOM - room - len(os.fsencode(f"{prefix}~{digest}.{tag}"))
+    short = os.fsdecode(os.fsencode(name)[: max(keep, 0)])
+    # A cut through a multi-byte character leaves surrogates: drop them.
+    short = "".join(c for c in short if not 0xDC80 <= ord(c) <= 0xDCFF)
+    return f"{prefix}{short}~{digest}.{tag}"
+
+
+def stale_temporaries(path: str | os.PathLike[str]) -> list[Path]:
+    """The temporary files :func:`atomic_path` leaves beside ``path`` when its process is
+    killed (SIGKILL: no cleanup runs): ``.<name>.<8 random characters>.tmp<suffix>``."""
+    target = Path(path)
+    suffix = f"{_TMP}{target.suffix}"
+    prefix = side_name(target, "", room=len(os.fsencode(suffix)))
+    try:
+        names = os.listdir(target.parent)
+    except OSError:
+        return []
+    found = []
+    for name in names:
+        middle = name[len(prefix) : len(name) - len(suffix)]
+        random = len(middle) == 8 and all(c in _RANDOM_CHARS for c in middle)
+        if name.startswith(prefix) and name.endswith(suffix) and random:
+            found.append(target.parent / name)
+    return sorted(p for p in found if p.is_file() and not p.is_symlink())
+
+
+def remove_stale_temporaries(path: str | os.PathLike[str]) -> int:
+    """Delete :func:`stale_temporaries` of ``path`` (call it holding the target's lock, so
+    that no live writer's file is taken); returns how many."""
+    stale = stale_temporaries(path)
+    for file in stale:
+        file.unlink(missing_ok=True)
+    return len(stale)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it to ``path`` if the block succeeds.
@@ -30,9 +88,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     target = Path(path)
     if not target.parent.is_dir():
         raise FileNotFoundError(f"folder {str(target.parent)!r} does not exist (for {target})")
-    handle, name = tempfile.mkstemp(
-        dir=target.parent, prefix=f".{target.name}.", suffix=f".tmp{target.suffix}"
-    )
+    suffix = f"{_TMP}{target.suffix}"
+    prefix = side_name(target, "", room=len(os.fsencode(suffix)))
+    handle, name = tempfile.mkstemp(dir=target.parent, prefix=prefix, suffix=suffix)
     os.close(handle)
     temporary = Path(name)
     try:

@@ -43,7 +43,6 @@ import contextlib
 import csv
 import ctypes
 import dataclasses
-import hashlib
 import json
 import math
 import os
@@ -59,7 +58,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from uav_dispatch.render.animation import atomic_path
+from uav_dispatch.render.animation import NAME_LIMIT, atomic_path, side_name
 from uav_dispatch.tools.signals import deferred
 
 if sys.platform != "win32":
@@ -67,6 +66,7 @@ if sys.platform != "win32":
 
 __all__ = [
     "MARK_NAME",
+    "NAME_LIMIT",
     "atomic_open",
     "atomic_path",
     "check_output_folder",
@@ -187,10 +187,6 @@ def jsonable(value: object) -> object:
 MARK_NAME = ".uav-dispatch.json"
 #: A folder with more entries than this is not walked: it is refused as not this command's.
 MAX_MARKED_ENTRIES = 100_000
-#: The longest file name (bytes) the usual file systems allow (ext4, XFS, btrfs, APFS, NTFS).
-NAME_LIMIT = 255
-#: Room kept for the random part ``tempfile`` adds (8 characters) and a separator.
-_RANDOM_ROOM = 10
 
 _COMMAND: ContextVar[str] = ContextVar("uav_dispatch_command", default="python")
 
@@ -209,24 +205,6 @@ def running_command(name: str) -> Iterator[None]:
 def current_command() -> str:
     """The command named by :func:`running_command` (``python`` outside the CLI)."""
     return _COMMAND.get()
-
-
-def side_name(target: str | os.PathLike[str], tag: str, hidden: bool = True) -> str:
-    """The name of a file beside ``target`` that belongs to it: ``.<name>.<tag>`` (hidden) or
-    ``<name>.<tag>``, with ``<name>`` shortened and a hash of it added when the whole would
-    pass the file system's :data:`NAME_LIMIT` (255 bytes) once ``tempfile`` adds its random
-    part, so a 250-character folder name still gets its temporary, lock and progress files."""
-    name = Path(target).name
-    prefix = "." if hidden else ""
-    whole = f"{prefix}{name}.{tag}"
-    if len(os.fsencode(whole)) + _RANDOM_ROOM <= NAME_LIMIT:
-        return whole
-    digest = hashlib.sha256(os.fsencode(name)).hexdigest()[:16]
-    room = NAME_LIMIT - _RANDOM_ROOM - len(os.fsencode(f"{prefix}~{digest}.{tag}"))
-    short = os.fsdecode(os.fsencode(name)[: max(room, 0)])
-    # A cut through a multi-byte character leaves surrogates: drop them.
-    short = "".join(c for c in short if not 0xDC80 <= ord(c) <= 0xDCFF)
-    return f"{prefix}{short}~{digest}.{tag}"
 
 
 def read_mark(folder: str | os.PathLike[str]) -> dict[str, Any] | None:

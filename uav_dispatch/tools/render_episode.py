@@ -43,9 +43,10 @@ from uav_dispatch.envs.registry import ENV_IDS, PARALLEL_ENVS, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import DispatchPolicy, make_policy
 from uav_dispatch.policies.flight import FlightPolicy, make_flight_policy
-from uav_dispatch.render.animation import FORMATS, save_animation
+from uav_dispatch.render.animation import FORMATS, remove_stale_temporaries, save_animation
 from uav_dispatch.render.frame import LEGEND_MIN_PX
 from uav_dispatch.tools.evaluation.evaluate import add_env_kwarg_argument, apply_overrides
+from uav_dispatch.tools.io import output_lock
 from uav_dispatch.tools.options import out_file, show_progress
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
@@ -255,7 +256,10 @@ def run(args: argparse.Namespace) -> int:
         size=args.size,
         progress=show_progress(args.no_progress),
     )
-    save_animation(recording.frames, out, fps=args.fps)
+    # One writer per file; a run killed in its save (SIGKILL) left its temporary file: gone.
+    with output_lock(out):
+        remove_stale_temporaries(out)
+        save_animation(recording.frames, out, fps=args.fps)
     why = "the episode ended" if recording.ended else f"stopped at --max-steps {args.max_steps}"
     print(
         f"wrote {out}: {len(recording.frames)} frames ({recording.steps} steps after the "
