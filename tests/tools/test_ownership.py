@@ -251,3 +251,72 @@ def test_a_long_file_name_gets_its_temporary(tmp_path):
     with atomic_path(target) as temporary:
         temporary.write_bytes(b"x")
     assert target.read_bytes() == b"x" and sorted(tmp_path.iterdir()) == [target]
+
+
+def test_a_policy_that_cannot_play_the_env_fails_before_the_first_episode(tmp_path):
+    from uav_dispatch.policies.dispatch import DispatchPolicy, make_policy
+    from uav_dispatch.tools.evaluation.evaluate import evaluate
+
+    played = []
+
+    class Counting(DispatchPolicy):
+        name = "counting"
+
+        def __init__(self):
+            self.inner = make_policy("oracle")
+
+        def reset(self, env, seed=None):
+            played.append(seed)
+            self.inner.reset(env, seed)
+
+        def act(self, obs, info):
+            return self.inner.act(obs, info)
+
+    class Misfit(Counting):
+        name = "misfit"
+
+        def check(self, env):  # what SB3Policy.check says of a model of another scenario
+            raise ValueError("model m.zip does not fit uav_dispatch/Dispatch-v0")
+
+    with pytest.raises(ValueError, match="does not fit"):
+        evaluate("uav_dispatch/Dispatch-v0", {}, [Counting(), Misfit()], 2, 0)
+    assert played == []  # not even the first policy's first episode ran
+
+
+def test_workers_without_ray_name_the_extra(monkeypatch):
+    from uav_dispatch.tools import distributed
+
+    real = distributed.importlib.util.find_spec
+    monkeypatch.setattr(
+        distributed.importlib.util, "find_spec", lambda n, *a: None if n == "ray" else real(n, *a)
+    )
+    with pytest.raises(ValueError, match=r"--workers 2 needs Ray.*uav-dispatch\[ray\]"):
+        distributed.check_worker_options(2, None)
+    assert distributed.check_worker_options(1, None) == (1, None)
+    with pytest.raises(ValueError, match="--ray-address is used only with --workers N > 1"):
+        distributed.check_worker_options(1, "auto")
+
+
+def test_train_run_folders_follow_the_rule(tmp_path):
+    from uav_dispatch.tools.training.command import check_run_dir, new_run_dir
+
+    runs = tmp_path / "runs"
+    first = new_run_dir(runs, "ppo-tiny-s0")
+    assert io.read_mark(first)["command"] == "train"
+    assert new_run_dir(runs, "ppo-tiny-s0").name == "ppo-tiny-s0-2"  # a default name: -2
+    (first / "model.zip").write_text("trained for hours")
+    with pytest.raises(ValueError, match="exists: choose another --name, or add --overwrite"):
+        new_run_dir(runs, "ppo-tiny-s0", explicit=True)
+    with pytest.raises(ValueError, match="holds the checkpoint --resume continues"):
+        check_run_dir(runs, "ppo-tiny-s0", True, True, keep=first / "model.zip")
+    assert (first / "model.zip").read_text() == "trained for hours"
+    (runs / "empty").mkdir()
+    assert new_run_dir(runs, "empty", explicit=True) == runs / "empty"  # an empty one is used
+    again = new_run_dir(runs, "ppo-tiny-s0", explicit=True, overwrite=True)
+    assert again == first and sorted(p.name for p in again.iterdir()) == [io.MARK_NAME]
+    (tmp_path / "link").symlink_to(runs)
+    made = new_run_dir(tmp_path / "link", "via-link")
+    assert made == runs / "via-link" and (tmp_path / "link").is_symlink()
+    for bad in ("../x", "..", ".", "a/b", "", "x" * 256):
+        with pytest.raises(ValueError, match="--name"):
+            check_run_dir(runs, bad, True)
