@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import uav_dispatch
 from uav_dispatch.tools.signals import Interrupted, handle_signals, interruption
@@ -82,7 +83,7 @@ class _OneLineParser(argparse.ArgumentParser):
     """argparse prints usage plus a message on bad arguments; we print one line. Integer
     options are bounded to 64 bits (:data:`INT_LIMIT`)."""
 
-    def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         # argparse looks the type up in this registry, so ``type=int`` gets the bound.
         self.register("type", int, _int)

@@ -140,6 +140,8 @@ class OracleFlightPolicy(_StateReader):
             self._visited[k] = set()
             self._moves[k] = self.heading_moves(k)
         column, moves, visited = self._column[k], self._moves[k], self._visited[k]
+        if column is None or moves is None:  # set together above
+            raise RuntimeError("OracleFlightPolicy: no plan for this leg")
         x0, y0 = int(sim.pos[k, 0]), int(sim.pos[k, 1])
         visited.add((x0, y0))
         best, best_h, fallback, fallback_h = math.inf, 16, math.inf, 16
