@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import uav_dispatch
+from uav_dispatch.tools.context import running_command
 from uav_dispatch.tools.signals import Interrupted, handle_signals, interruption
 
 #: Subcommand name -> (module, one-line help).
@@ -132,8 +133,6 @@ def _main(args_list: list[str], chosen: str | None) -> int:
             return 2
         # Folders a command writes carry its name (uav_dispatch.tools.io: it replaces only
         # its own).
-        from uav_dispatch.tools.io import running_command
-
         with running_command(args.command):
             return int(_load(COMMANDS[args.command][0]).run(args) or 0)
     except CliError as error:

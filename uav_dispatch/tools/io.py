@@ -52,13 +52,14 @@ import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from contextvars import ContextVar
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
+from uav_dispatch import __version__
 from uav_dispatch.render.animation import NAME_LIMIT, atomic_path, side_name
+from uav_dispatch.tools.context import current_command, running_command
 from uav_dispatch.tools.signals import deferred
 
 if sys.platform != "win32":
@@ -188,24 +189,6 @@ MARK_NAME = ".uav-dispatch.json"
 #: A folder with more entries than this is not walked: it is refused as not this command's.
 MAX_MARKED_ENTRIES = 100_000
 
-_COMMAND: ContextVar[str] = ContextVar("uav_dispatch_command", default="python")
-
-
-@contextmanager
-def running_command(name: str) -> Iterator[None]:
-    """Name the command that writes folders meanwhile (the CLI sets it to the subcommand, so
-    ``evaluate`` replaces only folders marked by ``evaluate``); the default is ``python``."""
-    token = _COMMAND.set(name)
-    try:
-        yield
-    finally:
-        _COMMAND.reset(token)
-
-
-def current_command() -> str:
-    """The command named by :func:`running_command` (``python`` outside the CLI)."""
-    return _COMMAND.get()
-
 
 def read_mark(folder: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The mark of ``folder`` (``command``, ``version``, ``time``, ``files``), or ``None``
@@ -247,8 +230,6 @@ def write_mark(
     """Mark ``folder`` as written by ``command`` (default :func:`current_command`): the file
     :data:`MARK_NAME` naming the command, the package version, the time and the ``files`` it
     wrote (default: everything in the folder now)."""
-    from uav_dispatch import __version__
-
     listed = folder_entries(folder) if files is None else sorted(files)
     mark = {
         "command": command or current_command(),

@@ -59,6 +59,18 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 #: The most repeats of one benchmark point.
 MAX_REPEATS = 10_000
+#: Defaults of the options that only some modes use.
+CITY_INCIDENTS = 1000
+DURATION = 3.0
+_STUDIES = ("scenario2", "scenario3", "scenario4", "all", "full")
+#: (option's dest, the modes that use it, its default).
+OPTION_MODES = (
+    ("steps", ("soak",), DISPATCH_STEPS),
+    ("fleet_steps", ("soak",), FLEET_STEPS),
+    ("incidents", ("city",), CITY_INCIDENTS),
+    ("duration", ("env", "fleet", "city"), DURATION),
+    ("budget_scale", _STUDIES, 1.0),
+)
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = (
     "planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city", "soak",
@@ -74,17 +86,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "env / fleet: environment throughput; city: the exact oracle on city maps; "
         "soak: memory over many steps",
     )
-    parser.add_argument(
-        "--steps", type=int, default=DISPATCH_STEPS, help="soak: dispatch steps (1,000,000)"
-    )
-    parser.add_argument(
-        "--fleet-steps", type=int, default=FLEET_STEPS, help="soak: fleet steps (200,000)"
-    )
+    parser.add_argument("--steps", type=int, default=None, help="soak: dispatch steps (1,000,000)")
+    parser.add_argument("--fleet-steps", type=int, default=None, help="soak: fleet steps (200,000)")
     parser.add_argument(
         "--incidents",
         type=int,
-        default=1000,
-        help="city: dispatch calls per map and K (a new target each)",
+        default=None,
+        help=f"city: dispatch calls per map and K (a new target each; {CITY_INCIDENTS})",
     )
     parser.add_argument(
         "--config",
@@ -92,7 +100,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="env / fleet: a scenario name or YAML file (default: paper_60x60, fleet/paper_60x60)",
     )
     parser.add_argument(
-        "--duration", type=float, default=3.0, help="env / fleet: seconds per measurement"
+        "--duration",
+        type=float,
+        default=None,
+        help=f"env / fleet / city: seconds per measurement ({DURATION:g})",
     )
     parser.add_argument(
         "--num-envs",
@@ -121,7 +132,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--budget-scale",
         type=float,
-        default=1.0,
+        default=None,
         help="multiply every engine's time budget (study; default 1)",
     )
     parser.add_argument(
@@ -158,6 +169,17 @@ def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
+    # An option given to a mode that does not use it is an error, not silently ignored;
+    # then the defaults of the options left out are filled in.
+    for dest, modes, default in OPTION_MODES:
+        value = getattr(args, dest)
+        if value is not None and args.what not in modes:
+            option = "--" + dest.replace("_", "-")
+            raise ValueError(
+                f"{option} is only for bench {' / '.join(modes)}, not bench {args.what}"
+            )
+        if value is None:
+            setattr(args, dest, default)
     if args.repeats is not None:
         check_count(args.repeats, "--repeats", 1, MAX_REPEATS)
     check_count(args.steps, "--steps", 1, MAX_STEPS)

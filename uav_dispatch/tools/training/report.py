@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -75,8 +76,13 @@ def read_evaluations(path: Path) -> dict[str, np.ndarray] | None:
     """``EvalCallback``'s ``evaluations.npz`` (``timesteps``, ``results``, ``ep_lengths``)."""
     if not Path(path).is_file():
         return None
-    with np.load(path) as data:
-        return {key: data[key] for key in ("timesteps", "results", "ep_lengths")}
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: np.asarray(data[key]) for key in ("timesteps", "results", "ep_lengths")}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+        # numpy's own words ("allow_pickle=False", a missing key's repr) mean nothing here.
+        reason = "an entry is missing" if isinstance(error, KeyError) else "damaged or not numpy"
+        raise ValueError(f"{path}: not an EvalCallback evaluations file ({reason})") from None
 
 
 def _rolling(values: np.ndarray, window: int) -> np.ndarray:
