@@ -21,6 +21,7 @@ from uav_dispatch.cli import main
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies import learned  # registers the sb3 scheme
 from uav_dispatch.policies.dispatch import make_policy
+from uav_dispatch.tools import io
 from uav_dispatch.tools.training.command import check_resume, train
 from uav_dispatch.tools.training.config import load_train_config
 
@@ -347,3 +348,33 @@ def test_unfinished_run_and_bad_fleet_input_are_rejected(tmp_path: Path, capsys)
     )
     assert code == 2 and "unknown flight policy 'nope'" in capsys.readouterr().err
     assert not (tmp_path / "f").exists()
+
+
+def test_evaluating_into_a_run_folder_keeps_the_model(ppo_run, capsys) -> None:
+    # The case: --out naming the run whose model is evaluated used to delete the run.
+    run_dir = ppo_run.run_dir
+    before = sorted(p.relative_to(run_dir) for p in run_dir.rglob("*"))
+    model = f"sb3:{run_dir / 'model.zip'}"
+    for argv in (
+        ["evaluate", "--config", "tiny", "--policies", f"oracle,{model}", "--episodes", "1"],
+        ["report", "--runs", str(run_dir), "--episodes", "1"],
+    ):
+        assert cli.main([*argv, "--out", str(run_dir)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "written by uav-dispatch train" in err[0], err
+    assert sorted(p.relative_to(run_dir) for p in run_dir.rglob("*")) == before
+    assert io.read_mark(run_dir)["command"] == "train" and (run_dir / "model.zip").is_file()
+
+
+def test_report_replaces_its_folder_as_a_whole(ppo_run, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "report"
+    argv = ["report", "--runs", str(ppo_run.run_dir), "--episodes", "1", "--out", str(out)]
+    assert cli.main(argv) == 0
+    assert io.read_mark(out)["command"] == "report" and (out / "results.md").is_file()
+    # A stale sub-folder listed in the mark (as from an earlier report) is gone afterwards.
+    (out / "old-scenario").mkdir()
+    (out / "old-scenario" / "summary.csv").write_text("stale\n")
+    io.mark_written(out, ["old-scenario/summary.csv"], "report")
+    assert cli.main(argv) == 0
+    assert not (out / "old-scenario").exists() and (out / "tiny" / "summary.csv").is_file()
+    capsys.readouterr()
