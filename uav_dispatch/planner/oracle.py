@@ -18,7 +18,7 @@ first query:
   50 MB on a 256x256 city map); a dispatch is one A* from the target to the K UAV cells over
   the implicit visibility graph, and the per-target tree (``distances_to``, ``next_hops``) one
   Dijkstra, LRU-cached (see :mod:`uav_dispatch.planner.visibility_search` and
-  ``docs/exact-engine.md``).
+  ``docs/planner.md`` ("The exact visibility search")).
 
 ``"auto"`` takes Floyd-Warshall while the all-pairs table is small (at most
 :data:`AUTO_FLOYD_WARSHALL_MAX_FREE` free cells) and ``"visibility_search"`` above that.

@@ -14,8 +14,8 @@ the 256x256 city maps. Queries are a best-first search from the target over that
 
 Expanding ``v`` reached from parent ``p`` relaxes only the cells ``v`` sees and ``p`` does not
 (a per-row difference of the two run lists). Why that keeps every distance exact is written out
-in ``docs/exact-engine.md``: any cell ``w`` that ``p`` sees already has a tentative distance of at
-most ``d(p) + |pw| <= d(p) + |pv| + |vw| = d(v) + |vw|``.
+in ``docs/planner.md`` ("Why it is exact"): any cell ``w`` that ``p`` sees already has a
+tentative distance of at most ``d(p) + |pw| <= d(p) + |pv| + |vw| = d(v) + |vw|``.
 
 Every numba kernel has a plain-Python twin below (``*_reference``) that the tests compare with.
 """
