@@ -383,9 +383,9 @@ def ids_page() -> str:
             f"| ``{spec['id']}`` | {cell(scenario)} | {kwargs.get('n_uavs', 3)} | {where} | "
             f"{spec['max_episode_steps']} | {'yes' if 'vector_entry_point' in spec else 'no'} |"
         )
-    for env_id, module in PARALLEL_ENVS.items():
+    for module in PARALLEL_ENVS.values():
         lines.append(
-            f"| ``{module}`` (PettingZoo; ``{env_id}`` in scenario files) | "
+            f"| ``{module}`` (PettingZoo) | "
             "``fleet/*`` scenarios | 3 | the paper's 10x10 | ``max_cycles`` | "
             "``fleet_v0.vector_env`` |"
         )
@@ -449,6 +449,15 @@ def cli_page() -> str:
         "Generated from the argument parser (``uav_dispatch.cli.build_parser``) at each build; "
         "``uav-dispatch COMMAND --help`` prints the same. ``python -m uav_dispatch`` is the "
         "same command.",
+        "",
+        "The subcommands that compute (``demo``, ``bench``, ``evaluate``, ``evaluate-fleet``, "
+        "``train``, ``report``, ``render``) share these conventions: ``--threads N`` sets "
+        "numba's threads (1 to ``NUMBA_NUM_THREADS``, by default all of them; ``train`` "
+        "defaults to 1 and sets torch's too); an ``--out`` folder that does not exist is "
+        "created with its parents, and a path in the way is refused in one line before any "
+        "work; bad arguments print one line and exit with code 2; progress bars are drawn only "
+        "when stderr is a terminal. SIGINT and SIGTERM stop a command cleanly (exit code 130 / "
+        "143): see {doc}`/evaluation` for ``--resume``.",
         "",
     ]
     lines += _parser_section(parser, "uav-dispatch", 2)
