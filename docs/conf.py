@@ -47,6 +47,11 @@ html_theme_options = {"sidebar_hide_name": False, "navigation_with_keys": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 autodoc_preserve_defaults = True
+# numpy's aliases stay names in the signatures instead of their expansion (a dozen unions).
+autodoc_type_aliases = {
+    "ArrayLike": "numpy.typing.ArrayLike",
+    "DTypeLike": "numpy.typing.DTypeLike",
+}
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True  # NamedTuple fields are members too: no duplicate descriptions

@@ -64,7 +64,6 @@ class Family:
 
     slug: str
     title: str
-    summary: str
     cls: str  # "module:Class" whose docstring gives the sections
     config: str  # "module:Class", the config dataclass of the arguments table
     make: str  # the Python that builds it (shown on the page, and run for the spaces table)
@@ -77,7 +76,6 @@ FAMILIES: tuple[Family, ...] = (
     Family(
         slug="dispatch",
         title="Dispatch-v0 and the scenario ids",
-        summary="Gymnasium: a dispatcher sends one of K UAVs to each incident.",
         cls="uav_dispatch.envs.dispatch_env:DispatchEnv",
         config="uav_dispatch.envs.config:DispatchConfig",
         make='gymnasium.make("uav_dispatch/Dispatch-v0")',
@@ -88,8 +86,6 @@ FAMILIES: tuple[Family, ...] = (
     Family(
         slug="dispatch_vector",
         title="DispatchVectorEnv: N dispatch episodes in one call",
-        summary="Gymnasium vector env: ``gymnasium.make_vec`` with "
-        '``vectorization_mode="vector_entry_point"``.',
         cls="uav_dispatch.envs.dispatch_vector_env:DispatchVectorEnv",
         config="uav_dispatch.envs.config:DispatchConfig",
         make='gymnasium.make_vec("uav_dispatch/Dispatch-v0", num_envs=4, '
@@ -102,7 +98,6 @@ FAMILIES: tuple[Family, ...] = (
     Family(
         slug="fleet",
         title="fleet_v0: every UAV an agent (PettingZoo)",
-        summary="PettingZoo Parallel (and AEC): every UAV flies to its incident.",
         cls="uav_dispatch.envs.fleet_env:FleetEnv",
         config="uav_dispatch.envs.fleet_config:FleetEnvConfig",
         make="uav_dispatch.fleet_v0.parallel_env()",
@@ -113,7 +108,6 @@ FAMILIES: tuple[Family, ...] = (
     Family(
         slug="fleet_vector",
         title="fleet_v0.vector_env: N fleets in one call",
-        summary="N fleets stepped by one compiled call, Gymnasium's vector layout.",
         cls="uav_dispatch.envs.fleet_vector_env:FleetVectorEnv",
         config="uav_dispatch.envs.fleet_config:FleetEnvConfig",
         make="uav_dispatch.fleet_v0.vector_env(num_envs=4)",
@@ -307,18 +301,18 @@ def env_page(family: Family, by_slug: dict[str, Family]) -> str:
     fallback = by_slug.get(family.fallback) if family.fallback else None
     if fallback is not None:
         _, fallback_sections = docstring_sections(load(fallback.cls))
+    scenario = family.gif_command.split("--config ", 1)[1].split()[0]
     lines = [
         f"# {family.title}",
         "",
-        rst_to_myst(family.summary),
+        rst_to_myst(summary),
         "",
         f"![{family.slug}: one seeded episode](/_static/envs/{family.gif})",
         "",
-        f"*One seeded episode, made with* ``{family.gif_command}``.",
+        f"*One seeded episode of the ``{scenario}`` scenario under the oracle, made with* "
+        f"``{family.gif_command}``.",
         "",
         *spaces_table(family),
-        "",
-        rst_to_myst(summary),
         "",
     ]
     done = set()
@@ -506,7 +500,9 @@ def api_pages() -> dict[str, str]:
                 continue
             if inspect.isclass(obj):
                 directive = "autoclass"
-                options = ["   :members:", "   :show-inheritance:"]
+                options = ["   :members:"]
+                if obj.__bases__ != (object,):  # "Bases: object" says nothing
+                    options.append("   :show-inheritance:")
                 if not inspect.getdoc(obj):
                     logger.warning(f"{full}: a public class without a docstring")
             elif callable(obj):
