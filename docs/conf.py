@@ -14,6 +14,8 @@ DOCS = Path(__file__).resolve().parent
 sys.path.insert(0, str(DOCS.parent))  # the checkout's package, not an installed copy
 sys.path.insert(0, str(DOCS / "_ext"))
 
+from uav_docs import nitpick_ignore_pattern  # noqa: E402
+
 import uav_dispatch  # noqa: E402
 
 project = "uav-dispatch"
@@ -57,3 +59,9 @@ napoleon_numpy_docstring = False
 napoleon_use_ivar = True  # NamedTuple fields are members too: no duplicate descriptions
 # Pages link to repository files with plain Markdown links; MyST would read them as documents.
 myst_url_schemes = ["http", "https", "mailto"]
+
+# Nitpicky for the public API: a reference to a public name (or a member of one, or any name
+# directly in a public module) must resolve; references into private modules, numpy, typing and
+# the like are not checked (uav_docs.nitpick_ignore_pattern says which).
+nitpicky = True
+nitpick_ignore_regex = [(r"py:.*", nitpick_ignore_pattern())]

@@ -458,8 +458,8 @@ def cli_page() -> str:
     return "\n".join(lines)
 
 
-def _attr_doc(name: str, obj: Any, modules: Iterable[str]) -> tuple[str, bool]:
-    """(the module whose source documents the data ``name`` with ``#:``, found)."""
+def _attr_doc(name: str, obj: Any, modules: Iterable[str]) -> str | None:
+    """The ``#:`` comment that documents the data ``name`` where it is defined, or None."""
     import sys
 
     candidates = list(modules) + sorted(m for m in sys.modules if m.startswith("uav_dispatch"))
@@ -472,8 +472,62 @@ def _attr_doc(name: str, obj: Any, modules: Iterable[str]) -> tuple[str, bool]:
         except Exception:  # a compiled or source-less module
             continue
         if ("", name) in docs:
-            return modname, True
-    return next(iter(modules)), False
+            return "\n".join(docs["", name]).strip()
+    return None
+
+
+def nitpick_ignore_pattern() -> str:
+    """The targets nitpicky does *not* check, as one regular expression.
+
+    Checked: a public name and its members (``uav_dispatch.planner.Oracle.dispatch``), a public
+    module, and any other name directly in a public module (``uav_dispatch.world.no_such``: a
+    typo or a name missing from ``__all__``). Not checked: private submodules and what is in
+    them (``uav_dispatch.sim.routes.engine_for``), numpy, typing and other packages (they have
+    no page here, and no inventory can be fetched during the build).
+    """
+    import pkgutil
+
+    names, submodules = set(), set()
+    for modname in PUBLIC_MODULES:
+        module = importlib.import_module(modname)
+        names.update(f"{modname}.{name}" for name in module.__all__)
+        for info in pkgutil.iter_modules(getattr(module, "__path__", [])):
+            if f"{modname}.{info.name}" not in PUBLIC_MODULES:
+                submodules.add(f"{modname}.{info.name}")
+
+    def alternatives(items: Iterable[str]) -> str:
+        return "|".join(sorted((re.escape(i) for i in items), key=len, reverse=True))
+
+    checked = (
+        rf"(?:{alternatives(names)})(?:\.\w+)*"
+        rf"|(?!(?:{alternatives(submodules)})(?:\.|$))(?:{alternatives(PUBLIC_MODULES)})(?:\.\w+)?"
+    )
+    return rf"(?!(?:{checked})$).*"
+
+
+#: A public name documented under another module's name -> that name (filled by
+#: :func:`api_pages`): ``uav_dispatch.Oracle.dispatch`` resolves to
+#: ``uav_dispatch.planner.Oracle.dispatch``.
+ALIASES: dict[str, str] = {}
+
+
+def _resolve_alias(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
+    """``missing-reference``: a reference through an alias resolves to the documented name."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    for alias, canonical in ALIASES.items():
+        if target == alias or target.startswith(alias + "."):
+            return env.get_domain("py").resolve_xref(
+                env,
+                node["refdoc"],
+                app.builder,
+                node["reftype"],
+                canonical + target[len(alias) :],
+                node,
+                contnode,
+            )
+    return None
 
 
 def api_pages() -> dict[str, str]:
@@ -497,6 +551,7 @@ def api_pages() -> dict[str, str]:
             key = id(obj)
             if key in documented and not isinstance(obj, (str, int, float, bool, tuple)):
                 lines += [f"- ``{name}``: see {{py:obj}}`{documented[key]}`", ""]
+                ALIASES[full] = documented[key]
                 continue
             if inspect.isclass(obj):
                 directive = "autoclass"
@@ -511,12 +566,17 @@ def api_pages() -> dict[str, str]:
                 if not inspect.getdoc(obj):
                     logger.warning(f"{full}: a public function without a docstring")
             else:
-                source, found = _attr_doc(name, obj, [modname])
-                if not found:
+                # A constant is documented by its ``#:`` comment where it is defined, under
+                # the public name (so ``{py:data}`uav_dispatch.world.GENERATORS``` resolves).
+                text = _attr_doc(name, obj, [modname])
+                if text is None:
                     logger.warning(f"{full}: a public constant without a #: comment")
-                directive = "autodata"
-                options = ["   :no-value:"]
-                full = f"{source}.{name}" if found else full
+                    text = ""
+                lines += ["```{eval-rst}", f".. py:data:: {name}", f"   :module: {modname}", ""]
+                lines += [f"   {line}" if line else "" for line in text.splitlines()]
+                lines += ["```", ""]
+                documented[key] = full
+                continue
             lines += ["```{eval-rst}", f".. {directive}:: {full}", *options, "```", ""]
             documented[key] = full
         pages[modname] = "\n".join(lines)
@@ -642,6 +702,7 @@ def _short_env_docstrings(
 def setup(app: Sphinx) -> dict[str, Any]:
     app.connect("builder-inited", generate)
     app.connect("autodoc-process-docstring", _short_env_docstrings)
+    app.connect("missing-reference", _resolve_alias)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
 
 
