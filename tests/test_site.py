@@ -69,6 +69,23 @@ def test_the_api_reference_has_every_public_name() -> None:
     assert uav_docs.ALIASES["uav_dispatch.Oracle"] == "uav_dispatch.planner.Oracle"
 
 
+def test_a_public_name_without_a_docstring_is_a_build_warning(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    import types
+
+    module = types.ModuleType("fake_public")
+    exec("def documented():\n    'Says what it does.'\n\ndef bare():\n    pass\n", module.__dict__)
+    module.__all__ = ["bare", "documented"]  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "fake_public", module)
+    monkeypatch.setattr(uav_docs, "PUBLIC_MODULES", ("fake_public",))
+    with caplog.at_level("WARNING"):
+        pages = uav_docs.api_pages()
+    assert ".. autofunction:: fake_public.bare" in pages["fake_public"]
+    warned = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert warned == ["fake_public.bare: a public function without a docstring"]
+
+
 @pytest.mark.parametrize(
     ("target", "checked"),
     [
@@ -112,7 +129,7 @@ def test_every_env_family_has_its_sections_and_gif() -> None:
 
 
 @pytest.mark.slow
-def test_the_build_fails_on_a_broken_reference_and_an_undocumented_name(tmp_path: Path) -> None:
+def test_the_build_fails_on_a_broken_reference_and_a_missing_image(tmp_path: Path) -> None:
     """A copy of the site with a page referring to a public name that does not exist."""
     docs = tmp_path / "docs"
     shutil.copytree(
