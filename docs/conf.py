@@ -33,7 +33,7 @@ extensions = [
 source_suffix = {".md": "markdown"}
 # The ids and policies tables are included by other pages, not pages of their own.
 exclude_patterns = ["_build", "_ext", "results/runs", "**/README.md"]
-exclude_patterns += ["generated/ids.md", "generated/policies.md"]
+exclude_patterns += ["generated/ids.md", "generated/policies.md", "generated/more_guides.md"]
 # The timing study and training reports are written by `uav-dispatch bench all` / `report`; their
 # headings start at level 2 where they are sections of a larger report.
 suppress_warnings = ["myst.header"]

@@ -152,3 +152,19 @@ def test_the_build_fails_on_a_broken_reference_and_a_missing_image(tmp_path: Pat
     assert result.returncode != 0
     assert "uav_dispatch.world.no_such_function" in result.stderr
     assert "missing.png" in result.stderr
+
+
+def test_a_new_top_level_page_joins_the_site(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "index.md").write_text("```{toctree}\n:hidden:\n\nplanner\ngenerated/cli\n```\n")
+    for name in ("planner", "hindsight"):
+        (tmp_path / f"{name}.md").write_text(f"# {name}\n")
+    monkeypatch.setattr(uav_docs, "DOCS", tmp_path)
+    assert "\n/hindsight\n" in uav_docs.more_guides_page()
+    assert "planner" not in uav_docs.more_guides_page()
+    (tmp_path / "hindsight.md").unlink()
+    assert uav_docs.more_guides_page() == ""
+    # The real index lists every page of the repository but the ones it leaves to this list.
+    monkeypatch.setattr(uav_docs, "DOCS", ROOT / "docs")
+    assert uav_docs.more_guides_page() == ""

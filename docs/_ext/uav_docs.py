@@ -14,6 +14,7 @@ Run by ``conf.py`` when the build starts (``builder-inited``); it writes Markdow
 - ``generated/api/<module>.md``: autodoc entries for every name in ``__all__`` of the public
   modules; a public function or class without a docstring is a warning (an error under
   ``-W``).
+- ``generated/more_guides.md``: a toctree of the top-level pages ``index.md`` does not list.
 - ``generated/gallery.md``: one picture and one line for every shipped scenario and map;
   missing pictures are drawn into ``docs/_static/gallery/`` (checked in) at build time.
 
@@ -666,6 +667,20 @@ def _card(picture: Path, title: str, line: str) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- Sphinx
+def more_guides_page() -> str:
+    """A toctree of the top-level pages that ``index.md`` does not list (a new guide such as
+    ``docs/<topic>.md`` joins the site without editing the index)."""
+    index = (DOCS / "index.md").read_text(encoding="utf-8")
+    listed = set()
+    for block in re.findall(r"```\{toctree\}\n(.*?)```", index, flags=re.S):
+        listed.update(line.strip() for line in block.splitlines() if line and line[0] != ":")
+    pages = sorted(
+        p.stem for p in DOCS.glob("*.md") if p.stem not in listed and p.stem not in ("index",)
+    )
+    lines = ["```{toctree}", ":hidden:", ":caption: More guides", ""]
+    return "\n".join([*lines, *[f"/{page}" for page in pages], "```", ""]) if pages else ""
+
+
 def _write(path: Path, text: str) -> None:
     """Write only on change, so Sphinx rereads only pages whose source changed."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -686,6 +701,7 @@ def generate(app: Sphinx | None = None) -> None:
     for modname, text in api_pages().items():
         _write(OUT / "api" / f"{modname}.md", text)
     _write(OUT / "gallery.md", gallery_page())
+    _write(OUT / "more_guides.md", more_guides_page())
 
 
 def _short_env_docstrings(
