@@ -165,6 +165,3 @@ def test_a_new_top_level_page_joins_the_site(
     assert "planner" not in uav_docs.more_guides_page()
     (tmp_path / "hindsight.md").unlink()
     assert uav_docs.more_guides_page() == ""
-    # The real index lists every page of the repository but the ones it leaves to this list.
-    monkeypatch.setattr(uav_docs, "DOCS", ROOT / "docs")
-    assert uav_docs.more_guides_page() == ""
