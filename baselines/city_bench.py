@@ -1,4 +1,4 @@
-"""The README's city-map table: the exact search on Berlin, Paris and den520d beside scipy.
+"""The city-map table of docs/benchmarks.md: the exact search on Berlin, Paris, den520d and scipy.
 
     python baselines/city_bench.py           # 1,000 targets per map and K (about 15 minutes)
     python baselines/city_bench.py --quick   # one small map, 20 targets

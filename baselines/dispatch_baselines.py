@@ -1,10 +1,10 @@
-"""The README's "Baseline results" table: every dispatch policy on every scenario.
+"""The "Baseline results" table of docs/evaluation.md: every dispatch policy on every scenario.
 
     python baselines/dispatch_baselines.py            # 20 paired episodes per scenario
     python baselines/dispatch_baselines.py --quick    # 2 episodes, two scenarios
 
 Runs ``uav-dispatch evaluate`` on seeds 0..19 (the same episodes for every policy) for each
-scenario, then writes ``baselines/results/dispatch_baselines/table.md`` in the README's
+scenario, then writes ``baselines/results/dispatch_baselines/table.md`` in docs/evaluation.md's
 format, with the machine's load.
 """
 

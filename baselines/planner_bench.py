@@ -1,4 +1,4 @@
-"""The README's planner table: Floyd-Warshall and the other engines against scipy.
+"""The planner table of docs/benchmarks.md: Floyd-Warshall and the other engines against scipy.
 
     python baselines/planner_bench.py           # the full table (about 5 minutes)
     python baselines/planner_bench.py --quick   # small sizes only

@@ -33,7 +33,8 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 T = TypeVar("T")
 DESCRIPTION = "plan on a field, print the dispatch decision, save a PNG"
-#: What the first run costs, measured with ``time`` on the 2-core CI-type machine (README).
+#: What the first run costs, measured with ``time`` on the 2-core CI-type machine
+#: (docs/benchmarks.md).
 COMPILE_NOTE = (
     "numba compiles the kernels on a machine's first run: the whole demo took 26 s there idle, "
     "89 s busy; later runs load them from numba's disk cache: 2.5 s idle, 10 s busy"

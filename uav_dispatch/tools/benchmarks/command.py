@@ -6,8 +6,9 @@
 - ``uav-dispatch bench scenario2|scenario3|scenario4|all [--quick] [--repeats N] [--seed S]
   [--budget-scale F] [--out results/]`` runs the timing study and writes CSV, fits, plots and
   ``summary.md`` into the folder; see :mod:`uav_dispatch.tools.benchmarks.study.timing`.
-- ``uav-dispatch bench full --out results/`` is the README measurement in one command: the
-  planner table (``planner.md`` and ``planner.json`` in the folder), then all three scenarios.
+- ``uav-dispatch bench full --out results/`` is the published measurement
+  (``docs/benchmarks.md``) in one command: the planner table (``planner.md`` and
+  ``planner.json`` in the folder), then all three scenarios.
 - ``uav-dispatch bench env [--config SCENARIO] [--duration S] [--num-envs N]``: dispatch env
   decisions per second and reset times, then the native vector env beside ``SyncVectorEnv``
   (N envs, default 512), then Floyd-Warshall on the 60x60 field against scipy

@@ -16,7 +16,7 @@ budgets and the extrapolation beyond them.
 
 Usage::
 
-    uav-dispatch bench full --out results/           # planner table + all scenarios (README)
+    uav-dispatch bench full --out results/           # docs/benchmarks.md: planner + scenarios
     uav-dispatch bench all --out results/            # ~13 minutes on an idle 2-core machine
     uav-dispatch bench scenario3 --repeats 5 --out results/
     uav-dispatch bench all --quick --out /tmp/quick   # < 1 minute (CI)
