@@ -681,6 +681,45 @@ def more_guides_page() -> str:
     return "\n".join([*lines, *[f"/{page}" for page in pages], "```", ""]) if pages else ""
 
 
+FIGURE_1 = DOCS / "_static" / "planner" / "figure1.png"
+
+
+def figure_1(path: Path = FIGURE_1) -> None:
+    """The paper's Figure 1 field with every cell's number and the shortest path 0 -> 15
+    (drawn by the package itself, when missing)."""
+    if path.exists():
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from uav_dispatch import Field
+    from uav_dispatch.planner import floyd_warshall, reconstruct_path, visibility_graph
+    from uav_dispatch.render import draw_field, draw_paths, draw_target, draw_uavs
+
+    field = Field.from_ascii(".@..\n..@@\n.@..\n....")
+    _, nxt = floyd_warshall(visibility_graph(field))
+    figure, ax = plt.subplots(figsize=(3.2, 3.2), dpi=100)
+    draw_field(ax, field, ticks=False)
+    draw_paths(ax, field, [reconstruct_path(nxt, 0, 15)])
+    draw_uavs(ax, [(0.5, 0.5)])  # a UAV at the centre of cell 0
+    draw_target(ax, field, 15)
+    for cell in range(field.n_cells):
+        row, col = divmod(cell, field.width)
+        obstacle = not field.is_free(cell)
+        ax.text(
+            col + 0.1, row + 0.3, str(cell), fontsize=8, color="#bbbbbb" if obstacle else "#555555"
+        )
+    ax.set_title("the paper's Figure 1: shortest path 0 -> 15", fontsize=9)
+    figure.tight_layout(pad=0.2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.png")
+    figure.savefig(tmp)
+    plt.close(figure)
+    tmp.replace(path)
+
+
 def _write(path: Path, text: str) -> None:
     """Write only on change, so Sphinx rereads only pages whose source changed."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -701,6 +740,7 @@ def generate(app: Sphinx | None = None) -> None:
     for modname, text in api_pages().items():
         _write(OUT / "api" / f"{modname}.md", text)
     _write(OUT / "gallery.md", gallery_page())
+    figure_1()
     _write(OUT / "more_guides.md", more_guides_page())
 
 
