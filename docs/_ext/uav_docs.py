@@ -319,15 +319,11 @@ def env_page(family: Family, by_slug: dict[str, Family]) -> str:
     done = set()
     for name in SECTIONS:
         body = sections.get(name)
-        if body is None and name == "Action Space" and "Spaces" in sections:
-            name, body = "Spaces", sections["Spaces"]
         if body is None and fallback is not None and name in fallback_sections:
-            body = (
-                f"Per env, as for {{doc}}`{fallback.slug}`; the batched spaces are in the "
-                f"table above.\n\n" + fallback_sections[name]
-                if name in ("Action Space", "Observation Space")
-                else f"Per env, as for {{doc}}`{fallback.slug}`:\n\n" + fallback_sections[name]
-            )
+            body = f"Per env, as for {{doc}}`{fallback.slug}`:\n\n" + fallback_sections[name]
+            if name == "Action Space" and "Spaces" in sections:
+                # A vector env's own "Spaces" section says how the batched spaces are made.
+                body = sections["Spaces"] + "\n\n" + body
         if body is None:
             continue
         done.add(name)
