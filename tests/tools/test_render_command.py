@@ -10,7 +10,7 @@ import pytest
 from matplotlib.colors import to_rgb
 from PIL import Image
 
-from tests.test_docs import README
+from tests.test_docs import ROOT
 from uav_dispatch import Field
 from uav_dispatch.cli import main
 from uav_dispatch.envs.scenarios import load_scenario
@@ -150,8 +150,9 @@ def test_an_output_in_the_way_is_refused_before_any_work(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "taken.gif"]
 
 
-def test_the_command_is_documented_in_the_readme():
-    section = README.split("## Record an episode", 1)[1].split("\n## ", 1)[0]
+def test_the_command_is_documented_on_the_evaluation_page():
+    page = (ROOT / "docs" / "evaluation.md").read_text(encoding="utf-8")
+    section = page.split("## Recording an episode", 1)[1].split("\n## ", 1)[0]
     assert re.search(r"uav-dispatch render .*--out \S+\.gif", section)
 
 
