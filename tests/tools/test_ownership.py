@@ -13,6 +13,7 @@ import contextlib
 import io as io_module
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -67,6 +68,26 @@ REFUSED = {
     "evaluate --out .": [*EVALUATE, "--out", "."],
 }
 
+#: Every subcommand whose --out is one file, pointed at a user's file of that name in the
+#: folder ``files``: each must exit 2 with one line before any work and leave it intact.
+USER_FILES = ("episode.gif", "dispatch.png", "table.md", "city.json")
+FILE_REFUSED = {
+    "render file": ["render", "--config", "tiny", "--no-progress", "--out", "files/episode.gif"],
+    "demo file": [
+        "demo",
+        "--size",
+        "8",
+        "--obstacles",
+        "4",
+        "--uavs",
+        "2",
+        "--out",
+        "files/dispatch.png",
+    ],
+    "bench planner file": ["bench", "planner", "--quick", "--out", "files/table.md"],
+    "bench city file": ["bench", "city", "--quick", "--out", "files/city.json"],
+}
+
 DRIVER = """
 import contextlib, io, json, sys
 from uav_dispatch.cli import main
@@ -105,12 +126,21 @@ def _user_folder(parent: Path) -> Path:
     return notes
 
 
+def _user_files(parent: Path) -> Path:
+    files = parent / "files"
+    files.mkdir()
+    for name in USER_FILES:
+        (files / name).write_text(f"a user's {name}\n")
+    return files
+
+
 @pytest.fixture(scope="module")
 def refusals(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("refusals")
     _user_folder(cwd)
+    _user_files(cwd)
     child = subprocess.run(
-        [sys.executable, "-c", DRIVER, json.dumps(REFUSED)],
+        [sys.executable, "-c", DRIVER, json.dumps({**REFUSED, **FILE_REFUSED})],
         cwd=cwd, env=_env(), capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert child.returncode == 0, child.stderr[-2000:]
@@ -127,7 +157,87 @@ def test_a_users_folder_survives_every_subcommand(refusals, case):
     # The user's file is intact, and nothing was added beside it or into its folder.
     assert (cwd / "notes" / "thesis.txt").read_text() == "a user's file\n"
     assert sorted(p.name for p in (cwd / "notes").iterdir()) == ["thesis.txt"]
-    assert sorted(p.name for p in cwd.iterdir()) == ["notes"]
+    assert sorted(p.name for p in cwd.iterdir()) == ["files", "notes"]
+
+
+@pytest.mark.parametrize("case", list(FILE_REFUSED))
+def test_a_users_file_survives_every_single_file_subcommand(refusals, case):
+    cwd, results = refusals
+    code, err = results[case]
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, (code, err)
+    assert "Traceback" not in err and "PosixPath" not in err
+    target = FILE_REFUSED[case][-1]
+    assert f"--out {target!r} exists: refusing to replace it" in lines[0]
+    assert "--overwrite" in lines[0]
+    # Every user's file is intact, and nothing (no temporary, no lock) was left beside them.
+    for name in USER_FILES:
+        assert (cwd / "files" / name).read_text() == f"a user's {name}\n"
+    assert sorted(p.name for p in (cwd / "files").iterdir()) == sorted(USER_FILES)
+
+
+def test_overwrite_replaces_a_file_and_a_link_keeps_pointing_at_it(tmp_path):
+    files = _user_files(tmp_path)
+    ran = _run(["demo", "--size", "8", "--obstacles", "4", "--uavs", "2", "--out",
+                "files/dispatch.png", "--overwrite"], tmp_path)  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
+    assert (files / "dispatch.png").read_bytes().startswith(b"\x89PNG")
+    # A link to a user's file: refused, then with --overwrite its target is replaced and the
+    # link stays a link.
+    (files / "link.gif").symlink_to("episode.gif")
+    render = ["render", "--config", "tiny", "--no-progress", "--max-steps", "2", "--out",
+              "files/link.gif"]  # fmt: skip
+    ran = _run(render, tmp_path)
+    assert ran.returncode == 2 and "(-> " in ran.stderr and "--overwrite" in ran.stderr
+    assert (files / "episode.gif").read_text() == "a user's episode.gif\n"
+    assert _run([*render, "--overwrite"], tmp_path).returncode == 0
+    assert (files / "link.gif").is_symlink()
+    assert (files / "episode.gif").read_bytes().startswith(b"GIF8")
+    assert sorted(p.name for p in files.iterdir()) == sorted([*USER_FILES, "link.gif"])
+
+
+def test_check_output_file_refuses_what_is_not_a_new_or_replaceable_file(tmp_path):
+    (tmp_path / "mine.md").write_text("mine\n")
+    os.mkfifo(tmp_path / "pipe.md")
+    (tmp_path / "folder.md").mkdir()
+    (tmp_path / "dangling.md").symlink_to("missing.md")
+    (tmp_path / "device.md").symlink_to(os.devnull)
+    refused = {
+        "mine.md": "exists: refusing to replace it; choose another --out, or add --overwrite",
+        "pipe.md": "is a FIFO, not a file",
+        "folder.md": "is a folder; give a file name",
+        "dangling.md": "is a link to nothing",
+        "device.md": "is a character device, not a file",
+        "mine.md/x.md": "mine.md' is a file, not a folder",
+        "x.txt": "--out must end in .md or .json, got",
+        "": "--out is empty",
+    }
+    for name, message in refused.items():
+        path = tmp_path / name if name else ""
+        with pytest.raises((ValueError, OSError), match=re.escape(message)) as caught:
+            io.check_output_file(path, suffixes=(".md", ".json"))
+        assert "PosixPath" not in str(caught.value), name
+    # Only a regular file is replaced with overwrite; the others stay refused.
+    assert io.check_output_file(tmp_path / "mine.md", overwrite=True) == tmp_path / "mine.md"
+    for name in ("pipe.md", "folder.md", "dangling.md", "device.md"):
+        with pytest.raises(ValueError):
+            io.check_output_file(tmp_path / name, overwrite=True)
+    new = tmp_path / "a" / "b" / "new.json"
+    assert io.check_output_file(new, "--x", suffixes=(".json",)) == new
+    assert not (tmp_path / "a").exists()  # nothing is created by the check
+    assert (tmp_path / "mine.md").read_text() == "mine\n"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_check_output_file_refuses_an_unwritable_folder(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        with pytest.raises(PermissionError, match="cannot write in"):
+            io.check_output_file(locked / "x.png", "--out")
+    finally:
+        locked.chmod(0o700)
 
 
 def test_the_refusals_say_what_to_do(refusals):

@@ -52,7 +52,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out",
         default="dispatch.png",
-        help="PNG to write, its folder created if missing (default ./dispatch.png)",
+        help="PNG to write, its folder created if missing (default ./dispatch.png); an "
+        "existing file is refused unless --overwrite",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the --out file if it exists (checked before planning)",
     )
     add_threads_argument(parser)
 
@@ -77,7 +83,7 @@ def _check(args: argparse.Namespace) -> Path:
             f"{args.uavs} UAVs and the target on a {args.size}x{args.size} field, "
             f"got {args.obstacles}"
         )
-    return out_file(args.out, (".png",))
+    return out_file(args.out, (".png",), overwrite=args.overwrite)
 
 
 def _scene(args: argparse.Namespace):

@@ -32,6 +32,12 @@ gets it by using these functions:
 - :func:`running_command` names the command (the CLI sets the subcommand's name, so
   ``evaluate`` never replaces ``report``'s folder); the Python API's default is ``python``.
 
+A command whose ``--out`` is one file (``render``, ``demo``, ``bench planner``, ``bench
+city``) checks it with :func:`check_output_file` before any work: an existing file there may
+be a user's, so it is refused in one line naming it and ``--overwrite`` (which replaces it,
+atomically, as every write here does); a folder, a FIFO or device, a link to one or to
+nothing, and an unwritable folder are refused too.
+
 The names beside a target (``.<name>.tmp-*``, ``.old-*``, ``.lock``, probe files, the
 progress file) come from :func:`side_name`, which shortens and hashes a long name so that
 each stays within the file system's 255-byte limit.
@@ -47,6 +53,7 @@ import json
 import math
 import os
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -70,6 +77,7 @@ __all__ = [
     "NAME_LIMIT",
     "atomic_open",
     "atomic_path",
+    "check_output_file",
     "check_output_folder",
     "claim_folder",
     "current_command",
@@ -332,6 +340,86 @@ def check_output_folder(
             f"{label}: cannot write in {str(parent)!r} ({error.strerror})"
         ) from None
     return target if resolved else given
+
+
+_FILE_KINDS = (
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def check_output_file(
+    path: str | os.PathLike[str],
+    option: str = "--out",
+    *,
+    overwrite: bool = False,
+    suffixes: Sequence[str] = (),
+) -> Path:
+    """Check that one output file can be written at ``path``, before any work starts;
+    returns the file to write (a link to a file is resolved once: its target is replaced,
+    the link stays). Creates nothing; the write itself stays atomic (:func:`atomic_path`).
+
+    Args:
+        path: The file.
+        option: The option that named it, for the messages.
+        overwrite: Replace a file that exists there (without it: refused, since it may be
+            a user's file).
+        suffixes: Allowed suffixes (lower case, with the dot); empty: any.
+
+    Raises:
+        ValueError: A suffix not in ``suffixes``; ``path`` is empty, a folder, not a regular
+            file (a FIFO, a device, a socket), a link to nothing, under a file, or an existing
+            file (without ``overwrite``).
+        PermissionError: Its folder cannot be written.
+    """
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise ValueError(f"{option} is empty: give a file name")
+    given = Path(path)
+    label = f"{option} {str(given)!r}"
+    if suffixes and given.suffix.lower() not in suffixes:
+        raise ValueError(f"{option} must end in {' or '.join(suffixes)}, got {str(given)!r}")
+    target = given
+    if given.is_symlink():
+        target = Path(os.path.realpath(given))
+        label = f"{option} {str(given)!r} (-> {str(target)!r})"
+        if not target.exists():
+            raise ValueError(f"{label} is a link to nothing: choose another {option}")
+    try:
+        mode: int | None = target.stat().st_mode
+    except FileNotFoundError:
+        mode = None
+    except NotADirectoryError:
+        mode = None  # a file on the way: named below
+    if mode is not None:
+        if stat.S_ISDIR(mode):
+            raise ValueError(f"{label} is a folder; give a file name")
+        if not stat.S_ISREG(mode):
+            kind = next((name for test, name in _FILE_KINDS if test(mode)), "not a plain file")
+            raise ValueError(f"{label} is {kind}, not a file: choose another {option}")
+        if not overwrite:
+            raise ValueError(
+                f"{label} exists: refusing to replace it; choose another {option}, or add "
+                f"--overwrite to replace it"
+            )
+    ancestor = target.absolute().parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ValueError(f"{label}: {str(ancestor)!r} is a file, not a folder")
+    # A probe in the nearest folder that exists: an unwritable place fails now, not after
+    # the episode or the benchmark (and nothing is created by bad input).
+    try:
+        handle, probe = tempfile.mkstemp(dir=ancestor, prefix=side_name(target, "probe-"))
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as error:
+        raise PermissionError(
+            f"{label}: cannot write in {str(ancestor)!r} ({error.strerror})"
+        ) from None
+    return target
 
 
 def claim_folder(

@@ -3,7 +3,8 @@
 - :func:`out_folder` / :func:`out_file`: a missing folder is created (parents too) once the
   rest of the input is checked; a path in the way (a file where a folder must be, a folder
   where a file must be) is refused in one ``ValueError`` before any work, and bad input
-  leaves nothing behind.
+  leaves nothing behind; an existing file is refused unless ``--overwrite``
+  (:func:`uav_dispatch.tools.io.check_output_file`).
 - :func:`show_progress`: a progress bar only when stderr is a terminal (a redirected log gets
   no bar) and ``--no-progress`` is not given.
 - :func:`check_count`: a count option within its documented range (``--episodes`` at most
@@ -16,6 +17,8 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+from uav_dispatch.tools.io import check_output_file
 
 #: The most episodes per policy one command plays: every episode is a line of the progress
 #: file and a row of ``results.csv``, kept in memory until the end.
@@ -68,24 +71,26 @@ def out_file(
     suffixes: Sequence[str] = (),
     name: str = "--out",
     create: bool = True,
+    *,
+    overwrite: bool = False,
 ) -> Path:
-    """An output file whose folder is created with its parents if missing.
+    """An output file, checked by :func:`uav_dispatch.tools.io.check_output_file` (an
+    existing file there is refused unless ``overwrite``), whose folder is created with its
+    parents if missing; returns the file to write (a link to a file: its target).
 
     Args:
         path: The file.
         suffixes: Allowed suffixes (lower case, with the dot); empty: any.
         name: The option, for the messages.
         create: Create the folder now (``False``: only check that it can be).
+        overwrite: Replace an existing file (``--overwrite``).
 
     Raises:
-        ValueError: A suffix not in ``suffixes``, ``path`` is a folder, or a parent is a file.
+        ValueError: A suffix not in ``suffixes``, ``path`` is a folder, not a regular file,
+            an existing file (without ``overwrite``), or a parent is a file.
         PermissionError: The folder is missing and cannot be created.
     """
-    file = Path(path)
-    if suffixes and file.suffix.lower() not in suffixes:
-        raise ValueError(f"{name} must end in {' or '.join(suffixes)}, got {str(path)!r}")
-    if file.is_dir():
-        raise ValueError(f"{name} {str(file)!r} is a folder; give a file name")
+    file = check_output_file(path, name, overwrite=overwrite, suffixes=suffixes)
     _check_folder(file.parent, name, create)
     return file
 

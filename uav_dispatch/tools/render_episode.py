@@ -204,7 +204,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out",
         default="episode.gif",
         help="a .gif, or a .mp4 with imageio-ffmpeg; its folder is created if missing "
-        "(default ./episode.gif)",
+        "(default ./episode.gif); an existing file is refused unless --overwrite",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the --out file if it exists (checked before the episode is played)",
     )
     add_env_kwarg_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -230,7 +235,7 @@ def check_args(args: argparse.Namespace) -> Path:
     low, high = SIZE_RANGE
     if not low <= args.size <= high:
         raise ValueError(f"--size must be within {low}..{high} pixels, got {args.size}")
-    out = out_file(args.out, tuple(FORMATS), create=False)
+    out = out_file(args.out, tuple(FORMATS), create=False, overwrite=args.overwrite)
     if out.suffix.lower() == ".mp4" and not has_ffmpeg():
         raise ValueError(
             f"--out {str(out)!r}: an MP4 needs the imageio-ffmpeg package ({MP4_HINT}); "
@@ -244,7 +249,9 @@ def run(args: argparse.Namespace) -> int:
     out = check_args(args)
     kind, env_id, kwargs = resolve_env(args.env, args.config, args.env_kwarg)
     policy = make_any_policy(kind, args.policy)
-    out_file(out, create=True)  # every input is checked: now the folder may be made
+    out_file(
+        out, create=True, overwrite=args.overwrite
+    )  # every input is checked: now the folder may be made
     set_threads(args.threads)
     recording = record_episode(
         kind,

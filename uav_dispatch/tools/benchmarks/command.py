@@ -1,8 +1,10 @@
 """``uav-dispatch bench``: the planner benchmark and the paper's timing scenarios 2-4.
 
-- ``uav-dispatch bench planner [--quick] [--repeats N] [--out table.md|table.json]`` prints
-  the planner table (this project's kernels against scipy and the paper's Python loop, the
-  targets with PASS/FAIL, the machine); see :mod:`uav_dispatch.tools.benchmarks.planner`.
+- ``uav-dispatch bench planner [--quick] [--repeats N] [--out table.md|table.json]
+  [--overwrite]`` prints the planner table (this project's kernels against scipy and the
+  paper's Python loop, the targets with PASS/FAIL, the machine); an existing ``--out`` file
+  is refused before the run unless ``--overwrite``; see
+  :mod:`uav_dispatch.tools.benchmarks.planner`.
 - ``uav-dispatch bench scenario2|scenario3|scenario4|all [--quick] [--repeats N] [--seed S]
   [--budget-scale F] [--out results/]`` runs the timing study and writes CSV, fits, plots and
   ``summary.md`` into the folder; see :mod:`uav_dispatch.tools.benchmarks.study.timing`.
@@ -16,9 +18,9 @@
 - ``uav-dispatch bench fleet [--config SCENARIO] [--duration S] [--num-envs N]``: fleet env
   steps per second, single and batched (N fleets, default 256); see
   :mod:`uav_dispatch.tools.benchmarks.fleet`.
-- ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
-  oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
-  PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
+- ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]
+  [--overwrite]``: the exact oracle on the 256x256 city maps beside scipy and the dense
+  engine, the targets with PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
 - ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
   200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
   see :mod:`uav_dispatch.tools.benchmarks.soak`.
@@ -139,13 +141,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out",
         default=None,
-        help="planner: a .md or .json file (default: print only); study: a folder "
-        "(default results/)",
+        help="planner / city: a .md or .json file (default: print only), not an existing "
+        "one unless --overwrite; study: a folder (default results/)",
     )
     parser.add_argument(
         "--overwrite",
         action="store_true",
-        help="study / full: write into --out even when another command or a person wrote it",
+        help="study / full: write into --out even when another command or a person wrote "
+        "it; planner / city: replace the --out file if it exists",
     )
     parser.add_argument(
         "--no-progress",
@@ -199,11 +202,13 @@ def _check(args: argparse.Namespace) -> None:
             raise ValueError(
                 f"{option} is only for bench env and bench fleet, not bench {args.what}"
             )
-    if args.overwrite and args.what in ("planner", "env", "fleet", "city", "soak"):
+    if args.overwrite and args.what in ("env", "fleet", "soak"):
         raise ValueError(
-            f"--overwrite is only for the studies' folders (bench full, all, scenario2-4), "
+            f"--overwrite is only for --out (bench planner, city, full, all, scenario2-4), "
             f"not bench {args.what}"
         )
+    if args.overwrite and args.what in ("planner", "city") and args.out is None:
+        raise ValueError(f"--overwrite needs --out (bench {args.what} writes only to --out)")
 
 
 def _planner(args: argparse.Namespace, outs: list) -> None:
@@ -234,7 +239,7 @@ def run(args: argparse.Namespace) -> int:
     check_worker_options(args.workers, args.ray_address)
     set_threads(args.threads)
     if args.what == "planner":
-        out = check_out(args.out)
+        out = check_out(args.out, args.overwrite)
         _planner(args, [out] if out is not None else [])
     elif args.what in ("env", "fleet") and args.out is not None:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
@@ -251,7 +256,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.what == "city":
         if args.incidents < 1:
             raise ValueError(f"--incidents must be a positive integer, got {args.incidents}")
-        out = check_out(args.out)
+        out = check_out(args.out, args.overwrite)
         results = run_city_bench(args.quick, args.incidents, args.seed, duration=args.duration)
         print(city_markdown(results))
         if out is not None:

@@ -615,9 +615,10 @@ def write_result(result: dict, out: str | Path) -> Path:
     return write_text(path, planner_markdown(result))
 
 
-def check_out(out: str | Path | None) -> Path | None:
-    """Validate ``--out`` before any work: a ``.md`` or ``.json`` file; its folder is created
-    if missing (:func:`~uav_dispatch.tools.options.out_file`)."""
+def check_out(out: str | Path | None, overwrite: bool = False) -> Path | None:
+    """Validate ``--out`` before any work: a ``.md`` or ``.json`` file, not an existing one
+    unless ``overwrite``; its folder is created if missing
+    (:func:`~uav_dispatch.tools.options.out_file`)."""
     if out is None:
         return None
-    return out_file(out, (".md", ".json"))
+    return out_file(out, (".md", ".json"), overwrite=overwrite)
