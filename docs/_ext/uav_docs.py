@@ -82,7 +82,7 @@ FAMILIES: tuple[Family, ...] = (
         make='gymnasium.make("uav_dispatch/Dispatch-v0")',
         gif="dispatch.gif",
         gif_command="uav-dispatch render --config hotspots --policy oracle --seed 0 "
-        "--max-steps 30 --size 320 --out docs/_static/envs/dispatch.gif",
+        "--max-steps 30 --size 320 --overwrite --out docs/_static/envs/dispatch.gif",
     ),
     Family(
         slug="dispatch_vector",
@@ -93,7 +93,7 @@ FAMILIES: tuple[Family, ...] = (
         'vectorization_mode="vector_entry_point")',
         gif="dispatch_vector.gif",
         gif_command="uav-dispatch render --config paper_60x60 --policy oracle --seed 0 "
-        "--max-steps 30 --size 320 --out docs/_static/envs/dispatch_vector.gif",
+        "--max-steps 30 --size 320 --overwrite --out docs/_static/envs/dispatch_vector.gif",
         fallback="dispatch",
     ),
     Family(
@@ -104,7 +104,7 @@ FAMILIES: tuple[Family, ...] = (
         make="uav_dispatch.fleet_v0.parallel_env()",
         gif="fleet.gif",
         gif_command="uav-dispatch render --config fleet/tiny --policy oracle_flight --seed 0 "
-        "--max-steps 80 --size 320 --out docs/_static/envs/fleet.gif",
+        "--max-steps 80 --size 320 --overwrite --out docs/_static/envs/fleet.gif",
     ),
     Family(
         slug="fleet_vector",
@@ -114,7 +114,7 @@ FAMILIES: tuple[Family, ...] = (
         make="uav_dispatch.fleet_v0.vector_env(num_envs=4)",
         gif="fleet_vector.gif",
         gif_command="uav-dispatch render --config fleet/paper_60x60 --policy oracle_flight "
-        "--seed 0 --max-steps 60 --size 320 --out docs/_static/envs/fleet_vector.gif",
+        "--seed 0 --max-steps 60 --size 320 --overwrite --out docs/_static/envs/fleet_vector.gif",
         fallback="fleet",
     ),
 )
