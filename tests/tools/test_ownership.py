@@ -430,3 +430,20 @@ def test_train_run_folders_follow_the_rule(tmp_path):
     for bad in ("../x", "..", ".", "a/b", "", "x" * 256):
         with pytest.raises(ValueError, match="--name"):
             check_run_dir(runs, bad, True)
+
+
+def test_a_file_saved_at_the_target_during_the_work_survives(tmp_path, monkeypatch):
+    from uav_dispatch.tools import demo
+
+    plan = demo._plan
+
+    def plan_while_a_user_saves(*args):
+        (tmp_path / "d.png").write_text("saved while the demo planned\n")
+        return plan(*args)
+
+    monkeypatch.setattr(demo, "_plan", plan_while_a_user_saves)
+    ran = _run(["demo", "--size", "8", "--obstacles", "4", "--uavs", "2", "--out", "d.png"],
+               tmp_path)  # fmt: skip
+    assert ran.returncode == 2 and "'d.png' exists" in ran.stderr, ran.stderr
+    assert (tmp_path / "d.png").read_text() == "saved while the demo planned\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.png"]

@@ -109,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     _print_decision(field, uav_cells, decision)
     ax = plot_dispatch(field, uav_cells, target, decision, oracle=oracle)
     ax.figure.suptitle(f"{field.height}x{field.width} field, {field.n_obstacles} obstacles")
+    out_file(out, (".png",), overwrite=args.overwrite)  # nothing saved there meanwhile
     save_figure(ax.figure, out, dpi=120)
     print(f"wrote {out}")
     print(f"total {time.perf_counter() - began:.1f} s (the command's work, after imports)")

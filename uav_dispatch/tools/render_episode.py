@@ -266,6 +266,8 @@ def run(args: argparse.Namespace) -> int:
     # One writer per file; a run killed in its save (SIGKILL) left its temporary file: gone.
     with output_lock(out):
         remove_stale_temporaries(out)
+        # A file may have been saved there while the episode played: checked again.
+        out_file(out, create=False, overwrite=args.overwrite)
         save_animation(recording.frames, out, fps=args.fps)
     why = "the episode ended" if recording.ended else f"stopped at --max-steps {args.max_steps}"
     print(

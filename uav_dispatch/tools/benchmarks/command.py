@@ -211,10 +211,12 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--overwrite needs --out (bench {args.what} writes only to --out)")
 
 
-def _planner(args: argparse.Namespace, outs: list) -> None:
+def _planner(args: argparse.Namespace, outs: list, recheck: bool = False) -> None:
     result = run_planner_bench(args.quick, args.repeats or PLANNER_REPEATS)
     print(planner_markdown(result))
     for out in outs:
+        if recheck:  # a file may have been saved there while the benchmark ran
+            check_out(out, args.overwrite)
         print(f"wrote {write_result(result, out)}")
 
 
@@ -240,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
     set_threads(args.threads)
     if args.what == "planner":
         out = check_out(args.out, args.overwrite)
-        _planner(args, [out] if out is not None else [])
+        _planner(args, [out] if out is not None else [], recheck=True)
     elif args.what in ("env", "fleet") and args.out is not None:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
@@ -260,6 +262,7 @@ def run(args: argparse.Namespace) -> int:
         results = run_city_bench(args.quick, args.incidents, args.seed, duration=args.duration)
         print(city_markdown(results))
         if out is not None:
+            check_out(out, args.overwrite)  # a file may have been saved there meanwhile
             print(f"wrote {write_city_result(results, out)}")
     elif args.what == "soak":
         return run_soak(args.steps, args.fleet_steps, not args.no_progress and sys.stderr.isatty())
