@@ -1,6 +1,8 @@
 """No command deletes what it did not write: every subcommand that takes ``--out``, run as
 real processes on a folder holding a user's file (``uav_dispatch.tools.io``'s ownership
-rule), and the replacement of a command's own folder, ``--overwrite``, links and long names.
+rule), every subcommand whose ``--out`` is one file on a user's file of that name
+(``check_output_file``), and the replacement of a command's own folder, ``--overwrite``,
+links and long names.
 
 One child process runs the whole matrix of refusals through ``uav_dispatch.cli.main`` (one
 import of the package instead of one per case); the cases that must write run the same
