@@ -21,6 +21,7 @@ from uav_dispatch.planner.oracle import Engine
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.flight import LATTICE, MAX_SIDE
 from uav_dispatch.world import GENERATORS, Field, make_field
+from uav_dispatch.world.atomic import user_cache_dir
 from uav_dispatch.world.memory import check_memory
 
 FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai", "map"]
@@ -28,6 +29,7 @@ FieldKind = Literal["uniform", "clustered", "city", "rooms", "ascii", "movingai"
 LOADED_SOURCES = {"ascii": "ascii", "movingai": "path", "map": "map"}
 AfterService = Literal["return", "stay"]
 ServiceDistribution = Literal["constant", "exponential", "uniform"]
+SiteWeights = Literal["hotspots", "uniform"]
 CellSpec = int | tuple[int, int]
 
 #: Bytes per incident of an episode: the drawn stream and the simulators' per-incident arrays
@@ -100,7 +102,11 @@ class FieldConfig(ConfigMixin):
             (:func:`uav_dispatch.sim.routes.engine_for`).
         oracle_cache: A folder where the prepared oracle of each field is saved and loaded
             again (``Oracle.save`` / ``Oracle.load``, by a hash of the grid), so that parallel
-            env workers and repeated runs prepare a city map once; ``None``: not saved.
+            env workers and repeated runs prepare a city map once; ``None``: not saved;
+            ``"default"``: the user cache folder (:func:`uav_dispatch.world.atomic.user_cache_dir`:
+            ``$UAV_DISPATCH_CACHE``, else ``$XDG_CACHE_HOME/uav-dispatch``, else
+            ``~/.cache/uav-dispatch``), resolved when the field is first used. The demand-site
+            trees of ``incidents.sites`` are kept in the same folder.
     """
 
     OWNER: ClassVar[str] = "field"
@@ -160,6 +166,13 @@ class FieldConfig(ConfigMixin):
                 raise ValueError(f"field.{source} is required for kind {kind!r}")
             if loaded != kind and given:
                 raise ValueError(f"field.{source} is not used with kind {kind!r}")
+
+    @property
+    def cache_folder(self) -> str | None:
+        """``oracle_cache`` with ``"default"`` resolved to the user cache folder now."""
+        if self.oracle_cache == "default":
+            return str(user_cache_dir())
+        return self.oracle_cache
 
     @property
     def kwargs(self) -> dict[str, Any]:
@@ -303,6 +316,102 @@ class Hotspot(ConfigMixin):
 
 
 @dataclasses.dataclass(frozen=True)
+class SitesConfig(ConfigMixin):
+    """Demand sites: the finite set of cells incidents are drawn from.
+
+    Each site gets one exact single-target tree (:mod:`uav_dispatch.planner.site_trees`), so
+    every dispatch ETA toward an incident, and every next hop of a flight to it, is a look-up.
+
+    Args:
+        count: Draw this many distinct free cells (uniformly, with ``seed``); or
+        cells: The sites themselves, each a cell index or ``(row, col)``.
+        seed: Seed of the drawn sites (``count`` only).
+        weights: ``"hotspots"``: an incident lands at site ``s`` with probability
+            proportional to the cell weight of ``s`` (``background_weight`` plus the covering
+            hotspots' weights, as for incidents anywhere); ``"uniform"``: every site alike.
+    """
+
+    OWNER: ClassVar[str] = "incidents.sites"
+
+    count: int | None = None
+    cells: tuple[CellSpec, ...] | None = None
+    seed: int = 0
+    weights: SiteWeights = "hotspots"
+
+    def __post_init__(self) -> None:
+        checks.check_literal(self.weights, SiteWeights, "incidents.sites.weights")
+        checks.check_int(self.seed, "incidents.sites.seed", minimum=0)
+        if (self.count is None) == (self.cells is None):
+            raise ValueError("incidents.sites needs exactly one of count and cells")
+        if self.count is not None:
+            checks.check_int(self.count, "incidents.sites.count", minimum=1)
+        else:
+            if not isinstance(self.cells, (list, tuple)) or not self.cells:
+                raise TypeError("incidents.sites.cells must be a non-empty list of cells")
+            cells = tuple(
+                checks.check_cell_spec(c, f"incidents.sites.cells[{i}]")
+                for i, c in enumerate(self.cells)
+            )
+            object.__setattr__(self, "cells", cells)
+
+    @property
+    def n_sites(self) -> int:
+        """The number of sites."""
+        return int(self.count) if self.count is not None else len(self.cells or ())
+
+    def cells_on(self, field: Field) -> np.ndarray:
+        """The site cells on ``field`` (int64, read-only): the drawn ones sorted, the listed
+        ones in their order.
+
+        Raises:
+            ValueError: More sites than free cells; a listed site outside the grid, on an
+                obstacle or listed twice (the message names it).
+        """
+        return _site_cells(self, field)
+
+
+@functools.lru_cache(maxsize=16)
+def _site_cells(config: SitesConfig, field: Field) -> np.ndarray:
+    if config.count is not None:
+        if config.count > field.n_free:
+            raise ValueError(
+                f"incidents.sites.count={config.count} is more than the {field.n_free} free "
+                f"cells of {field!r}"
+            )
+        rng = np.random.default_rng(config.seed)
+        cells = np.sort(rng.choice(field.free_cells, size=config.count, replace=False))
+    else:
+        assert config.cells is not None
+        out = []
+        for i, spec in enumerate(config.cells):
+            name = f"incidents.sites.cells[{i}]"
+            cell = checks.resolve_cell(spec, field.shape, name)
+            if field.obstacles.flat[cell]:
+                row, col = divmod(cell, field.width)
+                raise ValueError(f"{name} = cell {cell} (row {row}, col {col}) is an obstacle")
+            out.append(cell)
+        cells = np.array(out, dtype=np.int64)
+        if np.unique(cells).size != cells.size:
+            raise ValueError("incidents.sites.cells lists a cell twice")
+    cells = cells.astype(np.int64)
+    cells.setflags(write=False)
+    return cells
+
+
+def _as_sites(value: object) -> SitesConfig | None:
+    if value is None or isinstance(value, SitesConfig):
+        return value
+    if isinstance(value, Mapping):
+        return SitesConfig.from_dict(value)
+    if isinstance(value, (list, tuple)):
+        return SitesConfig(cells=tuple(value))
+    raise TypeError(
+        "incidents.sites must be a dict ({count: N, seed: S, weights: hotspots}) or a list "
+        f"of cells, got {type(value).__name__}"
+    )
+
+
+@dataclasses.dataclass(frozen=True)
 class IncidentConfig(ConfigMixin):
     """The incident stream of an episode.
 
@@ -316,6 +425,8 @@ class IncidentConfig(ConfigMixin):
             weight]`` lists). A free cell is drawn with probability proportional to
             ``background_weight + sum of the weights of the hotspots covering it``.
         background_weight: Weight of every free cell (>= 0).
+        sites: Draw incidents from a finite set of demand sites (:class:`SitesConfig`, or
+            its dict, or a list of cells) instead of from every free cell; ``None``: anywhere.
     """
 
     OWNER: ClassVar[str] = "incidents"
@@ -326,8 +437,10 @@ class IncidentConfig(ConfigMixin):
     service_distribution: ServiceDistribution = "constant"
     hotspots: tuple[Hotspot, ...] = ()
     background_weight: float = 1.0
+    sites: SitesConfig | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "sites", _as_sites(self.sites))
         rate = checks.check_real(self.rate, "incidents.rate", 0.0, strict=True)
         object.__setattr__(self, "rate", rate)
         n = checks.check_int(self.n_incidents, "incidents.n_incidents", minimum=1)
@@ -356,12 +469,26 @@ class IncidentConfig(ConfigMixin):
         """Plain data; hotspots as dicts."""
         out = super().to_dict()
         out["hotspots"] = [h.to_dict() for h in self.hotspots]
+        out["sites"] = None if self.sites is None else self.sites.to_dict()
         return out
 
     def check_field(self, shape: tuple[int, int]) -> None:
         """Check that every hotspot centre lies inside a grid of ``shape``."""
         for i, spot in enumerate(self.hotspots):
             checks.resolve_cell(spot.cell, shape, f"incidents.hotspots[{i}].cell")
+
+    def check_sites(self, field: Field, regenerate: bool = False) -> None:
+        """Check the demand sites on ``field`` (inside, free, distinct) and that their trees
+        fit in memory, before anything is allocated (the error names the estimate)."""
+        if self.sites is None:
+            return
+        if regenerate:
+            raise ValueError("incidents.sites need a fixed field (field.regenerate is true)")
+        # Imported here: the planner's numba kernels compile on first use, not on import.
+        from uav_dispatch.planner.site_trees import check_tree_memory
+
+        check_tree_memory(self.sites.n_sites, field)
+        self.sites.cells_on(field)
 
 
 def expected_end(incidents: IncidentConfig) -> float:
@@ -449,6 +576,7 @@ class ScenarioConfig(ConfigMixin):
             )
         uavs.check_field(sample)
         incidents.check_field(sample.shape)
+        incidents.check_sites(sample, self.field.regenerate)
         check_time_resolution(incidents, uavs)
 
     def check_field_size(self, field: Field) -> None:

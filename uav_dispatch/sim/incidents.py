@@ -1,5 +1,8 @@
 """The incident stream: Poisson arrivals at free cells, hotspot weighting, service times.
 
+With ``incidents.sites`` the cells are drawn from the demand sites only, each with its own
+cell's weight (``weights: hotspots``) or all alike (``weights: uniform``).
+
 A whole episode's stream is drawn at once, at reset, from a generator of its own (see
 :func:`uav_dispatch.sim.simulator.spawn_episode_generators`), so it depends on the seed only and
 never on the dispatch decisions: policies compared on the same seeds meet the same incidents.
@@ -64,24 +67,45 @@ class IncidentSampler:
     """Draws incident streams on one field (the weights are prepared once).
 
     Args:
-        field: The field; incidents land on its free cells.
+        field: The field; incidents land on its free cells (its demand sites, with
+            ``config.sites``).
         config: The incident options.
+
+    Attributes:
+        sites: The demand-site cells (int64, read-only), or ``None`` for incidents anywhere.
     """
 
     def __init__(self, field: Field, config: IncidentConfig) -> None:
         self.field = field
         self.config = config
         weights = incident_weights(field, config)
+        self.sites: np.ndarray | None = None
+        self._cells = field.free_cells
+        self._uniform = not config.hotspots
+        if config.sites is not None:
+            self.sites = config.sites.cells_on(field)
+            self._cells = self.sites
+            if config.sites.weights == "uniform":
+                weights = np.ones(self.sites.size)
+                self._uniform = True
+            else:
+                index = np.full(field.n_cells, -1, dtype=np.int64)
+                index[field.free_cells] = np.arange(field.n_free)
+                weights = weights[index[self.sites]]
+                if not weights.sum() > 0:
+                    raise ValueError(
+                        "incidents.sites: every site has weight 0 (no site in a hotspot and "
+                        "background_weight 0)"
+                    )
         cdf = np.cumsum(weights)
         self._cdf = cdf / cdf[-1]
-        self._uniform = not config.hotspots
 
     def draw(self, rng: np.random.Generator) -> IncidentStream:
         """One episode's stream of ``config.n_incidents`` incidents."""
         config = self.config
         n = config.n_incidents
         times = np.cumsum(rng.exponential(1.0 / config.rate, size=n))
-        free = self.field.free_cells
+        free = self._cells
         if self._uniform:
             picks = rng.integers(0, free.size, size=n)
         else:

@@ -4,6 +4,14 @@
 per distinct field and engine in a small process-wide LRU cache: a fixed map computes its
 all-pairs table once, however many resets and environment instances use it, and a pickled
 environment re-attaches to the cached tables instead of carrying them.
+
+Demand sites (``incidents.sites``): :meth:`Routes.use_sites` attaches one exact tree per site
+(:class:`~uav_dispatch.planner.site_trees.SiteTrees`, loaded from or saved to the oracle's
+cache folder). From then on every distance to a site is a look-up of its tree, whatever cell
+the UAV starts from, and every path with a site at one end is a walk of that tree (turned
+around for a path that starts at the site, such as the way home after a service). Other
+queries still go to the oracle. The trees are per field, never per episode: a Routes holds no
+episode state.
 """
 
 from __future__ import annotations
@@ -16,6 +24,8 @@ import numpy as np
 
 from uav_dispatch.planner import Oracle
 from uav_dispatch.planner.oracle import Engine, field_hash
+from uav_dispatch.planner.site_trees import SiteTrees, site_trees_for
+from uav_dispatch.planner.visibility_search import VisibilityTable
 from uav_dispatch.sim import kernels
 from uav_dispatch.sim.config import FieldConfig
 from uav_dispatch.world import Field
@@ -54,6 +64,9 @@ class Routes:
         self._paths: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray] | None] = (
             OrderedDict()
         )
+        # Site trees attached by use_sites, and cell -> which of them holds its tree (-1).
+        self.site_trees: list[SiteTrees] = []
+        self._tree_of = np.full(self.field.n_cells, -1, dtype=np.int64)
         width = self.field.width
         cells = np.arange(self.field.n_cells)
         self.centers = np.stack([cells % width + 0.5, cells // width + 0.5], axis=1)
@@ -64,13 +77,48 @@ class Routes:
         self.oracle.prepare()
         return self
 
+    def use_sites(self, sites: np.ndarray, cache_dir: str | None = None) -> SiteTrees:
+        """Attach the exact trees of ``sites`` (loaded from ``cache_dir`` when saved there,
+        else computed, in parallel, and saved there); returns them.
+
+        Idempotent per site set. Sites already covered by attached trees keep those.
+        """
+        for trees in self.site_trees:
+            if trees.sites.size == np.asarray(sites).size and np.array_equal(trees.sites, sites):
+                return trees
+        oracle = self.oracle
+
+        def table() -> VisibilityTable | None:
+            # The oracle's run table (loaded or prepared) saves rebuilding it for the trees;
+            # asked for only when the trees are not in the cache.
+            if oracle.engine != "visibility_search":
+                return None
+            return oracle.prepare()._table
+
+        trees = site_trees_for(self.field, sites, table, cache_dir)
+        index = len(self.site_trees)
+        self.site_trees.append(trees)
+        fresh = trees.sites[self._tree_of[trees.sites] < 0]
+        self._tree_of[fresh] = index
+        return trees
+
+    def tree(self, cell: int) -> SiteTrees | None:
+        """The attached site trees that hold ``cell``'s tree, or ``None``."""
+        index = int(self._tree_of[cell])
+        return self.site_trees[index] if index >= 0 else None
+
     def distances(self, sources: np.ndarray, target: int) -> np.ndarray:
         """Float64 distances from free cells ``sources`` to free cell ``target`` (``inf``:
         unreachable): the values of :meth:`Oracle.distance`.
 
-        With an all-pairs table this is a gather from one read-only row (no validation: the
-        hot path); otherwise one K-goal query, which never builds a full single-target tree.
+        To a demand site: a look-up in its tree (float32 values, within ``2**-24`` relative
+        of the exact distance). With an all-pairs table this is a gather from one read-only
+        row (no validation: the hot path); otherwise one K-goal query, which never builds a
+        full single-target tree.
         """
+        index = self._tree_of[target]
+        if index >= 0:
+            return self.site_trees[index].distances(sources, target)
         if self.oracle.engine == "floyd_warshall":
             row, index = self.oracle.free_distances_to(target), self.oracle.free_index
             return kernels.gather_distances(row, index, sources)
@@ -90,6 +138,8 @@ class Routes:
         result: tuple[np.ndarray, np.ndarray] | None
         if source == target:
             result = (np.array([source], dtype=np.int64), np.zeros(1))
+        elif self._tree_of[target] >= 0 or self._tree_of[source] >= 0:
+            result = self._tree_route(source, target)
         else:
             path = self.oracle.path(source, target)
             result = None if path is None else self._with_lengths(np.asarray(path, np.int64))
@@ -101,6 +151,20 @@ class Routes:
             self._paths.popitem(last=False)
         return result
 
+    def _tree_route(self, source: int, target: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """A path with a site at one end: the walk of the site's tree (from the other end,
+        turned around when the site is the source), its length the tree's distance."""
+        reverse = self._tree_of[target] < 0
+        site, start = (source, target) if reverse else (target, source)
+        trees = self.site_trees[int(self._tree_of[site])]
+        cells = trees.path(start, site)
+        if cells is None:
+            return None
+        if reverse:
+            cells = np.ascontiguousarray(cells[::-1])
+        total = float(trees.distances(np.array([start], dtype=np.int64), site)[0])
+        return cells, kernels.path_lengths(cells, self.field.width, total)
+
     def _with_lengths(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # The end is pinned to the oracle's distance: flight times agree with the ETAs exactly.
         total = float(self.distances(cells[:1], int(cells[-1]))[0])
@@ -108,8 +172,9 @@ class Routes:
 
 
 def routes_for_config(config: FieldConfig, field: Field) -> Routes:
-    """:func:`routes_for` with the engine and the oracle cache folder of a field config."""
-    return routes_for(field, engine_for(config, field), config.oracle_cache)
+    """:func:`routes_for` with the engine and the oracle cache folder of a field config
+    (``"default"`` resolved to the user cache folder)."""
+    return routes_for(field, engine_for(config, field), config.cache_folder)
 
 
 def engine_for(config: FieldConfig, field: Field) -> Engine:

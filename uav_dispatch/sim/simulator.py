@@ -108,10 +108,13 @@ class DispatchSimulator:
         self.uav_config.check_field(field)
         self.field = field
         self.routes = routes_for_config(self.field_config, field)
-        if not self.field_config.regenerate:
+        self._sampler = IncidentSampler(field, self.incident_config)
+        if self._sampler.sites is not None:
+            # Demand sites: every ETA and path is a look-up of a site tree (no base trees).
+            self.routes.use_sites(self._sampler.sites, self.field_config.cache_folder)
+        elif not self.field_config.regenerate:
             self.routes.prepare()  # once per fixed field (the routes are cached per field)
             self._warm_base_trees(field)
-        self._sampler = IncidentSampler(field, self.incident_config)
 
     def _warm_base_trees(self, field: Field) -> None:
         """Without an all-pairs table, compute the single-target tree of every fixed base once:
@@ -237,6 +240,8 @@ class DispatchSimulator:
         self.__dict__.update(state)
         if self.field is not None:
             self.routes = routes_for_config(self.field_config, self.field)
+            if self._sampler is not None and self._sampler.sites is not None:
+                self.routes.use_sites(self._sampler.sites, self.field_config.cache_folder)
         self.timelines = None
         if timeline_state is not None:
             # Timelines exist only after reset(), which set the field: routes were rebuilt above.
