@@ -97,13 +97,14 @@ class OracleFlightPolicy(_StateReader):
 
     def plan(self, k: int) -> np.ndarray:
         """Lattice waypoints ``(N, 2)`` of UAV ``k`` from where it is to its target."""
-        sim, oracle = self.sim, self.env.oracle
+        sim = self.sim
         target = int(sim.targets[k])
-        column = oracle.distances_to(target)
+        # The simulator's own column and path: the target's tree with demand sites.
+        column = sim.distance_column(target)
         _, start = flight.entry(sim.grid, sim.pos[k, 0], sim.pos[k, 1], column)
         if start < 0:
             return np.empty((0, 2), dtype=np.int64)
-        cells = oracle.path(int(start), target)
+        cells = sim.path(int(start), target)
         return flight.cell_centers_lattice(np.array(cells), self.env.field.width)
 
     def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:

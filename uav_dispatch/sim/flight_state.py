@@ -10,9 +10,10 @@ import numpy as np
 
 from uav_dispatch.planner import Oracle
 from uav_dispatch.sim import flight
+from uav_dispatch.sim.checks import resolve_cell
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.incidents import IncidentSampler
-from uav_dispatch.sim.routes import routes_for_config
+from uav_dispatch.sim.routes import Routes, routes_for_config
 from uav_dispatch.sim.simulator import spawn_episode_generators
 from uav_dispatch.world import Field
 
@@ -52,6 +53,7 @@ class FlightState:
         self.speed_feature = self.speeds / self.speeds.max()
         self.field: Field | None = None
         self.oracle: Oracle | None = None
+        self.routes: Routes | None = None
         k = self.uavs.n_uavs
         self.pos = np.zeros((k, 2), dtype=np.int64)
         self.goal = np.zeros((k, 2), dtype=np.int64)
@@ -84,14 +86,30 @@ class FlightState:
             return
         self.uavs.check_field(field)
         self.field = field
-        self.oracle = routes_for_config(self.config.field, field).oracle
+        self._sampler = IncidentSampler(field, self.config.incidents)
+        self._attach_routes(field)
         self.grid = field.obstacles.astype(np.uint8)
         k, n = self.uavs.n_uavs, field.n_cells
         self.dist = np.full((k, n), np.inf)
         self.hops = np.full((k, n if self.keep_next_hops else 0), -1, dtype=np.int64)
         self._columns: dict[int, np.ndarray] = {}
         self._hop_columns: dict[int, np.ndarray] = {}
-        self._sampler = IncidentSampler(field, self.config.incidents)
+
+    def _attach_routes(self, field: Field) -> None:
+        """The field's routes and oracle; with demand sites, the trees of the sites and of
+        fixed bases (every target of a flight is then one of them: its distance column and
+        next hops are rows of a tree, no search)."""
+        self.routes = routes_for_config(self.config.field, field)
+        self.oracle = self.routes.oracle
+        sites = self._sampler.sites
+        if sites is None:
+            return
+        cache = self.config.field.cache_folder
+        self.routes.use_sites(sites, cache)
+        if isinstance(self.uavs.bases, tuple):
+            bases = [resolve_cell(b, field.shape, "bases") for b in self.uavs.bases]
+            homes = np.unique(np.array(bases, dtype=np.int64))
+            self.routes.use_sites(homes, cache)
 
     # ------------------------------------------------------------------ episode
     def reset(self, rng: np.random.Generator) -> int:
@@ -197,14 +215,32 @@ class FlightState:
         if self.keep_next_hops:
             hops = self._hop_columns.get(cell)
             if hops is None:
-                hops = _remember(self._hop_columns, cell, oracle.next_hops(cell))
+                tree = self.routes.tree(cell) if self.routes is not None else None
+                hop = oracle.next_hops(cell) if tree is None else tree.next_hops(cell)
+                hops = _remember(self._hop_columns, cell, hop)
             self.hops[k] = hops
         self.replan[k] = True
+
+    def distance_column(self, cell: int) -> np.ndarray:
+        """Read-only float64 ``(n_cells,)`` distances to ``cell`` (the site's or base's tree
+        with demand sites, else the oracle's), cached per target."""
+        return self._column(cell)
+
+    def path(self, source: int, target: int) -> np.ndarray | None:
+        """A shortest path of cells from ``source`` to ``target`` (``None``: unreachable):
+        the walk of the target's tree when it has one, else the oracle's path."""
+        tree = self.routes.tree(target) if self.routes is not None else None
+        if tree is not None:
+            return tree.path(source, target)
+        cells = self._world[1].path(source, target)
+        return None if cells is None else np.array(cells, dtype=np.int64)
 
     def _column(self, cell: int) -> np.ndarray:
         column = self._columns.get(cell)
         if column is None:
-            column = _remember(self._columns, cell, self._world[1].distances_to(cell))
+            tree = self.routes.tree(cell) if self.routes is not None else None
+            values = self._world[1].distances_to(cell) if tree is None else tree.distances_to(cell)
+            column = _remember(self._columns, cell, values)
         return column
 
     def _start_leg(self, k: int, cell: int) -> None:
@@ -305,12 +341,12 @@ class FlightState:
     def planned_paths(self) -> list[np.ndarray]:
         """Each UAV's remaining oracle route as ``(N, 2)`` points: its position, then the
         planner's path from its entry cell to its target (for rendering)."""
-        field, oracle = self._world
+        field, _ = self._world
         centers = flight.cell_centers_lattice(np.arange(field.n_cells), field.width)
         paths = []
         for k in range(self.uavs.n_uavs):
             _, start = flight.entry(self.grid, self.pos[k, 0], self.pos[k, 1], self.dist[k])
-            cells = oracle.path(int(start), int(self.targets[k])) if start >= 0 else None
+            cells = self.path(int(start), int(self.targets[k])) if start >= 0 else None
             points = [self.pos[k]] + ([] if cells is None else [centers[c] for c in cells])
             paths.append(np.array(points) / flight.LATTICE)
         return paths
@@ -319,13 +355,13 @@ class FlightState:
     def __getstate__(self) -> dict[str, Any]:
         # The oracle's tables are found again in the per-field cache (or rebuilt) on unpickling.
         state = self.__dict__.copy()
-        state.update(oracle=None, _columns={}, _hop_columns={})
+        state.update(oracle=None, routes=None, _columns={}, _hop_columns={})
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         if self.field is not None:
-            self.oracle = routes_for_config(self.config.field, self.field).oracle
+            self._attach_routes(self.field)
 
 
 def episode_metrics(
