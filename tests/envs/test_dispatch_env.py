@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 import uav_dispatch
 from uav_dispatch import Field
 from uav_dispatch.envs import ENV_IDS, ENV_SPECS, DispatchConfig, DispatchEnv, load_scenario
-from uav_dispatch.envs.registry import CITY_IDS, SCENARIO_IDS
+from uav_dispatch.envs.registry import ANYWHERE_IDS, CITY_IDS, SCENARIO_IDS, SITE_IDS, without_sites
 from uav_dispatch.sim.scenario_files import SCENARIOS_DIR
 
 CONFIGS_DIR = SCENARIOS_DIR
@@ -45,9 +45,11 @@ HAS_RENDER = importlib.util.find_spec("uav_dispatch.render") is not None
 
 
 def _env_id_params() -> list:
-    """Every registered id (each shipped scenario has one); the city maps in the slow tier."""
+    """Every registered id (each shipped scenario has one); the city maps in the slow tier,
+    the demand-site ones (2,000 trees each: minutes of CPU) in a test of their own below."""
     slow = pytest.mark.slow  # seconds to prepare each city map's oracle
-    return [pytest.param(i, id=i, marks=[slow] if i in CITY_IDS else []) for i in ENV_IDS]
+    ids = [i for i in ENV_IDS if i not in SITE_IDS]
+    return [pytest.param(i, id=i, marks=[slow] if i in CITY_IDS else []) for i in ids]
 
 
 def _make_cases() -> list:
@@ -134,6 +136,27 @@ def test_every_shipped_dispatch_scenario_is_registered_with_its_kwargs():
         assert file_id == "uav_dispatch/Dispatch-v0" and spec.kwargs == kwargs
         # One step per incident: the time limit never cuts the scenario's stream short.
         assert spec.max_episode_steps >= kwargs["incidents"]["n_incidents"]
+        # Every registered config is valid (cheap: no site tree is built here).
+        DispatchConfig.from_dict(kwargs)
+    # The v0 city ids: the same scenario with incidents anywhere, no cache folder.
+    for name, env_id in ANYWHERE_IDS.items():
+        kwargs = gym.spec(env_id).kwargs
+        assert "sites" not in kwargs["incidents"] and "oracle_cache" not in kwargs["field"]
+        assert kwargs == without_sites(load_scenario(name)[1])
+        assert gym.spec(SCENARIO_IDS[name]).kwargs["incidents"]["sites"]["count"] == 2000
+
+
+@pytest.mark.slow  # prepares the oracle of each 256x256 map
+@pytest.mark.parametrize("env_id", SITE_IDS)
+def test_city_site_ids_with_a_few_sites_pass_the_checkers(env_id: str):
+    kwargs = gym.spec(env_id).kwargs
+    incidents = {**kwargs["incidents"], "sites": {"count": 12, "seed": 0}}
+    env = gym.make(env_id, incidents=incidents)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    runs = [_episode(gym.make(env_id, incidents=incidents), seed, _oracle)[0] for seed in (3, 3)]
+    _assert_same_trace(runs[0], runs[1])
 
 
 # ---------------------------------------------------------------------- determinism

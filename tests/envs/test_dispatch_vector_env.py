@@ -18,7 +18,7 @@ import uav_dispatch  # noqa: F401  (registers the ids)
 from uav_dispatch import Field
 from uav_dispatch.envs import dispatch_vector_env, load_scenario
 from uav_dispatch.envs.dispatch_vector_env import DispatchVectorEnv
-from uav_dispatch.envs.registry import CITY_IDS, ENV_SPECS
+from uav_dispatch.envs.registry import ANYWHERE_IDS, ENV_SPECS
 from uav_dispatch.planner.rule import soonest, soonest_rows
 from uav_dispatch.policies.dispatch import OraclePolicy
 from uav_dispatch.sim import batch, routes_for
@@ -191,7 +191,7 @@ def test_reset_seeds_env_i_with_seed_plus_i() -> None:
 
 def test_scenario_ids_make_vec() -> None:
     for spec in ENV_SPECS:
-        if spec["id"] in CITY_IDS:
+        if spec["id"] in ANYWHERE_IDS.values():
             assert "vector_entry_point" not in spec  # no all-pairs table: sync stays default
             continue
         assert spec["vector_entry_point"].endswith(":DispatchVectorEnv")

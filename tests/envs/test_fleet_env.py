@@ -16,7 +16,7 @@ from pettingzoo.test import api_test, parallel_api_test
 
 from uav_dispatch import fleet_v0
 from uav_dispatch.envs.fleet_config import FleetEnvConfig
-from uav_dispatch.envs.registry import PARALLEL_ENVS
+from uav_dispatch.envs.registry import PARALLEL_ENVS, without_sites
 from uav_dispatch.envs.scenarios import load_fleet_scenario
 from uav_dispatch.policies.dispatch import NearestIdlePolicy, OraclePolicy
 from uav_dispatch.policies.flight import (
@@ -503,9 +503,14 @@ def test_ppo_trains_through_supersuit_vector_envs() -> None:
 
 
 @pytest.mark.slow  # prepares the oracle of a 256x256 map
+@pytest.mark.parametrize("sites", [None, 16], ids=["anywhere", "16-sites"])
 @pytest.mark.parametrize("name", ["fleet/berlin", "fleet/paris", "fleet/den520d"])
-def test_city_map_fleet_scenarios_pass_the_parallel_api_test(name: str) -> None:
+def test_city_map_fleet_scenarios_pass_the_parallel_api_test(name: str, sites: int | None) -> None:
     _, kwargs = load_fleet_scenario(name)
+    # The shipped 2,000 site trees are the benchmark's (minutes of CPU): a few sites here.
+    kwargs = without_sites(kwargs)
+    if sites is not None:
+        kwargs["incidents"]["sites"] = {"count": sites, "seed": 0}
     env = fleet_v0.parallel_env(**kwargs)
     parallel_api_test(env, num_cycles=60)
     # With velocity commands the oracle flight policy flies its legs without a blocked move

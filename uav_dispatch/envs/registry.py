@@ -60,34 +60,58 @@ SCENARIO_IDS: dict[str, str] = {
     "city": "uav_dispatch/Dispatch-City-v0",
     "rooms": "uav_dispatch/Dispatch-Rooms-v0",
     "hotspots": "uav_dispatch/Dispatch-Hotspots-v0",
+    # v1: incidents at 2,000 demand sites, one exact tree each, cached on disk.
+    "berlin": "uav_dispatch/Dispatch-Berlin-v1",
+    "paris": "uav_dispatch/Dispatch-Paris-v1",
+    "den520d": "uav_dispatch/Dispatch-Den520d-v1",
+}
+#: The first version of the city ids: the same scenario with incidents anywhere (no
+#: ``incidents.sites``) and no cache folder, each decision an exact search.
+ANYWHERE_IDS: dict[str, str] = {
     "berlin": "uav_dispatch/Dispatch-Berlin-v0",
     "paris": "uav_dispatch/Dispatch-Paris-v0",
     "den520d": "uav_dispatch/Dispatch-Den520d-v0",
 }
+#: City ids with demand sites: each builds (or loads from the cache) 2,000 site trees, so
+#: the tests make them with a few sites only.
+SITE_IDS: tuple[str, ...] = tuple(SCENARIO_IDS[name] for name in ANYWHERE_IDS)
 #: Ids on the 256x256 benchmark maps (seconds to prepare their oracle: slow-tier tests).
-CITY_IDS: tuple[str, ...] = (
-    "uav_dispatch/Dispatch-Berlin-v0",
-    "uav_dispatch/Dispatch-Paris-v0",
-    "uav_dispatch/Dispatch-Den520d-v0",
-)
+CITY_IDS: tuple[str, ...] = (*ANYWHERE_IDS.values(), *SITE_IDS)
 
 
-def _scenario_spec(name: str, env_id: str) -> dict[str, Any]:
+def without_sites(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """Scenario kwargs with incidents anywhere: ``incidents.sites`` and the cache folder
+    that only the site trees needed removed (the v0 city ids)."""
+    out = copy.deepcopy(dict(kwargs))
+    incidents = dict(out.get("incidents") or {})
+    incidents.pop("sites", None)
+    out["incidents"] = incidents
+    field = dict(out.get("field") or {})
+    field.pop("oracle_cache", None)
+    out["field"] = field
+    return out
+
+
+def _scenario_spec(name: str, env_id: str, anywhere: bool = False) -> dict[str, Any]:
     base_id, kwargs = read_scenario(name, "uav_dispatch/Dispatch-v0")
+    if anywhere:
+        kwargs = without_sites(kwargs)
     base = next(spec for spec in BASE_SPECS if spec["id"] == base_id)
     n_incidents = (kwargs.get("incidents") or {}).get("n_incidents", 0)
     # One step per incident: the time limit must never cut a scenario's stream short.
     steps = max(int(base["max_episode_steps"]), int(n_incidents))
     spec = {**base, "id": env_id, "max_episode_steps": steps, "kwargs": kwargs}
-    if env_id in CITY_IDS:
-        # No all-pairs table on a city map: make_vec keeps its default (sync) there.
+    if anywhere:
+        # No all-pairs table and no site trees: make_vec keeps its default (sync) there.
         del spec["vector_entry_point"]
     return spec
 
 
-#: One row per registered id: the base ids, then the scenario ids.
-ENV_SPECS: tuple[dict[str, Any], ...] = BASE_SPECS + tuple(
-    _scenario_spec(name, env_id) for name, env_id in SCENARIO_IDS.items()
+#: One row per registered id: the base ids, the scenario ids, then the v0 city ids.
+ENV_SPECS: tuple[dict[str, Any], ...] = (
+    BASE_SPECS
+    + tuple(_scenario_spec(name, env_id) for name, env_id in SCENARIO_IDS.items())
+    + tuple(_scenario_spec(name, env_id, anywhere=True) for name, env_id in ANYWHERE_IDS.items())
 )
 
 #: Every registered id, in table order.
