@@ -69,6 +69,30 @@ CONFIGS: dict[str, dict[str, Any]] = {
         "drop_penalty": 7.0,
         "reward_scale": 0.5,
     },
+    # Demand sites: the kernel reads site trees and base trees instead of all pairs.
+    "sites-fixed-bases": {
+        "n_uavs": 3,
+        "bases": [[1, 3], [7, 7], [4, 4]],
+        "field": SMALL,
+        "incidents": {
+            "rate": 0.9,
+            "n_incidents": 15,
+            "hotspots": [{"cell": [2, 2], "radius": 2.0, "weight": 20.0}],
+            "sites": {"count": 10, "seed": 2},
+        },
+    },
+    "sites-stay": {
+        "after_service": "stay",
+        "field": SMALL,
+        "incidents": {"n_incidents": 11, "sites": {"count": 6, "seed": 0, "weights": "uniform"}},
+    },
+    "sites-split-field": {
+        "n_uavs": 2,
+        "bases": [0, 8],
+        "field": {"kind": "ascii", "ascii": SPLIT},
+        "incidents": {"rate": 0.4, "n_incidents": 8, "sites": [[0, 1], [2, 7], [1, 6]]},
+        "drop_penalty": 7.0,
+    },
 }
 
 

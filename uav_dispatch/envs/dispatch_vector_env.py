@@ -23,7 +23,7 @@ from uav_dispatch.envs.config import DispatchConfig
 from uav_dispatch.envs.dispatch_env import DispatchEnv, feature_xy
 from uav_dispatch.planner.oracle import TIE_RTOL
 from uav_dispatch.sim import batch
-from uav_dispatch.sim.checks import check_keys
+from uav_dispatch.sim.checks import check_keys, resolve_cell
 from uav_dispatch.sim.config import UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler
 from uav_dispatch.sim.routes import Routes, routes_for_config
@@ -281,11 +281,17 @@ class DispatchVectorEnv(VectorEnv):
         if not self._regenerate:
             routes = template.sim.routes
             assert routes is not None  # a fixed field's routes exist from __init__
-            _check_engine(routes, f"the field {routes.field!r}")
             self._routes = routes
             self._sampler = IncidentSampler(routes.field, self.config.incidents)
-            dist, hops = _fixed_tables(routes)
-            self._dist, self._hops = dist, hops
+            if self._sampler.sites is not None:
+                self._setup_site_tables(routes, self._sampler.sites)
+            else:
+                _check_engine(routes, f"the field {routes.field!r}")
+                dist, hops = _fixed_tables(routes)
+                self._dist, self._hops = dist, hops
+                self._target_row = self._home_row = routes.oracle.free_index[None, :].copy()
+                self._home = dist
+                self._hop_of = routes.oracle.free_index
             self._dist_offset = np.zeros(n_envs, dtype=np.int64)
             self._compact = routes.oracle.free_index[None, :].copy()
             self._free = routes.field.free_cells[None, :].astype(np.int64)
@@ -301,14 +307,50 @@ class DispatchVectorEnv(VectorEnv):
                 f"{MAX_REGENERATED_TABLE_BYTES / 1024**3:.0f} GiB: use fewer envs"
             )
         self._dist = np.full((n_envs * n_cells, n_cells), np.inf, dtype=np.float32)
+        self._home = self._dist
         self._hops = np.full((n_envs * k, n_cells), -1, dtype=np.int32)
         self._dist_offset = np.arange(n_envs, dtype=np.int64) * n_cells
         self._compact = np.full((n_envs, n_cells), -1, dtype=np.int64)
+        # Rows of a slot's table are its compact cells: the same map for targets and bases.
+        self._target_row = self._home_row = self._compact
         self._free = np.zeros((n_envs, n_cells), dtype=np.int64)
         self._field_of = np.arange(n_envs, dtype=np.int64)
         self._hop_row = np.arange(n_envs * k, dtype=np.int64).reshape(n_envs, k)
         self._samplers: list[IncidentSampler | None] = [None] * n_envs
         self._routes_of: dict[int, Routes] = {}
+
+    def _setup_site_tables(self, routes: Routes, sites: np.ndarray) -> None:
+        """Demand sites: the kernel reads the site trees as its distance table (row: the
+        site's, no copy) and one tree per fixed base for the ways home, exactly the trees the
+        single env reads (:func:`uav_dispatch.sim.routes.use_demand_sites`)."""
+        trees = routes.use_sites(sites)  # attached by the template env: no work here
+        field = routes.field
+        self._dist = trees.dist
+        self._target_row = trees.row_of[None, :].copy()
+        returns = self.config.after_service == "return"
+        bases = self._uavs.bases
+        if returns and not isinstance(bases, tuple):
+            raise ValueError(
+                "DispatchVectorEnv with incidents.sites needs fixed bases (a list of cells) "
+                "or after_service: stay: the way home to a random base has no tree"
+            )
+        homes: list[int] = []
+        if returns and isinstance(bases, tuple):
+            cells = [resolve_cell(b, field.shape, "bases") for b in bases]
+            homes = sorted(set(cells))
+        m = field.n_free
+        home = np.full((max(len(homes), 1), m), np.inf, dtype=np.float32)
+        hops = np.full((max(len(homes), 1), m), -1, dtype=np.int32)
+        self._hop_of = np.zeros(field.n_cells, dtype=np.int64)
+        compact = routes.oracle.free_index
+        for r, cell in enumerate(homes):
+            tree = routes.tree(cell)
+            assert tree is not None  # the template attached every fixed base's tree
+            home[r] = tree.free_distances(cell)
+            hops[r] = _compact_hops(tree.next_hops(cell)[field.free_cells], compact)
+            self._hop_of[cell] = r
+        self._home, self._hops = home, hops
+        self._home_row = self._hop_of[None, :].copy()
 
     def _allocate(self) -> None:
         n_envs, k, n = self.num_envs, self._k, self._n
@@ -388,7 +430,7 @@ class DispatchVectorEnv(VectorEnv):
         for log, fill in zip(self._logs, (np.inf, np.inf, -1), strict=True):
             log[envs] = fill
         if not regenerate:
-            self._hop_row[envs] = self._routes.oracle.free_index[bases_[envs]]
+            self._hop_row[envs] = self._hop_of[bases_[envs]]
 
     def _use_field(self, i: int, field: Field) -> IncidentSampler:
         """Env ``i``'s new field: its oracle (cached per field, as the single env's) and its
@@ -425,6 +467,9 @@ class DispatchVectorEnv(VectorEnv):
         tables = (
             self._dist,
             self._dist_offset,
+            self._target_row,
+            self._home,
+            self._home_row,
             self._hops,
             self._hop_row,
             self._compact,

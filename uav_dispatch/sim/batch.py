@@ -22,9 +22,13 @@ whole trajectories) and, for :func:`return_state`, :func:`plan_return` and :func
 a plain-Python plan and scan of the return in the same test file.
 
 Tables (float32 distances and int32 next hops over the free cells, as the oracle's
-Floyd-Warshall engine holds them): distances to free cell ``t`` of episode ``i``'s field
-are row ``dist_offset[i] + compact[f, t]`` of ``dist`` (``f = field_of[i]``); the next hop
-of compact cell ``u`` toward UAV ``k``'s base is ``hops[hop_row[i, k], u]``, a compact index.
+Floyd-Warshall engine holds them): distances to cell ``t`` of episode ``i``'s field
+are row ``dist_offset[i] + target_row[f, t]`` of ``dist`` (``f = field_of[i]``), distances to
+its UAV's base ``b`` row ``dist_offset[i] + home_row[f, b]`` of ``home``; the next hop of compact
+cell ``u`` toward UAV ``k``'s base is ``hops[hop_row[i, k], u]``, a compact index. With an
+all-pairs table ``target_row`` and ``home_row`` are the compact index and ``home`` is ``dist``;
+with demand sites ``dist`` holds one tree per site and ``home`` one per base
+(:mod:`uav_dispatch.planner.site_trees`), each row indexed by its own map.
 """
 
 from __future__ import annotations
@@ -150,20 +154,17 @@ def _prepare(
     t: float,
     target: int,
     f: int,
-    dist: np.ndarray,
-    dist_offset: np.ndarray,
-    hops: np.ndarray,
-    hop_row: np.ndarray,
-    compact: np.ndarray,
-    free: np.ndarray,
-    width: int,
+    tables: tuple,
     speeds: np.ndarray,
     state: tuple,
 ) -> None:
     """The pending decision of episode ``i`` at time ``t`` for an incident at ``target``."""
+    dist, dist_offset, target_row, home, home_row, hops, hop_row, compact, free = tables[:9]
+    width = tables[11]
     bases, free_cell, free_time, pending, uav_cells, ready, dist_now, etas = state[:8]
     plan_cells, plan_times, plan_len = state[8], state[9], state[10]
     comp = compact[f]
+    rows, homes = target_row[f], home_row[f]
     for k in range(speeds.size):
         if free_time[i, k] > t:
             uav_cells[i, k] = free_cell[i, k]
@@ -171,23 +172,23 @@ def _prepare(
         elif pending[i, k]:
             base = bases[i, k]
             if plan_len[i, k] == 0:  # first look at this return: plan it once
-                total = np.float64(dist[dist_offset[i] + comp[base], comp[free_cell[i, k]]])
+                total = np.float64(home[dist_offset[i] + homes[base], comp[free_cell[i, k]]])
                 plan_len[i, k] = plan_return(
                     free_cell[i, k], free_time[i, k], base, speeds[k], total,
                     hops[hop_row[i, k]], comp, free[f], width, plan_cells[i, k],
                     plan_times[i, k],
                 )  # fmt: skip
             if plan_len[i, k] > 0:
-                cell, when, home, home_time = scan_plan(
+                cell, when, at_home, home_time = scan_plan(
                     t, plan_cells[i, k], plan_times[i, k], plan_len[i, k]
                 )
             else:  # longer than the plan buffer: walk it again
-                total = np.float64(dist[dist_offset[i] + comp[base], comp[free_cell[i, k]]])
-                cell, when, home, home_time = return_state(
+                total = np.float64(home[dist_offset[i] + homes[base], comp[free_cell[i, k]]])
+                cell, when, at_home, home_time = return_state(
                     t, free_cell[i, k], free_time[i, k], base, speeds[k], total,
                     hops[hop_row[i, k]], comp, free[f], width,
                 )  # fmt: skip
-            if home:
+            if at_home:
                 free_cell[i, k] = base
                 free_time[i, k] = home_time
                 pending[i, k] = False
@@ -201,7 +202,7 @@ def _prepare(
         if target < 0:
             dist_now[i, k] = np.inf
         else:
-            d = dist[dist_offset[i] + comp[target], comp[uav_cells[i, k]]]
+            d = dist[dist_offset[i] + rows[target], comp[uav_cells[i, k]]]
             dist_now[i, k] = np.float64(d)
         etas[i, k] = ready[i, k] + dist_now[i, k] / speeds[k]
 
@@ -224,7 +225,8 @@ def step_batch(
     Args:
         mode: int8 ``(N,)``: :data:`STEP`, :data:`START` or :data:`SKIP` per episode.
         actions: int64 ``(N,)``, valid UAV indices (checked by the caller).
-        tables: ``(dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width)``.
+        tables: ``(dist, dist_offset, target_row, home, home_row, hops, hop_row, compact,
+            free, field_of, xy, width)`` (see the module docstring).
         fleet: ``(speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty,
             tie_rtol)``.
         streams: ``(times, cells, service)``, ``(N, n)`` each.
@@ -235,7 +237,7 @@ def step_batch(
         out: ``(obs, idle, mask, reward, terminated, response_time, dropped, oracle)``,
             written (``oracle``: :func:`soonest_row` of the new ETAs, 0 when none is finite).
     """
-    dist, dist_offset, hops, hop_row, compact, free, field_of, xy, width = tables
+    field_of, xy = tables[9], tables[10]
     speeds, speed_feature, returns, with_eta, tau, reward_scale, drop_penalty, tie_rtol = fleet
     times, cells, service = streams
     (
@@ -296,8 +298,7 @@ def step_batch(
                 t, target = clock[i], -1
         clock[i] = t
         incident[i] = target
-        _prepare(i, t, target, f, dist, dist_offset, hops, hop_row, compact, free, width,
-                 speeds, state)  # fmt: skip
+        _prepare(i, t, target, f, tables, speeds, state)
         terminated[i] = index[i] >= n
         decision_features_into(
             obs[i], idle[i], mask[i], xy, uav_cells[i], ready[i], etas[i], t, tau,

@@ -10,10 +10,9 @@ import numpy as np
 
 from uav_dispatch.planner import Oracle
 from uav_dispatch.sim import flight
-from uav_dispatch.sim.checks import resolve_cell
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.incidents import IncidentSampler
-from uav_dispatch.sim.routes import Routes, routes_for_config
+from uav_dispatch.sim.routes import Routes, routes_for_config, use_demand_sites
 from uav_dispatch.sim.simulator import spawn_episode_generators
 from uav_dispatch.world import Field
 
@@ -104,12 +103,9 @@ class FlightState:
         sites = self._sampler.sites
         if sites is None:
             return
-        cache = self.config.field.cache_folder
-        self.routes.use_sites(sites, cache)
-        if isinstance(self.uavs.bases, tuple):
-            bases = [resolve_cell(b, field.shape, "bases") for b in self.uavs.bases]
-            homes = np.unique(np.array(bases, dtype=np.int64))
-            self.routes.use_sites(homes, cache)
+        self.routes = use_demand_sites(
+            self.routes, sites, self.uavs, self.config.field.cache_folder
+        )
 
     # ------------------------------------------------------------------ episode
     def reset(self, rng: np.random.Generator) -> int:

@@ -24,10 +24,10 @@ import numpy as np
 
 from uav_dispatch.planner import Oracle
 from uav_dispatch.planner.oracle import Engine, field_hash
-from uav_dispatch.planner.site_trees import SiteTrees, site_trees_for
+from uav_dispatch.planner.site_trees import SiteTrees, site_trees_for, sites_hash
 from uav_dispatch.planner.visibility_search import VisibilityTable
-from uav_dispatch.sim import kernels
-from uav_dispatch.sim.config import FieldConfig
+from uav_dispatch.sim import checks, kernels
+from uav_dispatch.sim.config import FieldConfig, UavConfig
 from uav_dispatch.world import Field
 
 #: How many fields keep their oracle alive (an all-pairs table at 60x60 is about 100 MB).
@@ -66,6 +66,8 @@ class Routes:
         )
         # Site trees attached by use_sites, and cell -> which of them holds its tree (-1).
         self.site_trees: list[SiteTrees] = []
+        # The routes of scenarios with demand sites on this field (use_demand_sites).
+        self._demand: dict[tuple[str, tuple[int, ...]], Routes] = {}
         self._tree_of = np.full(self.field.n_cells, -1, dtype=np.int64)
         width = self.field.width
         cells = np.arange(self.field.n_cells)
@@ -169,6 +171,34 @@ class Routes:
         # The end is pinned to the oracle's distance: flight times agree with the ETAs exactly.
         total = float(self.distances(cells[:1], int(cells[-1]))[0])
         return cells, kernels.path_lengths(cells, self.field.width, total)
+
+
+def use_demand_sites(
+    routes: Routes, sites: np.ndarray, uavs: UavConfig, cache_dir: str | None
+) -> Routes:
+    """The routes of a scenario with demand ``sites``: a :class:`Routes` over the same oracle
+    with the trees of the sites and then of the fixed bases attached (a way home is then the
+    walk of its base's tree, as the batched simulators read it; with random bases it is a site
+    tree's walk, turned around).
+
+    One such Routes per field, site set and base set, kept by ``routes`` (the field's shared
+    one, which itself stays without trees: a scenario without sites on the same field keeps
+    the oracle's exact values).
+    """
+    homes: tuple[int, ...] = ()
+    if isinstance(uavs.bases, tuple):
+        shape = routes.field.shape
+        cells = [checks.resolve_cell(b, shape, f"bases[{i}]") for i, b in enumerate(uavs.bases)]
+        homes = tuple(sorted(set(cells)))
+    key = (sites_hash(sites), homes)
+    demand = routes._demand.get(key)
+    if demand is None:
+        demand = Routes(routes.oracle)
+        demand.use_sites(sites, cache_dir)
+        if homes:
+            demand.use_sites(np.array(homes, dtype=np.int64), cache_dir)
+        routes._demand[key] = demand
+    return demand
 
 
 def routes_for_config(config: FieldConfig, field: Field) -> Routes:

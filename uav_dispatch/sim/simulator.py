@@ -34,7 +34,7 @@ from uav_dispatch.planner import Oracle
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
-from uav_dispatch.sim.routes import Routes, routes_for_config
+from uav_dispatch.sim.routes import Routes, routes_for_config, use_demand_sites
 from uav_dispatch.sim.timelines import UavTimelines
 from uav_dispatch.world import Field
 
@@ -110,8 +110,9 @@ class DispatchSimulator:
         self.routes = routes_for_config(self.field_config, field)
         self._sampler = IncidentSampler(field, self.incident_config)
         if self._sampler.sites is not None:
-            # Demand sites: every ETA and path is a look-up of a site tree (no base trees).
-            self.routes.use_sites(self._sampler.sites, self.field_config.cache_folder)
+            # Demand sites: every ETA and path is a look-up of a site's or base's tree.
+            cache = self.field_config.cache_folder
+            self.routes = use_demand_sites(self.routes, self._sampler.sites, self.uav_config, cache)
         elif not self.field_config.regenerate:
             self.routes.prepare()  # once per fixed field (the routes are cached per field)
             self._warm_base_trees(field)
@@ -241,7 +242,9 @@ class DispatchSimulator:
         if self.field is not None:
             self.routes = routes_for_config(self.field_config, self.field)
             if self._sampler is not None and self._sampler.sites is not None:
-                self.routes.use_sites(self._sampler.sites, self.field_config.cache_folder)
+                cache = self.field_config.cache_folder
+                sites, uavs = self._sampler.sites, self.uav_config
+                self.routes = use_demand_sites(self.routes, sites, uavs, cache)
         self.timelines = None
         if timeline_state is not None:
             # Timelines exist only after reset(), which set the field: routes were rebuilt above.
