@@ -51,6 +51,16 @@ CONFIGS: dict[str, dict[str, Any]] = {
         "max_cycles": 50,
         "arrival_radius": 2.0,
     },
+    # Demand sites: the kernel reads the site and base trees (table rows by their own map).
+    "sites, fixed bases": {
+        **SMALL, "bases": [0, 45, 99],
+        "incidents": {**SMALL["incidents"], "sites": {"count": 9, "seed": 1}},
+    },
+    "sites, discrete, stay": {
+        **SMALL, "bases": [[0, 0], [9, 9], [5, 2]], "action_type": "discrete",
+        "after_service": "stay",
+        "incidents": {**SMALL["incidents"], "sites": {"count": 5, "seed": 3, "weights": "uniform"}},
+    },
 }  # fmt: skip
 
 

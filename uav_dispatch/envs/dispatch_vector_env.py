@@ -284,7 +284,7 @@ class DispatchVectorEnv(VectorEnv):
             self._routes = routes
             self._sampler = IncidentSampler(routes.field, self.config.incidents)
             if self._sampler.sites is not None:
-                self._setup_site_tables(routes, self._sampler.sites)
+                self._setup_site_tables(routes)
             else:
                 _check_engine(routes, f"the field {routes.field!r}")
                 dist, hops = _fixed_tables(routes)
@@ -319,11 +319,12 @@ class DispatchVectorEnv(VectorEnv):
         self._samplers: list[IncidentSampler | None] = [None] * n_envs
         self._routes_of: dict[int, Routes] = {}
 
-    def _setup_site_tables(self, routes: Routes, sites: np.ndarray) -> None:
+    def _setup_site_tables(self, routes: Routes) -> None:
         """Demand sites: the kernel reads the site trees as its distance table (row: the
         site's, no copy) and one tree per fixed base for the ways home, exactly the trees the
         single env reads (:func:`uav_dispatch.sim.routes.use_demand_sites`)."""
-        trees = routes.use_sites(sites)  # attached by the template env: no work here
+        # The template env attached one tree set: the sites and the fixed bases.
+        (trees,) = routes.site_trees
         field = routes.field
         self._dist = trees.dist
         self._target_row = trees.row_of[None, :].copy()

@@ -67,7 +67,7 @@ from uav_dispatch.sim.flight import (
 )
 from uav_dispatch.sim.flight_state import EVENT_EPS, episode_metrics
 from uav_dispatch.sim.incidents import IncidentSampler
-from uav_dispatch.sim.routes import routes_for_config
+from uav_dispatch.sim.routes import routes_for_config, use_demand_sites
 from uav_dispatch.sim.simulator import episode_seeds
 from uav_dispatch.world import Field
 
@@ -545,7 +545,8 @@ def _set_target(e, k, cell, width, targets, goal, replan) -> None:  # pragma: no
 
 @nb.njit(cache=True, **NO_REFCOUNT)
 def _events(
-    e, grid, counts, table, compact, speeds, fparams, iparams, pos, goal, targets, home, seeking,
+    e, grid, counts, table, compact, rows, speeds, fparams, iparams, pos, goal, targets, home,
+    seeking,
     serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue, costs, q_head,
     q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state,
     inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
@@ -590,7 +591,8 @@ def _events(
     while counters[e, NEXT] < n_inc[e] and inc_times[e, counters[e, NEXT]] <= t + eps:
         i = counters[e, NEXT]
         _dispatch(
-            e, i, t, grid, counts, table, compact, speeds, fparams[4], pos, goal, targets, serving,
+            e, i, t, grid, counts, table, compact, rows, speeds, fparams[4], pos, goal,
+            targets, serving,
             replan, leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail,
             counters, inc_cells, inc_service, inc_uav, inc_state, etas[e], ucells[e], ekey[e],
             evalue[e],
@@ -610,7 +612,8 @@ def _start_leg(
 
 @nb.njit(cache=True, **NO_REFCOUNT)
 def _dispatch(
-    e, i, t, grid, counts, table, compact, speeds, tie_rtol, pos, goal, targets, serving, replan,
+    e, i, t, grid, counts, table, compact, rows, speeds, tie_rtol, pos, goal, targets, serving,
+    replan,
     leg_new, serve_until, seeking, totals, queue, costs, q_head, q_tail, counters, inc_cells,
     inc_service, inc_uav, inc_state, etas, ucells, ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
@@ -619,7 +622,7 @@ def _dispatch(
     width = grid.shape[1]
     k_count = pos.shape[1]
     cell = inc_cells[e, i]
-    trow = compact[cell]
+    trow = rows[cell]
     for k in range(k_count):
         if q_head[e, k] == q_tail[e, k]:  # idle: ready now, from its entry cell
             px, py = pos[e, k, 0], pos[e, k, 1]
@@ -630,7 +633,7 @@ def _dispatch(
         if serving[e, k]:
             r = serve_until[e, k]
         else:
-            own = compact[targets[e, k]]
+            own = rows[targets[e, k]]
             px, py = pos[e, k, 0], pos[e, k, 1]
             head, _ = entry_memo(grid, counts, px, py, table, compact, own, ekey, evalue, k)
             r = t + head / speeds[k] + inc_service[e, queue[e, k, q_head[e, k]]]
@@ -671,7 +674,8 @@ def _dispatch(
 
 @nb.njit(cache=True, **NO_REFCOUNT)
 def _observe_env(
-    e, grid, counts, padded, table, hops, compact, speed_feature, fparams, iparams, pos, targets,
+    e, grid, counts, padded, table, hops, compact, rows, speed_feature, fparams, iparams, pos,
+    targets,
     seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey, evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
     """``FlightState.observe`` of env ``e``: ``obs[e]``, ``phi[e]``, the waypoint tracker and
@@ -687,7 +691,7 @@ def _observe_env(
     for k in range(p.shape[0]):
         px = p[k, 0]
         py = p[k, 1]
-        trow = compact[targets[e, k]]
+        trow = rows[targets[e, k]]
         d, start = entry_memo(grid, counts, px, py, table, compact, trow, ekey[e], evalue[e], k)
         phi[e, k] = d
         o = obs[e, k]
@@ -735,7 +739,8 @@ def _events_due(
 
 @nb.njit(cache=True, **NO_REFCOUNT)
 def _step_env(
-    e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature,
+    e, grids, counts, paddeds, tables, hops, compacts, row_maps, slot, step_len, speeds,
+    speed_feature,
     fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
@@ -748,6 +753,7 @@ def _step_env(
     cnt = counts[g]
     table = tables[g]
     compact = compacts[g]
+    rows = row_maps[g]
     k_count = pos.shape[1]
     for k in range(k_count):
         rewards[e, k] = phi[e, k]  # the potential distance before the step
@@ -759,13 +765,14 @@ def _step_env(
     counters[e, STEPS] += 1
     if _events_due(e, fparams, motion, serving, serve_until, counters, n_inc, inc_times):
         _events(
-            e, grid, cnt, table, compact, speeds, fparams, iparams, pos, goal, targets, home,
+            e, grid, cnt, table, compact, rows, speeds, fparams, iparams, pos, goal, targets, home,
             seeking, serving, replan, leg_new, serve_until, leg_plan, motion, totals, queue,
             costs, q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
             inc_state, inc_reached, inc_legs, inc_offset, etas, ucells, ekey, evalue,
         )  # fmt: skip
     _observe_env(
-        e, grid, cnt, paddeds[g], table, hops[g], compact, speed_feature, fparams, iparams, pos,
+        e, grid, cnt, paddeds[g], table, hops[g], compact, rows, speed_feature, fparams,
+        iparams, pos,
         targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
         evalue,
     )  # fmt: skip
@@ -799,7 +806,8 @@ PARALLEL_MIN_AGENTS = 256
 
 
 def _step_batch_impl(
-    grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds, speed_feature, fparams,
+    grids, counts, paddeds, tables, hops, compacts, row_maps, slot, step_len, speeds,
+    speed_feature, fparams,
     iparams, pos, goal, targets, home, waypoint, seeking, serving, replan, leg_new,
     serve_until, phi, leg_plan, motion, request, totals, queue, costs, q_head, q_tail,
     counters, n_inc, inc_times, inc_cells, inc_service, inc_uav, inc_state, inc_reached,
@@ -812,7 +820,7 @@ def _step_batch_impl(
     spread over numba's threads (each env writes only its own rows), bit-identical to it."""
     for e in nb.prange(pos.shape[0]):
         _step_env(
-            e, grids, counts, paddeds, tables, hops, compacts, slot, step_len, speeds,
+            e, grids, counts, paddeds, tables, hops, compacts, row_maps, slot, step_len, speeds,
             speed_feature, fparams, iparams, pos, goal, targets, home, waypoint, seeking, serving,
             replan, leg_new, serve_until, phi, leg_plan, motion, request, totals, queue, costs,
             q_head, q_tail, counters, n_inc, inc_times, inc_cells, inc_service, inc_uav,
@@ -826,7 +834,8 @@ step_batch_parallel, step_batch = parallel_and_serial(_step_batch_impl, **NO_REF
 
 @nb.njit(cache=True, **NO_REFCOUNT)
 def observe_batch(
-    envs, grids, counts, paddeds, tables, hops, compacts, slot, speed_feature, fparams, iparams,
+    envs, grids, counts, paddeds, tables, hops, compacts, row_maps, slot, speed_feature,
+    fparams, iparams,
     pos, targets, seeking, serving, replan, leg_new, waypoint, phi, leg_plan, motion, obs, ekey,
     evalue,
 ) -> None:  # pragma: no cover - compiled  # fmt: skip
@@ -834,7 +843,8 @@ def observe_batch(
     for e in envs:
         g = slot[e]
         _observe_env(
-            e, grids[g], counts[g], paddeds[g], tables[g], hops[g], compacts[g], speed_feature,
+            e, grids[g], counts[g], paddeds[g], tables[g], hops[g], compacts[g], row_maps[g],
+            speed_feature,
             fparams, iparams, pos, targets, seeking, serving, replan, leg_new, waypoint, phi,
             leg_plan, motion, obs, ekey, evalue,
         )  # fmt: skip
@@ -962,9 +972,13 @@ class FlightBatch:
         self._world: tuple[Any, ...] | None = None  # regenerated: slots at the first reset
         if not config.field.regenerate:
             field = config.field.build()
-            self._world = _world_tables(config, field, 1, max_table_bytes, pad=self._pad)
+            sampler = IncidentSampler(field, config.incidents)
+            if sampler.sites is not None:
+                self._world = _site_world(config, field, sampler.sites, max_table_bytes, self._pad)
+            else:
+                self._world = _world_tables(config, field, 1, max_table_bytes, pad=self._pad)
             self.fields = [field] * n
-            self._samplers = [IncidentSampler(field, config.incidents)] * n
+            self._samplers = [sampler] * n
             self.fparams[FLOAT_PARAMS.index("tie_rtol")] = self._world[3]
 
     # ------------------------------------------------------------------ episodes
@@ -1005,11 +1019,11 @@ class FlightBatch:
 
     # ------------------------------------------------------------------ kernels
     def _world_arrays(self) -> tuple[np.ndarray, ...]:
-        """``(grids, counts, paddeds, tables, hops, compacts)``."""
+        """``(grids, counts, paddeds, tables, hops, compacts, rows)``."""
         if self._world is None:
             raise RuntimeError("the batch has no field yet: reset every env first")
-        grids, tables, hops, _, compacts, counts, paddeds = self._world
-        return grids, counts, paddeds, tables, hops, compacts
+        grids, tables, hops, _, compacts, counts, paddeds, rows = self._world
+        return grids, counts, paddeds, tables, hops, compacts, rows
 
     def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray,
              terminated: np.ndarray, truncated: np.ndarray) -> None:  # fmt: skip
@@ -1071,6 +1085,45 @@ def _oracle_tables(config: FlightConfig, field: Field) -> tuple[Any, np.ndarray,
     return oracle, table, hops
 
 
+def _site_world(
+    config: FlightConfig, field: Field, sites: np.ndarray, cap: int, pad: int
+) -> tuple[Any, ...]:
+    """The world of a fixed field with demand sites: the table is the site trees' float32
+    distances (the sites and the fixed bases, one row each, no copy), the rows map a target
+    cell to its tree, and the next hops are the trees' successors as cells (the single env's
+    :meth:`SiteTrees.next_hops <uav_dispatch.planner.site_trees.SiteTrees.next_hops>`)."""
+    if not isinstance(config.uavs.bases, tuple):
+        raise ValueError(
+            "fleet_v0.vector_env with incidents.sites needs fixed bases (a list of cells): "
+            "a UAV flies home to its base, and a random base has no tree"
+        )
+    base = routes_for_config(config.field, field)
+    routes = use_demand_sites(base, sites, config.uavs, config.field.cache_folder)
+    (trees,) = routes.site_trees
+    n_roots, n_cells = trees.sites.size, field.n_cells
+    dtype = _hop_dtype(field)
+    needed = n_roots * n_cells * np.dtype(dtype).itemsize
+    if needed > cap:
+        raise ValueError(
+            f"fleet_v0.vector_env: {n_roots} site trees on the {field.height}x{field.width} "
+            f"field need {needed / 1024**2:,.0f} MiB of next hops, above {cap / 1024**2:,.0f} MiB "
+            "(use fewer sites)"
+        )
+    hops: np.ndarray = np.full((1, n_roots, n_cells), -1, dtype)
+    free = field.free_cells
+    for r in range(n_roots):  # one row at a time: no (roots x free) int64 temporary
+        row = trees.next[r]
+        ok = row != trees.unreached
+        hops[0, r, free[ok]] = free[row[ok]]
+    grids = field.obstacles.astype(np.uint8)[None]
+    counts = closed_counts(field.obstacles)[None]
+    paddeds = padded_grid(field.obstacles, pad)[None]
+    compacts = routes.oracle.free_index[None, :].copy()
+    rows = trees.row_of[None, :].copy()
+    tie = float(routes.oracle.tie_rtol)
+    return (grids, trees.dist[None], hops, tie, compacts, counts, paddeds, rows)
+
+
 def _hop_dtype(field: Field) -> type:
     """int16 cells where they fit: half the memory traffic of the largest table."""
     return np.int16 if field.n_cells <= np.iinfo(np.int16).max else np.int32
@@ -1098,14 +1151,15 @@ def _world_tables(
     compacts = np.full((slots, n_cells), -1, np.int64)
     counts = np.zeros((slots, field.height + 1, field.width + 1), np.int32)
     paddeds = np.ones((slots, field.height + 2 * pad, field.width + 2 * pad), np.uint8)
-    world = (grids, tables, hops, 0.0, compacts, counts, paddeds)
+    # Rows of a slot's table are its compact cells: one map for rows and columns.
+    world = (grids, tables, hops, 0.0, compacts, counts, paddeds, compacts)
     tie = _fill_slot(world, first, config, field)
-    return (grids, tables, hops, tie, compacts, counts, paddeds)
+    return (grids, tables, hops, tie, compacts, counts, paddeds, compacts)
 
 
 def _fill_slot(world: tuple[Any, ...], e: int, config: FlightConfig, field: Field) -> float:
     """Write ``field``'s grid and tables into slot ``e``; returns the oracle's tie tolerance."""
-    grids, tables, hops, _, compacts, counts, paddeds = world
+    grids, tables, hops, _, compacts, counts, paddeds, _ = world
     if grids.shape[1:] != field.shape:
         raise ValueError(
             f"fleet_v0.vector_env: a regenerated field changed shape from {grids.shape[1:]} "

@@ -177,7 +177,7 @@ def use_demand_sites(
     routes: Routes, sites: np.ndarray, uavs: UavConfig, cache_dir: str | None
 ) -> Routes:
     """The routes of a scenario with demand ``sites``: a :class:`Routes` over the same oracle
-    with the trees of the sites and then of the fixed bases attached (a way home is then the
+    with the trees of the sites and of the fixed bases attached (a way home is then the
     walk of its base's tree, as the batched simulators read it; with random bases it is a site
     tree's walk, turned around).
 
@@ -194,9 +194,10 @@ def use_demand_sites(
     demand = routes._demand.get(key)
     if demand is None:
         demand = Routes(routes.oracle)
-        demand.use_sites(sites, cache_dir)
-        if homes:
-            demand.use_sites(np.array(homes, dtype=np.int64), cache_dir)
+        # One tree set, the sites and the bases together (sorted): the batched kernels read
+        # it as one table, with no copy.
+        roots = np.union1d(np.asarray(sites, dtype=np.int64), np.array(homes, dtype=np.int64))
+        demand.use_sites(roots, cache_dir)
         routes._demand[key] = demand
     return demand
 
