@@ -137,3 +137,41 @@ def test_bad_sites_are_named(field: Field) -> None:
         st.check_tree_memory(10**10, field)
     assert st.tree_bytes(2000, 47540) == 2000 * 47540 * 6
     assert st.site_successor_dtype(70000) == np.int32
+
+
+@pytest.mark.slow  # prepares each 256x256 map's oracle and builds a few trees (about a minute)
+@pytest.mark.parametrize("name", ["Berlin_1_256", "Paris_1_256", "den520d"])
+def test_city_map_site_trees_against_the_float64_engine(name: str) -> None:
+    field = Field.from_map(name)
+    oracle = Oracle(field, engine="visibility_search").prepare()
+    labels = field.components[field.free_cells]
+    values, counts = np.unique(labels, return_counts=True)
+    main = field.free_cells[labels == values[counts.argmax()]]
+    rng = np.random.default_rng(7)
+    sites = np.sort(rng.choice(main, size=4, replace=False))
+    trees = SiteTrees.build(field, sites, oracle._table)
+    pairs = 0
+    width = field.width
+    for k, site in enumerate(sites.tolist()):
+        # Every free cell against the engine's own float64 tree (the Python-side search) ...
+        exact = oracle.free_distances_to(site)
+        got = trees.dist[k].astype(np.float64)
+        np.testing.assert_array_equal(np.isinf(got), np.isinf(exact))
+        finite = np.isfinite(exact)
+        assert np.all(np.abs(got[finite] - exact[finite]) <= F32_RTOL * exact[finite])
+        pairs += int(finite.sum())
+        # ... 2,000 of them against the landmark A* (another algorithm), and valid paths.
+        sample = rng.choice(main, size=2000, replace=False)
+        reference = oracle.distances_from(sample, site)
+        ours = trees.distances(sample.astype(np.int64), site)
+        assert np.all(np.abs(ours - reference) <= 1e-6 * reference)
+        for source in sample[:40].tolist():
+            path = trees.path(source, site)
+            assert path is not None and path[0] == source and path[-1] == site
+            hops = list(zip(path[:-1].tolist(), path[1:].tolist(), strict=True))
+            assert all(cells_see(field, a, b) for a, b in hops)
+            length = sum(
+                math.hypot(a // width - b // width, a % width - b % width) for a, b in hops
+            )
+            assert abs(length - exact[oracle.free_index[source]]) <= 1e-9 * length
+    assert pairs >= 100_000  # over four sites; the issue asks for 100,000 sampled pairs

@@ -231,6 +231,9 @@ def test_floyd_warshall_lines_put_the_kernels_beside_scipy():
         ["bench", "planner", "--out", "table.txt"],
         ["bench", "planner", "--out", "/dev/null/table.md"],  # a file where a folder belongs
         ["bench", "planner", "--no-planner"],
+        ["bench", "city", "--sites", "-1"],
+        ["bench", "city", "--site-maps", "Atlantis"],
+        ["bench", "city", "--sites", "0", "--sites-only"],
         ["bench"],
     ],
 )

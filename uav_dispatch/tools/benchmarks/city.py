@@ -11,9 +11,13 @@ Per map (each in a fresh subprocess, so that its peak resident memory is its own
   are compared with the engine's), and the dense single-target engine (``dijkstra``).
 
 Then the paper's 60x60 field (preparation and dispatch, against Floyd-Warshall) and the two
-environments on Berlin (``Dispatch-v0`` decisions per second with the oracle policy,
-``fleet_v0`` steps per second with the oracle flight policy). Targets are printed with
-PASS/FAIL; the machine record and its load average come with the numbers.
+environments on Berlin with incidents anywhere (``Dispatch-v0`` decisions per second with the
+oracle policy, ``fleet_v0`` steps per second with the oracle flight policy). Then, with
+``--sites N`` (default 2,000; 0 skips it), the city scenarios on demand-site trees beside the
+same envs with incidents anywhere and beside the 60x60 field
+(:mod:`uav_dispatch.tools.benchmarks.city_sites`); ``--sites-only`` runs that part alone.
+Targets are printed with PASS/FAIL; the machine record and its load average come with the
+numbers.
 """
 
 from __future__ import annotations
@@ -30,10 +34,12 @@ import gymnasium as gym
 import numpy as np
 
 from uav_dispatch import fleet_v0
+from uav_dispatch.envs.registry import without_sites
 from uav_dispatch.envs.scenarios import load_fleet_scenario, load_scenario
 from uav_dispatch.planner import Oracle
 from uav_dispatch.planner.visibility_search import VisibilityTable
 from uav_dispatch.policies import OracleFlightPolicy, OraclePolicy
+from uav_dispatch.tools.benchmarks.city_sites import run_sites_bench, sites_markdown
 from uav_dispatch.tools.io import write_json, write_text
 from uav_dispatch.tools.machine import machine_info, machine_markdown, run_isolated
 from uav_dispatch.world import Field
@@ -231,7 +237,7 @@ def measure_envs(duration: float) -> dict[str, Any]:
     """Decisions per second of ``Dispatch-v0`` and steps per second of ``fleet_v0`` on Berlin,
     both under their oracle policies (the first episode's setup is not counted)."""
     env_id, kwargs = load_scenario("berlin")
-    env = gym.make(env_id, **kwargs)
+    env = gym.make(env_id, **without_sites(kwargs))  # incidents anywhere: the exact search
     policy = OraclePolicy()
     state: dict[str, Any] = {}
 
@@ -246,7 +252,7 @@ def measure_envs(duration: float) -> dict[str, Any]:
     decide()
     dispatch_rate = _rate(decide, duration)
     _, fleet_kwargs = load_fleet_scenario("fleet/berlin")
-    fleet = fleet_v0.parallel_env(**fleet_kwargs)
+    fleet = fleet_v0.parallel_env(**without_sites(fleet_kwargs))
     flight = OracleFlightPolicy()
     obs: dict[str, Any] = {}
 
@@ -289,9 +295,17 @@ def run_city_bench(
     seed: int = 0,
     budget: int = DEFAULT_PEER_BUDGET,
     duration: float = 5.0,
+    sites: int = 0,
+    cache: str | None = None,
+    sites_only: bool = False,
+    site_maps: tuple[str, ...] = MAPS,
 ) -> dict[str, Any]:
-    """Every measurement, each map in its own subprocess; the JSON-able results."""
-    maps = QUICK_MAPS if quick else MAPS
+    """Every measurement, each map in its own subprocess; the JSON-able results.
+
+    ``sites`` > 0 adds the demand-site part (:func:`run_sites_bench`, trees in ``cache``,
+    default the user cache folder) on ``site_maps``; ``sites_only`` skips everything else.
+    """
+    maps = () if sites_only else (QUICK_MAPS if quick else MAPS)
     results: dict[str, Any] = {"quick": quick, "incidents": incidents, "seed": seed}
     module = __name__
     for name in maps:
@@ -305,12 +319,14 @@ def run_city_bench(
                              "budget": budget})  # fmt: skip
         peers["peak_rss_gb"] = peers.pop("process_peak_rss_bytes") / 1e9
         results[f"{name}.peers"] = peers
-    if not quick:
+    if not quick and not sites_only:
         print("[bench city] paper 60x60 ...", flush=True)
         results["paper_60x60"] = run_isolated(f"{module}:measure_small", {"seed": seed})
         print("[bench city] environments on Berlin ...", flush=True)
         results["env"] = run_isolated(f"{module}:measure_envs", {"duration": duration})
-    results["targets"] = evaluate_targets(results)
+    if sites > 0 and not quick:
+        results["sites"] = run_sites_bench(site_maps, sites, cache, duration)
+    results["targets"] = evaluate_targets(results) if not sites_only else []
     results["machine"] = machine_info()
     results["load_average"] = list(os.getloadavg())
     return results
@@ -356,8 +372,11 @@ def city_markdown(results: dict[str, Any]) -> str:
             f"\nBerlin: Dispatch-v0 {env['dispatch_decisions_per_s']:,.0f} decisions/s (oracle "
             f"policy); fleet_v0 {env['fleet_steps_per_s']:,.0f} steps/s (20 UAVs, oracle flight)."
         )
-    lines += ["", "| target | measured | status |", "|---|---|---|"]
-    lines += [f"| {a} | {b} | {c} |" for a, b, c in results["targets"]]
+    if results["targets"]:
+        lines += ["", "| target | measured | status |", "|---|---|---|"]
+        lines += [f"| {a} | {b} | {c} |" for a, b, c in results["targets"]]
+    if "sites" in results:
+        lines += ["", sites_markdown(results["sites"])]
     load = ", ".join(f"{x:.2f}" for x in results["load_average"])
     lines += ["", f"Load average at the end (1, 5, 15 min): {load}", "",
               machine_markdown(results["machine"])]  # fmt: skip

@@ -15,9 +15,11 @@
 - ``uav-dispatch bench fleet [--config SCENARIO] [--duration S] [--num-envs N]``: fleet env
   steps per second, single and batched (N fleets, default 256); see
   :mod:`uav_dispatch.tools.benchmarks.fleet`.
-- ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
-  oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
-  PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
+- ``uav-dispatch bench city [--quick] [--incidents N] [--sites N] [--sites-only]
+  [--site-maps A,B] [--cache DIR] [--out city.md|city.json]``: the exact oracle on the 256x256
+  city maps beside scipy and the dense engine, then the city envs on N demand-site trees
+  (default 2,000) beside incidents anywhere and the 60x60 field, the targets with PASS/FAIL;
+  see :mod:`uav_dispatch.tools.benchmarks.city`.
 - ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
   200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
   see :mod:`uav_dispatch.tools.benchmarks.soak`.
@@ -35,6 +37,7 @@ import argparse
 import math
 import sys
 
+from uav_dispatch.tools.benchmarks.city import MAPS as CITY_MAPS
 from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
 from uav_dispatch.tools.benchmarks.env import DEFAULT_NUM_ENVS, run_env_bench
 from uav_dispatch.tools.benchmarks.fleet import DEFAULT_FLEETS, run_fleet_bench
@@ -82,6 +85,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=1000,
         help="city: dispatch calls per map and K (a new target each)",
+    )
+    parser.add_argument(
+        "--sites",
+        type=int,
+        default=2000,
+        help="city: demand sites per map for the site-tree part (default 2000; 0 skips it)",
+    )
+    parser.add_argument("--sites-only", action="store_true", help="city: only the demand-site part")
+    parser.add_argument(
+        "--site-maps",
+        default=",".join(CITY_MAPS),
+        help=f"city: maps of the demand-site part, comma-separated (default {','.join(CITY_MAPS)})",
+    )
+    parser.add_argument(
+        "--cache",
+        default=None,
+        help="city: folder of the oracle and site-tree files (default: $UAV_DISPATCH_CACHE, "
+        "else ~/.cache/uav-dispatch)",
     )
     parser.add_argument(
         "--config",
@@ -207,8 +228,19 @@ def run(args: argparse.Namespace) -> int:
     elif args.what == "city":
         if args.incidents < 1:
             raise ValueError(f"--incidents must be a positive integer, got {args.incidents}")
+        if args.sites < 0:
+            raise ValueError(f"--sites must be a non-negative integer, got {args.sites}")
+        maps = tuple(m for m in args.site_maps.split(",") if m)
+        unknown = [m for m in maps if m not in CITY_MAPS]
+        if unknown or not maps:
+            raise ValueError(f"--site-maps must name maps of {list(CITY_MAPS)}, got {unknown}")
+        if args.sites_only and args.sites == 0:
+            raise ValueError("--sites-only needs --sites >= 1")
         out = check_out(args.out)
-        results = run_city_bench(args.quick, args.incidents, args.seed, duration=args.duration)
+        results = run_city_bench(
+            args.quick, args.incidents, args.seed, duration=args.duration, sites=args.sites,
+            cache=args.cache, sites_only=args.sites_only, site_maps=maps,
+        )  # fmt: skip
         print(city_markdown(results))
         if out is not None:
             print(f"wrote {write_city_result(results, out)}")
