@@ -197,7 +197,7 @@ class SiteTrees:
         return (
             isinstance(cell, (int, np.integer))
             and 0 <= cell < self.row_of.size
-            and (self.row_of[cell] >= 0)
+            and bool(self.row_of[cell] >= 0)
         )
 
     # ------------------------------------------------------------------ build

@@ -177,7 +177,7 @@ def _dispatch_rate(env: Any, duration: float) -> float:
 def _dispatch_vector_rate(env_id: str, kwargs: dict[str, Any], n: int, duration: float) -> float:
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     vec.reset(seed=0)
-    inner = vec.unwrapped
+    inner: Any = vec.unwrapped  # DispatchVectorEnv
 
     def step() -> int:
         vec.step(inner.oracle_actions())
@@ -214,7 +214,8 @@ def _fleet_vector_rate(kwargs: dict[str, Any], n: int, duration: float) -> float
     rng = np.random.default_rng(0)
     shape = vec.action_shape
     if vec.discrete:
-        high = int(vec.action_space("uav_0").n)
+        space: Any = vec.action_space("uav_0")  # Discrete(17)
+        high = int(space.n)
         actions = [rng.integers(0, high, size=shape) for _ in range(64)]
     else:
         actions = [rng.uniform(-1, 1, size=shape).astype(np.float32) for _ in range(64)]
