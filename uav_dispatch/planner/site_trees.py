@@ -194,11 +194,9 @@ class SiteTrees:
         return int(self.dist.nbytes + self.next.nbytes)
 
     def __contains__(self, cell: object) -> bool:
-        return (
-            isinstance(cell, (int, np.integer))
-            and 0 <= cell < self.row_of.size
-            and bool(self.row_of[cell] >= 0)
-        )
+        if not isinstance(cell, (int, np.integer)) or not 0 <= cell < self.row_of.size:
+            return False
+        return bool(self.row_of[cell] >= 0)
 
     # ------------------------------------------------------------------ build
     @classmethod
