@@ -128,6 +128,7 @@ def measure_loaded(
     fleet_kwargs = _with_sites(fleet_kwargs, n_sites, cache)
     out["fleet_single"] = _fleet_rate(fleet_kwargs, duration)
     out["fleet_vector"] = _fleet_vector_rate(fleet_kwargs, fleets, duration)
+    out["fleet_vector_threads"] = _fleet_vector_rate(fleet_kwargs, fleets, duration, None)
     return out
 
 
@@ -154,6 +155,7 @@ def measure_small(duration: float, num_envs: int, fleets: int) -> dict[str, Any]
         "dispatch_vector": _dispatch_vector_rate(env_id, {}, num_envs, duration),
         "fleet_single": _fleet_rate(fleet_kwargs, duration),
         "fleet_vector": _fleet_vector_rate(fleet_kwargs, fleets, duration),
+        "fleet_vector_threads": _fleet_vector_rate(fleet_kwargs, fleets, duration, None),
     }
 
 
@@ -205,9 +207,14 @@ def _fleet_rate(kwargs: dict[str, Any], duration: float) -> float:
     return _rate(fly, duration)
 
 
-def _fleet_vector_rate(kwargs: dict[str, Any], n: int, duration: float) -> float | str:
+def _fleet_vector_rate(
+    kwargs: dict[str, Any], n: int, duration: float, parallel: bool | None = False
+) -> float | str:
+    """Agent-steps per second; ``parallel=False`` by default: on a machine whose cores are
+    busy with other work the threaded kernel waits for its threads (measured on Berlin, N = 16,
+    K = 20, load 8: 19,700 agent-steps/s threaded against 571,000 serial)."""
     try:
-        vec = fleet_v0.vector_env(num_envs=n, **kwargs)
+        vec = fleet_v0.vector_env(num_envs=n, parallel=parallel, **kwargs)
     except ValueError as error:  # random bases with sites: no tree for the way home
         return f"refused: {error}"
     vec.reset(seed=0)
@@ -296,21 +303,23 @@ def sites_markdown(results: dict[str, Any]) -> str:
         r = results[name]
         c = r["cold"]
         cold = "cached" if c.get("cached") else f"{c['oracle_s']:.1f} + {c['trees_s']:.1f} s"
+        rate = "-" if c.get("cached") else f"{c['trees_per_s']:.2f}"
         lines.append(
-            f"| {name} | {c['roots']:,} | {cold} | {c['trees_per_s']:.2f} | {c['trees_mb']:.0f} MB "
+            f"| {name} | {c['roots']:,} | {cold} | {rate} | {c['trees_mb']:.0f} MB "
             f"| {c['file_mb']:.0f} MB | {r['load_s']:.2f} s | {r['peak_rss_gb']:.2f} GB |"
         )
     lines += [
         "",
         f"| env | Dispatch-v0 decisions/s, single | vector N={n} | fleet_v0 steps/s, single "
-        f"| vector N={f}, agent-steps/s |",
+        f"| vector N={f}, agent-steps/s (serial; default threads) |",
         "|---|---:|---:|---:|---:|",
     ]
     for name in maps:
         r = results[name]
         lines.append(
             f"| {name}, sites | {_fmt(r['dispatch_single'])} | {_fmt(r['dispatch_vector'])} "
-            f"| {_fmt(r['fleet_single'])} | {_fmt(r['fleet_vector'])} |"
+            f"| {_fmt(r['fleet_single'])} | {_fmt(r['fleet_vector'])}; "
+            f"{_fmt(r['fleet_vector_threads'])} |"
         )
         a = r["anywhere"]
         lines.append(
@@ -320,13 +329,17 @@ def sites_markdown(results: dict[str, Any]) -> str:
     s = results["paper_60x60"]
     lines.append(
         f"| paper 60x60 | {_fmt(s['dispatch_single'])} | {_fmt(s['dispatch_vector'])} "
-        f"| {_fmt(s['fleet_single'])} | {_fmt(s['fleet_vector'])} |"
+        f"| {_fmt(s['fleet_single'])} | {_fmt(s['fleet_vector'])}; "
+        f"{_fmt(s['fleet_vector_threads'])} |"
     )
     lines += ["", "| target | measured | status |", "|---|---|---|"]
     for what, key, limit, unit, at_most in SITE_TARGETS:
         value: Any = results
         for part in key.split("."):
             value = value.get(part) if isinstance(value, dict) else None
+        cached = results.get("Berlin_1_256", {}).get("cold", {}).get("cached", False)
+        if ".cold." in key and "total_s" in key and cached:
+            value = "cached (not measured in this run)"
         if not isinstance(value, (int, float)):
             lines.append(f"| {what} | {value} | not run |")
             continue
