@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 
 from uav_dispatch.planner.oracle import Engine
+from uav_dispatch.planner.site_trees import check_tree_memory
 from uav_dispatch.sim import checks
 from uav_dispatch.sim.flight import LATTICE, MAX_SIDE
 from uav_dispatch.world import GENERATORS, Field, make_field
@@ -484,9 +485,6 @@ class IncidentConfig(ConfigMixin):
             return
         if regenerate:
             raise ValueError("incidents.sites need a fixed field (field.regenerate is true)")
-        # Imported here: the planner's numba kernels compile on first use, not on import.
-        from uav_dispatch.planner.site_trees import check_tree_memory
-
         check_tree_memory(self.sites.n_sites, field)
         self.sites.cells_on(field)
 

@@ -33,10 +33,14 @@ import gymnasium as gym
 import numpy as np
 
 from uav_dispatch import fleet_v0
+from uav_dispatch.envs.config import DispatchConfig
 from uav_dispatch.envs.registry import SCENARIO_IDS, without_sites
 from uav_dispatch.envs.scenarios import load_fleet_scenario, load_scenario
 from uav_dispatch.policies import OracleFlightPolicy, OraclePolicy
+from uav_dispatch.sim.config import UavConfig
+from uav_dispatch.sim.routes import routes_for_config, use_demand_sites
 from uav_dispatch.tools.machine import run_isolated
+from uav_dispatch.world.atomic import user_cache_dir
 
 #: Map -> (dispatch scenario, fleet scenario).
 SCENARIOS = {
@@ -77,10 +81,6 @@ def _rate(step: Callable[[], int], seconds: float) -> float:
 def prepare_cold(name: str, n_sites: int, cache: str) -> dict[str, Any]:
     """The oracle and the trees of map ``name`` built into ``cache`` (what is already there
     is loaded instead: ``cached`` says so)."""
-    from uav_dispatch.envs.config import DispatchConfig
-    from uav_dispatch.sim.config import UavConfig
-    from uav_dispatch.sim.routes import routes_for_config, use_demand_sites
-
     dispatch, fleet = SCENARIOS[name]
     out: dict[str, Any] = {"map": name}
     folder = Path(cache)
@@ -245,8 +245,6 @@ def run_sites_bench(
     num_envs: int = 64, fleets: int = 16,
 ) -> dict[str, Any]:  # fmt: skip
     """Every part, each in its own subprocess; the JSON-able results (keys by map)."""
-    from uav_dispatch.world.atomic import user_cache_dir
-
     folder = str(Path(cache) if cache else user_cache_dir())
     module = __name__
     results: dict[str, Any] = {"sites": n_sites, "cache": folder, "load": {}}
