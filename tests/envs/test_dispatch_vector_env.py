@@ -18,7 +18,7 @@ import uav_dispatch  # noqa: F401  (registers the ids)
 from uav_dispatch import Field
 from uav_dispatch.envs import dispatch_vector_env, load_scenario
 from uav_dispatch.envs.dispatch_vector_env import DispatchVectorEnv
-from uav_dispatch.envs.registry import CITY_IDS, ENV_SPECS
+from uav_dispatch.envs.registry import ANYWHERE_IDS, ENV_SPECS
 from uav_dispatch.planner.rule import soonest, soonest_rows
 from uav_dispatch.policies.dispatch import OraclePolicy
 from uav_dispatch.sim import batch, routes_for
@@ -68,6 +68,30 @@ CONFIGS: dict[str, dict[str, Any]] = {
         "incidents": {"rate": 0.4, "n_incidents": 8},
         "drop_penalty": 7.0,
         "reward_scale": 0.5,
+    },
+    # Demand sites: the kernel reads site trees and base trees instead of all pairs.
+    "sites-fixed-bases": {
+        "n_uavs": 3,
+        "bases": [[1, 3], [7, 7], [4, 4]],
+        "field": SMALL,
+        "incidents": {
+            "rate": 0.9,
+            "n_incidents": 15,
+            "hotspots": [{"cell": [2, 2], "radius": 2.0, "weight": 20.0}],
+            "sites": {"count": 10, "seed": 2},
+        },
+    },
+    "sites-stay": {
+        "after_service": "stay",
+        "field": SMALL,
+        "incidents": {"n_incidents": 11, "sites": {"count": 6, "seed": 0, "weights": "uniform"}},
+    },
+    "sites-split-field": {
+        "n_uavs": 2,
+        "bases": [0, 8],
+        "field": {"kind": "ascii", "ascii": SPLIT},
+        "incidents": {"rate": 0.4, "n_incidents": 8, "sites": [[0, 1], [2, 7], [1, 6]]},
+        "drop_penalty": 7.0,
     },
 }
 
@@ -191,7 +215,7 @@ def test_reset_seeds_env_i_with_seed_plus_i() -> None:
 
 def test_scenario_ids_make_vec() -> None:
     for spec in ENV_SPECS:
-        if spec["id"] in CITY_IDS:
+        if spec["id"] in ANYWHERE_IDS.values():
             assert "vector_entry_point" not in spec  # no all-pairs table: sync stays default
             continue
         assert spec["vector_entry_point"].endswith(":DispatchVectorEnv")
