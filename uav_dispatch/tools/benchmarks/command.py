@@ -21,8 +21,8 @@
 - ``uav-dispatch bench city [--quick] [--incidents N] [--sites N] [--sites-only]
   [--site-maps A,B] [--cache DIR] [--out city.md|city.json] [--overwrite]``: the exact oracle
   on the 256x256 city maps beside scipy and the dense engine, then the city envs on N
-  demand-site trees (default 2,000) beside incidents anywhere and the 60x60 field, the targets with PASS/FAIL;
-  see :mod:`uav_dispatch.tools.benchmarks.city`.
+  demand-site trees (default 2,000) beside incidents anywhere and the 60x60 field, the
+  targets with PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
 - ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
   200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
   see :mod:`uav_dispatch.tools.benchmarks.soak`.
