@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from numbers import Integral
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -14,7 +14,7 @@ from uav_dispatch.envs.base import UavEnvBase
 from uav_dispatch.envs.config import DispatchConfig
 from uav_dispatch.sim import kernels
 from uav_dispatch.sim.checks import check_keys
-from uav_dispatch.sim.simulator import DispatchSimulator
+from uav_dispatch.sim.simulator import DispatchSimulator, SimState
 
 #: Per-UAV observation features, in order (``eta`` only with ``oracle_features``).
 UAV_FEATURES = ("x", "y", "wait", "speed", "idle", "eta")
@@ -24,6 +24,21 @@ GLOBAL_FEATURES = ("incident_x", "incident_y", "progress")
 IMAGE_CHANNELS = ("obstacles", "uavs", "incident")
 #: Value of the ``eta`` feature for a UAV that cannot reach the incident.
 UNREACHABLE = -1.0
+
+
+class DispatchEnvState(NamedTuple):
+    """A snapshot of a :class:`DispatchEnv` (:meth:`DispatchEnv.get_state`). Opaque: the
+    simulator's :class:`~uav_dispatch.sim.simulator.SimState`, the ``np_random`` bit generator
+    state and the env's own per-decision arrays, all copies. Immutable (a named tuple: cheap
+    to build)."""
+
+    config: DispatchConfig
+    sim: SimState
+    bit_generator: type[np.random.BitGenerator]
+    rng_state: dict[str, Any]
+    rng_seed: int | None
+    mask: np.ndarray
+    idle: np.ndarray
 
 
 class DispatchEnv(UavEnvBase, gym.Env):
@@ -92,6 +107,16 @@ class DispatchEnv(UavEnvBase, gym.Env):
     ``dropped``, ``n_incidents``, ``mean_flight_distance``, ``total_flight_distance``,
     ``assigned_per_uav``.
 
+    ## State
+    ``get_state()`` returns an opaque, immutable :class:`DispatchEnvState`; ``set_state(state)``
+    restores it, on this env or on another of an equal config: the env then continues bit for
+    bit as it did from there (observations, rewards, infos, terminal metrics, and the episodes
+    after the next ``reset()`` without a seed, since ``np_random`` is part of the state). A
+    snapshot stays valid for any number of restores; the round trip costs tens of
+    microseconds (``uav-dispatch bench state``), so planners, rollouts and tree searches can
+    branch on the env itself. Wrappers' own counters (``TimeLimit``'s elapsed steps) are not
+    part of it: call the methods on ``env.unwrapped``.
+
     ## Arguments
     ``gymnasium.make("uav_dispatch/Dispatch-v0", render_mode=None, **config)`` where the
     keywords are :class:`~uav_dispatch.envs.config.DispatchConfig` keys (nested dicts for
@@ -132,6 +157,56 @@ class DispatchEnv(UavEnvBase, gym.Env):
     def action_masks(self) -> np.ndarray:
         """The current ``info["action_mask"]`` (for sb3-contrib's ``MaskablePPO``)."""
         return self._mask.copy()
+
+    def get_state(self) -> DispatchEnvState:
+        """A snapshot of the episode (see "State" in the class docstring).
+
+        Raises:
+            RuntimeError: Before the first ``reset()``.
+        """
+        if not self._started:
+            raise RuntimeError("DispatchEnv.get_state() called before reset(); call reset() first")
+        rng = self.np_random
+        return DispatchEnvState(
+            self.config,
+            self.sim.get_state(),
+            type(rng.bit_generator),
+            rng.bit_generator.state,
+            self._np_random_seed,
+            self._mask.copy(),
+            self._idle.copy(),
+        )
+
+    def set_state(self, state: DispatchEnvState) -> None:
+        """Restore a :meth:`get_state` snapshot of this env or of one of an equal config; the
+        next ``step`` continues from it (the current observation is the one the snapshot's
+        env had last returned).
+
+        Raises:
+            TypeError: ``state`` is not a :class:`DispatchEnvState`.
+            ValueError: It comes from an env of another config or field.
+        """
+        if not isinstance(state, DispatchEnvState):
+            raise TypeError(
+                f"state must be a DispatchEnvState from DispatchEnv.get_state(), got "
+                f"{type(state).__name__}"
+            )
+        if state.config is not self.config and state.config != self.config:
+            raise ValueError(
+                "state is from a DispatchEnv of another config; set it on an env of an equal "
+                f"config (its n_uavs={state.config.n_uavs}, this env's {self.config.n_uavs})"
+            )
+        self.sim.set_state(state.sim)
+        if self.sim.field is not self._field_seen:
+            self._on_new_field()
+        rng = self._np_random
+        if rng is None or type(rng.bit_generator) is not state.bit_generator:
+            rng = self._np_random = np.random.Generator(state.bit_generator())
+        rng.bit_generator.state = state.rng_state
+        self._np_random_seed = state.rng_seed
+        self._mask = state.mask.copy()
+        self._idle = state.idle.copy()
+        self._started = True
 
     # ------------------------------------------------------------------ spaces
     def _make_observation_space(self) -> spaces.Space:

@@ -33,6 +33,8 @@ _EXPORTS: dict[str, str] = {
     "UavConfig": "uav_dispatch.sim.config",
     "UavTimelines": "uav_dispatch.sim.timelines",
     "Outcome": "uav_dispatch.sim.simulator",
+    "SimState": "uav_dispatch.sim.simulator",
+    "TimelinesState": "uav_dispatch.sim.timelines",
     "Routes": "uav_dispatch.sim.routes",
     "incident_weights": "uav_dispatch.sim.incidents",
     "routes_for": "uav_dispatch.sim.routes",
@@ -51,8 +53,13 @@ if TYPE_CHECKING:
     from uav_dispatch.sim.flight_state import FlightState
     from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream, incident_weights
     from uav_dispatch.sim.routes import Routes, routes_for
-    from uav_dispatch.sim.simulator import DispatchSimulator, Outcome, spawn_episode_generators
-    from uav_dispatch.sim.timelines import Leg, UavTimelines
+    from uav_dispatch.sim.simulator import (
+        DispatchSimulator,
+        Outcome,
+        SimState,
+        spawn_episode_generators,
+    )
+    from uav_dispatch.sim.timelines import Leg, TimelinesState, UavTimelines
 
 __all__ = [
     "DispatchSimulator",
@@ -67,6 +74,8 @@ __all__ = [
     "Outcome",
     "Routes",
     "ScenarioConfig",
+    "SimState",
+    "TimelinesState",
     "UavConfig",
     "UavTimelines",
     "incident_weights",

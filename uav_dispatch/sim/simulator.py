@@ -17,6 +17,12 @@ speeds[k]`` (``inf``: it cannot reach it). ``decide(k)`` queues the incident on 
 response time is ``etas[k] - time``. When ``etas[k]`` is infinite the incident is dropped and
 UAV ``k`` is left as it was.
 
+Snapshots: :meth:`DispatchSimulator.get_state` returns a :class:`SimState` from which
+:meth:`~DispatchSimulator.set_state` restores the episode exactly, on this simulator or on
+another one of the same UAVs and field; a planner branches with them (get, ``decide`` down one
+branch, set, ``decide`` down the next) at about ten microseconds a snapshot, without building
+observations.
+
 Randomness: :meth:`reset` takes one generator (an environment's ``np_random``) and draws three
 child seeds from it, for the field, the bases and the incident stream, so that the episode
 depends on that generator's state only, never on the decisions, and e.g. changing the number of
@@ -35,7 +41,7 @@ from uav_dispatch.sim import checks
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler, IncidentStream
 from uav_dispatch.sim.routes import Routes, routes_for_config
-from uav_dispatch.sim.timelines import UavTimelines
+from uav_dispatch.sim.timelines import TimelinesState, UavTimelines
 from uav_dispatch.world import Field
 
 
@@ -53,6 +59,30 @@ class Outcome(NamedTuple):
     served: bool
     response_time: float
     distance: float
+
+
+class SimState(NamedTuple):
+    """A snapshot of a :class:`DispatchSimulator` mid-episode (:meth:`DispatchSimulator.
+    get_state`). Opaque: copies of every array the simulator changes, the immutable parts of
+    the episode (field, routes, incident stream) shared. Restoring it never changes it, so one
+    snapshot can be restored any number of times. Immutable (a named tuple: cheap to build)."""
+
+    uav_config: UavConfig
+    field: Field
+    routes: Routes
+    sampler: IncidentSampler
+    stream: IncidentStream
+    timelines: TimelinesState
+    index: int
+    time: float
+    incident: int
+    uav_cells: np.ndarray
+    ready_times: np.ndarray
+    etas: np.ndarray
+    dist: np.ndarray
+    assigned_to: np.ndarray
+    response_times: np.ndarray
+    distances: np.ndarray
 
 
 def episode_seeds(rng: np.random.Generator) -> list[int]:
@@ -193,6 +223,81 @@ class DispatchSimulator:
         else:
             self._prepare(self.time, -1)
         return Outcome(k, served, response, distance)
+
+    # ------------------------------------------------------------------ snapshots
+    def get_state(self) -> SimState:
+        """A snapshot of the episode so far, for :meth:`set_state`.
+
+        Raises:
+            RuntimeError: Before the first :meth:`reset`.
+        """
+        if self.timelines is None or self.stream is None:
+            raise RuntimeError("call reset() before get_state()")
+        assert self.field is not None and self.routes is not None and self._sampler is not None
+        return SimState(
+            self.uav_config,
+            self.field,
+            self.routes,
+            self._sampler,
+            self.stream,
+            self.timelines.get_state(),
+            self.index,
+            self.time,
+            self.incident,
+            self.uav_cells.copy(),
+            self.ready_times.copy(),
+            self.etas.copy(),
+            self._dist.copy(),
+            self.assigned_to.copy(),
+            self.response_times.copy(),
+            self.distances.copy(),
+        )
+
+    def set_state(self, state: SimState) -> None:
+        """Restore a :meth:`get_state` snapshot: the episode continues exactly as it did from
+        there (same ready states, ETAs, outcomes and metrics for the same decisions).
+
+        The snapshot may come from another simulator of equal UAV options on the same field
+        (equal grids; on a regenerated field the snapshot's own field is taken over).
+
+        Raises:
+            TypeError: ``state`` is not a :class:`SimState`.
+            ValueError: Its UAV options or its fixed field differ from this simulator's.
+        """
+        if not isinstance(state, SimState):
+            raise TypeError(
+                f"state must be a SimState from get_state(), got {type(state).__name__}"
+            )
+        if state.uav_config is not self.uav_config and state.uav_config != self.uav_config:
+            raise ValueError(
+                "state is from a simulator with other UAV options (n_uavs, speeds, bases, "
+                f"after_service): {state.uav_config} against this one's {self.uav_config}"
+            )
+        if state.field is not self.field:
+            if not self.field_config.regenerate and state.field != self.field:
+                raise ValueError(
+                    f"state is from another field ({state.field!r}) than this simulator's fixed "
+                    f"field ({self.field!r})"
+                )
+            if self.field_config.regenerate:
+                self.field, self.routes, self._sampler = state.field, state.routes, state.sampler
+        if self.timelines is None:
+            self.timelines = UavTimelines.from_state(state.timelines)
+        else:
+            self.timelines.set_state(state.timelines)
+        # An equal fixed field keeps this simulator's own routes (the cache shares them).
+        self.timelines.routes = self.routes
+        self.stream = state.stream
+        self.index = state.index
+        self.time = state.time
+        self.incident = state.incident
+        self.uav_cells = state.uav_cells.copy()
+        self.ready_times = state.ready_times.copy()
+        self.etas = state.etas.copy()
+        self._dist = state.dist.copy()
+        self.assigned_to = state.assigned_to.copy()
+        self.response_times = state.response_times.copy()
+        self.distances = state.distances.copy()
 
     # ------------------------------------------------------------------ read-outs
     def idle(self) -> np.ndarray:

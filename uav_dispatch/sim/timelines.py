@@ -44,6 +44,27 @@ class Leg(NamedTuple):
     stop: int | None = None
 
 
+class TimelinesState(NamedTuple):
+    """A snapshot of a :class:`UavTimelines` (:meth:`UavTimelines.get_state`): copies of its
+    mutable arrays and leg lists, the read-only ones (routes, bases, speeds) shared. Opaque:
+    only :meth:`UavTimelines.set_state` reads it. Immutable; a named tuple because it is
+    built at every planning branch (0.3 us against 4 us for a frozen dataclass)."""
+
+    routes: Routes
+    bases: np.ndarray
+    speeds: np.ndarray
+    returns: bool
+    free_cell: np.ndarray
+    free_time: np.ndarray
+    legs: tuple[tuple[Leg, ...], ...]
+    time: float
+    plan_cells: np.ndarray
+    plan_times: np.ndarray
+    plan_len: np.ndarray
+    pending: np.ndarray
+    stop: np.ndarray
+
+
 class UavTimelines:
     """State of K UAVs during one episode.
 
@@ -88,6 +109,51 @@ class UavTimelines:
         # UAV that gets more work before its service ends never flies it).
         self._pending = np.zeros(k, dtype=np.bool_)
         self._stop = np.full(k, -1, dtype=np.int64)
+
+    # ------------------------------------------------------------------ snapshots
+    def get_state(self) -> TimelinesState:
+        """A snapshot from which :meth:`set_state` restores this fleet exactly (a few
+        microseconds: K-sized array copies and K short leg lists)."""
+        return TimelinesState(
+            self.routes,
+            self.bases,
+            self.speeds,
+            self.returns,
+            self.free_cell.copy(),
+            self.free_time.copy(),
+            tuple(map(tuple, self.legs)),
+            self.time,
+            self._plan_cells.copy(),
+            self._plan_times.copy(),
+            self._plan_len.copy(),
+            self._pending.copy(),
+            self._stop.copy(),
+        )
+
+    def set_state(self, state: TimelinesState) -> None:
+        """Restore a :meth:`get_state` snapshot (of this fleet or of one on the same routes);
+        the snapshot stays valid for further restores (its arrays are copied in)."""
+        self.routes = state.routes
+        self.bases = state.bases
+        self.speeds = state.speeds
+        self.n_uavs = int(state.bases.size)
+        self.returns = state.returns
+        self.free_cell = state.free_cell.copy()
+        self.free_time = state.free_time.copy()
+        self.legs = list(map(list, state.legs))
+        self.time = state.time
+        self._plan_cells = state.plan_cells.copy()
+        self._plan_times = state.plan_times.copy()
+        self._plan_len = state.plan_len.copy()
+        self._pending = state.pending.copy()
+        self._stop = state.stop.copy()
+
+    @classmethod
+    def from_state(cls, state: TimelinesState) -> UavTimelines:
+        """A new fleet restored from a snapshot."""
+        timelines = cls.__new__(cls)
+        timelines.set_state(state)
+        return timelines
 
     # ------------------------------------------------------------------ decisions
     def ready_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:

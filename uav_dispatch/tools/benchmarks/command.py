@@ -18,6 +18,9 @@
 - ``uav-dispatch bench city [--quick] [--incidents N] [--out city.md|city.json]``: the exact
   oracle on the 256x256 city maps beside scipy and the dense engine, the targets with
   PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
+- ``uav-dispatch bench state [--config SCENARIO] [--duration S]``: the dispatch env's
+  ``get_state`` + ``set_state`` round trip beside one step; see
+  :mod:`uav_dispatch.tools.benchmarks.state`.
 - ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
   200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
   see :mod:`uav_dispatch.tools.benchmarks.soak`.
@@ -46,6 +49,7 @@ from uav_dispatch.tools.benchmarks.planner import (
     write_result,
 )
 from uav_dispatch.tools.benchmarks.soak import DISPATCH_STEPS, FLEET_STEPS, run_soak
+from uav_dispatch.tools.benchmarks.state import run_state_bench
 from uav_dispatch.tools.benchmarks.study.timing import DEFAULT_REPEATS as STUDY_REPEATS
 from uav_dispatch.tools.benchmarks.study.timing import (
     QUICK_REPEATS,
@@ -59,6 +63,7 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = (
     "planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city", "soak",
+    "state",
 )  # fmt: skip
 
 
@@ -69,7 +74,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=WHAT,
         help="planner: the kernel table; scenarioN / all: the paper's study; full: both; "
         "env / fleet: environment throughput; city: the exact oracle on city maps; "
-        "soak: memory over many steps",
+        "soak: memory over many steps; state: env snapshots",
     )
     parser.add_argument(
         "--steps", type=int, default=DISPATCH_STEPS, help="soak: dispatch steps (1,000,000)"
@@ -86,10 +91,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config",
         default=None,
-        help="env / fleet: a scenario name or YAML file (default: paper_60x60, fleet/paper_60x60)",
+        help="env / fleet / state: a scenario name or YAML file (default: paper_60x60, "
+        "fleet/paper_60x60)",
     )
     parser.add_argument(
-        "--duration", type=float, default=3.0, help="env / fleet: seconds per measurement"
+        "--duration", type=float, default=3.0, help="env / fleet / state: seconds per measurement"
     )
     parser.add_argument(
         "--num-envs",
@@ -192,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "planner":
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])
-    elif args.what in ("env", "fleet") and args.out is not None:
+    elif args.what in ("env", "fleet", "state") and args.out is not None:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
         run_env_bench(
@@ -201,6 +207,8 @@ def run(args: argparse.Namespace) -> int:
             args.num_envs or DEFAULT_NUM_ENVS,
             planner=not args.no_planner,
         )
+    elif args.what == "state":
+        run_state_bench(args.config or "paper_60x60", args.duration)
     elif args.what == "fleet":
         fleets = args.num_envs or DEFAULT_FLEETS
         run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed, fleets)
