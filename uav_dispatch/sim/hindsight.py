@@ -36,6 +36,7 @@ from typing import Literal
 import numba
 import numpy as np
 
+from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.simulator import DispatchSimulator
 
 #: Relative agreement of value and bound that makes a solve ``optimal``.
@@ -1098,6 +1099,20 @@ class HindsightSolver:
             _bound(0, fc, ft, pend, plan, p.times, p.dist, p.bases, p.speeds, p.mask,
                    p.plan_cells, p.plan_times, p.plan_len, self.static, DISTANCE_SLACK)
         )  # fmt: skip
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel of the solver on a four-incident
+    episode, so that timed solves measure the search only."""
+    field = FieldConfig(kind="uniform", params={"height": 5, "width": 5, "n_obstacles": 3}, seed=0)
+    sim = DispatchSimulator(field, UavConfig(n_uavs=2), IncidentConfig(n_incidents=4))
+    sim.reset(np.random.default_rng(0))
+    solver = HindsightSolver(compile_problem(sim))
+    actions = solver.greedy()
+    solver.local_search(actions, math.inf)
+    solver.interval_bound(math.inf)
+    solver.branch_and_bound(actions, math.inf)
+    solver.bound_after(actions[:2])
 
 
 def solve_simulator(

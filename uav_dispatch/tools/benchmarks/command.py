@@ -21,6 +21,9 @@
 - ``uav-dispatch bench state [--config SCENARIO] [--duration S]``: the dispatch env's
   ``get_state`` + ``set_state`` round trip beside one step; see
   :mod:`uav_dispatch.tools.benchmarks.state`.
+- ``uav-dispatch bench hindsight [--config A,B] [--episodes N] [--time-limit S]``: the
+  hindsight solver's gap, share optimal and time per episode (default tiny, paper_10x10,
+  hotspots; 10 episodes; 60 s); see :mod:`uav_dispatch.tools.benchmarks.hindsight`.
 - ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
   200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
   see :mod:`uav_dispatch.tools.benchmarks.soak`.
@@ -41,6 +44,12 @@ import sys
 from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
 from uav_dispatch.tools.benchmarks.env import DEFAULT_NUM_ENVS, run_env_bench
 from uav_dispatch.tools.benchmarks.fleet import DEFAULT_FLEETS, run_fleet_bench
+from uav_dispatch.tools.benchmarks.hindsight import (
+    DEFAULT_CONFIGS,
+    DEFAULT_EPISODES,
+    DEFAULT_TIME_LIMIT,
+    run_hindsight_bench,
+)
 from uav_dispatch.tools.benchmarks.planner import DEFAULT_REPEATS as PLANNER_REPEATS
 from uav_dispatch.tools.benchmarks.planner import (
     check_out,
@@ -63,7 +72,7 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = (
     "planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city", "soak",
-    "state",
+    "state", "hindsight",
 )  # fmt: skip
 
 
@@ -74,7 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=WHAT,
         help="planner: the kernel table; scenarioN / all: the paper's study; full: both; "
         "env / fleet: environment throughput; city: the exact oracle on city maps; "
-        "soak: memory over many steps; state: env snapshots",
+        "soak: memory over many steps; state: env snapshots; hindsight: the hindsight solver",
     )
     parser.add_argument(
         "--steps", type=int, default=DISPATCH_STEPS, help="soak: dispatch steps (1,000,000)"
@@ -103,6 +112,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help=f"env / fleet: envs of the vector env measurements (default {DEFAULT_NUM_ENVS} "
         f"for env, {DEFAULT_FLEETS} for fleet)",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=DEFAULT_EPISODES,
+        help=f"hindsight: episodes per scenario (default {DEFAULT_EPISODES})",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=DEFAULT_TIME_LIMIT,
+        help=f"hindsight: seconds per episode (default {DEFAULT_TIME_LIMIT:g})",
     )
     parser.add_argument(
         "--no-planner",
@@ -198,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "planner":
         out = check_out(args.out)
         _planner(args, [out] if out is not None else [])
-    elif args.what in ("env", "fleet", "state") and args.out is not None:
+    elif args.what in ("env", "fleet", "state", "hindsight") and args.out is not None:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
         run_env_bench(
@@ -207,6 +228,11 @@ def run(args: argparse.Namespace) -> int:
             args.num_envs or DEFAULT_NUM_ENVS,
             planner=not args.no_planner,
         )
+    elif args.what == "hindsight":
+        if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+            raise ValueError(f"--time-limit must be positive and finite, got {args.time_limit}")
+        configs = args.config.split(",") if args.config else list(DEFAULT_CONFIGS)
+        run_hindsight_bench(configs, args.episodes, args.time_limit)
     elif args.what == "state":
         run_state_bench(args.config or "paper_60x60", args.duration)
     elif args.what == "fleet":
