@@ -115,6 +115,7 @@ def test_compiled_transition_is_the_simulators(after_service: str) -> None:
         assert np.array_equal(solver.responses(greedy), env.sim.response_times)
 
 
+@pytest.mark.slow  # compiles every solver kernel (tens of seconds from a cold numba cache)
 def test_tiny_optimum_equals_brute_force_and_replays_exactly() -> None:
     """The issue's probe: Dispatch-Tiny-v0, seed 0, greedy 2.674, the optimum 2.137."""
     config = {

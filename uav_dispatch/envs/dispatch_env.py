@@ -35,7 +35,7 @@ class DispatchEnvState(NamedTuple):
     config: DispatchConfig
     sim: SimState
     bit_generator: type[np.random.BitGenerator]
-    rng_state: dict[str, Any]
+    rng_state: Mapping[str, Any]
     rng_seed: int | None
     mask: np.ndarray
     idle: np.ndarray

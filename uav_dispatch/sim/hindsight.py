@@ -1034,13 +1034,18 @@ class HindsightSolver:
         self.p = problem
         p = problem
         self.static = static_bounds(
-            p.times, p.service, p.inc, p.dist, p.bases, p.speeds, p.returns, p.mask,
-            p.plan_cells, p.plan_times, p.plan_len,
-        )  # fmt: skip
-
-    def _args(self) -> tuple:
-        p = self.p
-        return (p.times, p.service, p.inc, p.dist, p.bases, p.speeds, p.returns)
+            p.times,
+            p.service,
+            p.inc,
+            p.dist,
+            p.bases,
+            p.speeds,
+            p.returns,
+            p.mask,
+            p.plan_cells,
+            p.plan_times,
+            p.plan_len,
+        )
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The fleet at time 0: idle at base."""
@@ -1059,8 +1064,26 @@ class HindsightSolver:
         p = self.p
         fc, ft, pend, plan = start_state or self.initial_state()
         out = np.full(p.n, np.inf)
-        _replay(np.asarray(actions, dtype=np.int64), *self._args(), p.plan_cells, p.plan_times,
-                p.plan_len, 0, p.n, fc, ft, pend, plan, out)  # fmt: skip
+        _replay(
+            np.asarray(actions, dtype=np.int64),
+            p.times,
+            p.service,
+            p.inc,
+            p.dist,
+            p.bases,
+            p.speeds,
+            p.returns,
+            p.plan_cells,
+            p.plan_times,
+            p.plan_len,
+            0,
+            p.n,
+            fc,
+            ft,
+            pend,
+            plan,
+            out,
+        )
         return out
 
     def cost(self, actions: np.ndarray | list[int]) -> float:
@@ -1076,14 +1099,36 @@ class HindsightSolver:
         r = np.empty(p.k)
         actions = np.zeros(p.n, dtype=np.int64)
         for i in range(p.n):
-            _ready(p.times[i], fc, ft, pend, plan, p.bases, p.plan_cells, p.plan_times,
-                   p.plan_len, q, r)  # fmt: skip
+            _ready(
+                p.times[i],
+                fc,
+                ft,
+                pend,
+                plan,
+                p.bases,
+                p.plan_cells,
+                p.plan_times,
+                p.plan_len,
+                q,
+                r,
+            )
             etas = r + p.dist[q, i] / p.speeds
             k = int(np.argmin(etas))
             actions[i] = k
             if etas[k] < np.inf:
-                _assign(k, i, float(etas[k]), float(p.service[i]), int(p.inc[i]), p.returns,
-                        p.bases, fc, ft, pend, plan)  # fmt: skip
+                _assign(
+                    k,
+                    i,
+                    float(etas[k]),
+                    float(p.service[i]),
+                    int(p.inc[i]),
+                    p.returns,
+                    p.bases,
+                    fc,
+                    ft,
+                    pend,
+                    plan,
+                )
         return actions
 
     def bound_after(self, prefix: list[int] | np.ndarray) -> float:
@@ -1096,11 +1141,43 @@ class HindsightSolver:
         d = prefix.size
         full = np.zeros(p.n, dtype=np.int64)
         full[:d] = prefix
-        so_far = _replay(full, *self._args(), p.plan_cells, p.plan_times, p.plan_len, 0, d, fc,
-                         ft, pend, plan, out)  # fmt: skip
-        return so_far + _bound(d, fc, ft, pend, plan, p.times, p.dist, p.bases, p.speeds,
-                               p.mask, p.plan_cells, p.plan_times, p.plan_len, self.static,
-                               DISTANCE_SLACK)  # fmt: skip
+        so_far = _replay(
+            full,
+            p.times,
+            p.service,
+            p.inc,
+            p.dist,
+            p.bases,
+            p.speeds,
+            p.returns,
+            p.plan_cells,
+            p.plan_times,
+            p.plan_len,
+            0,
+            d,
+            fc,
+            ft,
+            pend,
+            plan,
+            out,
+        )
+        return so_far + _bound(
+            d,
+            fc,
+            ft,
+            pend,
+            plan,
+            p.times,
+            p.dist,
+            p.bases,
+            p.speeds,
+            p.mask,
+            p.plan_cells,
+            p.plan_times,
+            p.plan_len,
+            self.static,
+            DISTANCE_SLACK,
+        )
 
     def interval_bound(
         self, deadline: float, eps: float = 0.0, key_cap: int = 8, max_labels: int = 200_000
@@ -1134,10 +1211,34 @@ class HindsightSolver:
             o_action = np.empty(size, dtype=np.int64)
             t_next = float(p.times[j + 1]) if j + 1 < n else math.inf
             count = _dp_stage(
-                j, t_next, eps, key_cap, comp, lo, hi, cost, count, *self._args(), p.mask,
-                p.plan_cells, p.plan_times, p.plan_len, radix, o_comp, o_lo, o_hi, o_cost,
-                o_parent, o_action,
-            )  # fmt: skip
+                j,
+                t_next,
+                eps,
+                key_cap,
+                comp,
+                lo,
+                hi,
+                cost,
+                count,
+                p.times,
+                p.service,
+                p.inc,
+                p.dist,
+                p.bases,
+                p.speeds,
+                p.returns,
+                p.mask,
+                p.plan_cells,
+                p.plan_times,
+                p.plan_len,
+                radix,
+                o_comp,
+                o_lo,
+                o_hi,
+                o_cost,
+                o_parent,
+                o_action,
+            )
             total += count
             comp, lo, hi, cost = o_comp[:count], o_lo[:count], o_hi[:count], o_cost[:count]
             parents.append(o_parent[:count].copy())
@@ -1166,9 +1267,24 @@ class HindsightSolver:
         value = float(lam.sum())
         for k in range(p.k):
             value += _uav_dp(
-                k, lam, eps, key_cap, *self._args(), p.mask, p.plan_cells, p.plan_times,
-                p.plan_len, p.cells.size, chosen,
-            )  # fmt: skip
+                k,
+                lam,
+                eps,
+                key_cap,
+                p.times,
+                p.service,
+                p.inc,
+                p.dist,
+                p.bases,
+                p.speeds,
+                p.returns,
+                p.mask,
+                p.plan_cells,
+                p.plan_times,
+                p.plan_len,
+                p.cells.size,
+                chosen,
+            )
             covered += chosen
         return value, covered
 
@@ -1220,9 +1336,22 @@ class HindsightSolver:
                 if time.perf_counter() >= deadline:
                     break
                 cost, count = _window_search(
-                    actions, width, *self._args(), p.mask, p.plan_cells, p.plan_times,
-                    p.plan_len, start, start + step,
-                )  # fmt: skip
+                    actions,
+                    width,
+                    p.times,
+                    p.service,
+                    p.inc,
+                    p.dist,
+                    p.bases,
+                    p.speeds,
+                    p.returns,
+                    p.mask,
+                    p.plan_cells,
+                    p.plan_times,
+                    p.plan_len,
+                    start,
+                    start + step,
+                )
                 evaluated += count
             if not cost < before:
                 break
@@ -1261,11 +1390,41 @@ class HindsightSolver:
         depth, total = 0, 0
         while depth >= 0:
             depth, count = _search(
-                CHUNK_NODES, depth, *self._args(), p.mask, p.plan_cells, p.plan_times,
-                p.plan_len, self.static, DISTANCE_SLACK, OPTIMAL_RTOL * 1e-3, s_fc, s_ft,
-                s_pend, s_plan, g, c_fc, c_ft, c_pend, c_plan, c_cost, c_lb, c_act, c_count,
-                c_next, path, best, best_actions, pruned_low,
-            )  # fmt: skip
+                CHUNK_NODES,
+                depth,
+                p.times,
+                p.service,
+                p.inc,
+                p.dist,
+                p.bases,
+                p.speeds,
+                p.returns,
+                p.mask,
+                p.plan_cells,
+                p.plan_times,
+                p.plan_len,
+                self.static,
+                DISTANCE_SLACK,
+                OPTIMAL_RTOL * 1e-3,
+                s_fc,
+                s_ft,
+                s_pend,
+                s_plan,
+                g,
+                c_fc,
+                c_ft,
+                c_pend,
+                c_plan,
+                c_cost,
+                c_lb,
+                c_act,
+                c_count,
+                c_next,
+                path,
+                best,
+                best_actions,
+                pruned_low,
+            )
             total += count
             if depth >= 0 and time.perf_counter() >= deadline:
                 break
@@ -1282,9 +1441,24 @@ class HindsightSolver:
         p = self.p
         fc, ft, pend, plan = self.initial_state()
         return float(
-            _bound(0, fc, ft, pend, plan, p.times, p.dist, p.bases, p.speeds, p.mask,
-                   p.plan_cells, p.plan_times, p.plan_len, self.static, DISTANCE_SLACK)
-        )  # fmt: skip
+            _bound(
+                0,
+                fc,
+                ft,
+                pend,
+                plan,
+                p.times,
+                p.dist,
+                p.bases,
+                p.speeds,
+                p.mask,
+                p.plan_cells,
+                p.plan_times,
+                p.plan_len,
+                self.static,
+                DISTANCE_SLACK,
+            )
+        )
 
 
 def warm_up() -> None:

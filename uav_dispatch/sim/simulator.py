@@ -73,7 +73,7 @@ class SimState(NamedTuple):
     sampler: IncidentSampler
     stream: IncidentStream
     timelines: TimelinesState
-    index: int
+    decided: int
     time: float
     incident: int
     uav_cells: np.ndarray
@@ -286,9 +286,10 @@ class DispatchSimulator:
         else:
             self.timelines.set_state(state.timelines)
         # An equal fixed field keeps this simulator's own routes (the cache shares them).
+        assert self.routes is not None
         self.timelines.routes = self.routes
         self.stream = state.stream
-        self.index = state.index
+        self.index = state.decided
         self.time = state.time
         self.incident = state.incident
         self.uav_cells = state.uav_cells.copy()

@@ -55,7 +55,7 @@ def run_hindsight_bench(
                 f"gap {100 * plan.gap:6.2f} %  {plan.status:7s}  {plan.seconds:6.2f} s  "
                 f"greedy {plan.greedy_value:9.5f}  nodes {plan.nodes:,}"
             )
-        summary = {
+        summary: dict[str, object] = {
             "config": config,
             "episodes": episodes,
             "time_limit": time_limit,
@@ -67,9 +67,9 @@ def run_hindsight_bench(
         }
         summaries.append(summary)
         print(
-            f"  median gap {100 * summary['median_gap']:.2f} %, largest "
-            f"{100 * summary['max_gap']:.2f} %, optimal {optimal}/{episodes}, time median "
-            f"{summary['median_seconds']:.2f} s, largest {summary['max_seconds']:.2f} s"
+            f"  median gap {100 * statistics.median(gaps):.2f} %, largest "
+            f"{100 * max(gaps):.2f} %, optimal {optimal}/{episodes}, time median "
+            f"{statistics.median(seconds):.2f} s, largest {max(seconds):.2f} s"
         )
     print(f"uptime: {uptime()}")
     return summaries
