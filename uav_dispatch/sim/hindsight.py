@@ -1293,32 +1293,42 @@ class HindsightSolver:
         deadline: float,
         upper: float,
         eps: float = 0.0,
-        key_cap: int = 128,
+        key_caps: tuple[int, ...] = (4, 32),
         max_iterations: int = 10_000,
     ) -> tuple[float, int]:
         """The best Lagrangian bound on the sum of responses found by subgradient steps
         (Polyak steps towards ``upper``, the incumbent's cost) from ``lam = 0`` before
-        ``deadline``; returns it and the iterations run."""
+        ``deadline``; returns it and the iterations run.
+
+        The time is split evenly between the per-UAV DPs of ``key_caps`` labels per code, in
+        order, each phase going on from the last one's multipliers: few labels make fast
+        steps while the multipliers are far off, more make a tighter bound near the end.
+        """
         p = self.p
         served = p.mask.any(axis=1)
         lam = np.zeros(p.n)
         best = -math.inf
-        theta, stale = 1.0, 0
         iterations = 0
-        while iterations < max_iterations and time.perf_counter() < deadline:
-            iterations += 1
-            value, covered = self.lagrangian_value(lam, eps, key_cap)
-            if value > best + 1e-12 * abs(best if math.isfinite(best) else 1.0):
-                best, stale = value, 0
-            else:
-                stale += 1
-                if stale >= 10:
-                    theta, stale = theta / 2.0, 0
-            g = np.where(served, 1.0 - covered, 0.0)
-            norm = float(g @ g)
-            if norm == 0.0 or best >= upper or theta < 1e-6:
-                break
-            lam = lam + theta * max(upper - value, 1e-9 * abs(upper)) / norm * g
+        start = time.perf_counter()
+        for phase, key_cap in enumerate(key_caps):
+            stop = start + (deadline - start) * (phase + 1) / len(key_caps)
+            theta, stale = 1.0, 0
+            while iterations < max_iterations and time.perf_counter() < stop:
+                iterations += 1
+                value, covered = self.lagrangian_value(lam, eps, key_cap)
+                if value > best + 1e-12 * abs(best if math.isfinite(best) else 1.0):
+                    best, stale = value, 0
+                else:
+                    stale += 1
+                    if stale >= 10:
+                        theta, stale = theta / 2.0, 0
+                g = np.where(served, 1.0 - covered, 0.0)
+                norm = float(g @ g)
+                if norm == 0.0 or best >= upper:
+                    return best, iterations
+                if theta < 1e-6:
+                    break
+                lam = lam + theta * max(upper - value, 1e-9 * abs(upper)) / norm * g
         return best, iterations
 
     def local_search(self, actions: np.ndarray, deadline: float) -> tuple[float, int]:
