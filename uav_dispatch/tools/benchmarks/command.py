@@ -23,6 +23,12 @@
   on the 256x256 city maps beside scipy and the dense engine, then the city envs on N
   demand-site trees (default 2,000) beside incidents anywhere and the 60x60 field, the
   targets with PASS/FAIL; see :mod:`uav_dispatch.tools.benchmarks.city`.
+- ``uav-dispatch bench state [--config SCENARIO] [--duration S]``: the dispatch env's
+  ``get_state`` + ``set_state`` round trip beside one step; see
+  :mod:`uav_dispatch.tools.benchmarks.state`.
+- ``uav-dispatch bench hindsight [--config A,B] [--episodes N] [--time-limit S]``: the
+  hindsight solver's gap, share optimal and time per episode (default tiny, paper_10x10,
+  hotspots; 10 episodes; 60 s); see :mod:`uav_dispatch.tools.benchmarks.hindsight`.
 - ``uav-dispatch bench soak [--steps N] [--fleet-steps M]``: RSS along 1,000,000 dispatch and
   200,000 fleet steps with resets; exit code 1 when it grows by 1 % or more after warm-up;
   see :mod:`uav_dispatch.tools.benchmarks.soak`.
@@ -44,6 +50,12 @@ from uav_dispatch.tools.benchmarks.city import MAPS as CITY_MAPS
 from uav_dispatch.tools.benchmarks.city import city_markdown, run_city_bench, write_city_result
 from uav_dispatch.tools.benchmarks.env import DEFAULT_NUM_ENVS, run_env_bench
 from uav_dispatch.tools.benchmarks.fleet import DEFAULT_FLEETS, run_fleet_bench
+from uav_dispatch.tools.benchmarks.hindsight import (
+    DEFAULT_CONFIGS,
+    DEFAULT_EPISODES,
+    DEFAULT_TIME_LIMIT,
+    run_hindsight_bench,
+)
 from uav_dispatch.tools.benchmarks.planner import DEFAULT_REPEATS as PLANNER_REPEATS
 from uav_dispatch.tools.benchmarks.planner import (
     check_out,
@@ -52,6 +64,7 @@ from uav_dispatch.tools.benchmarks.planner import (
     write_result,
 )
 from uav_dispatch.tools.benchmarks.soak import DISPATCH_STEPS, FLEET_STEPS, run_soak
+from uav_dispatch.tools.benchmarks.state import run_state_bench
 from uav_dispatch.tools.benchmarks.study.timing import DEFAULT_REPEATS as STUDY_REPEATS
 from uav_dispatch.tools.benchmarks.study.timing import (
     QUICK_REPEATS,
@@ -77,12 +90,15 @@ OPTION_MODES = (
     ("incidents", ("city",), CITY_INCIDENTS),
     ("sites", ("city",), CITY_SITES),
     ("site_maps", ("city",), ",".join(CITY_MAPS)),
-    ("duration", ("env", "fleet", "city"), DURATION),
+    ("duration", ("env", "fleet", "city", "state"), DURATION),
     ("budget_scale", _STUDIES, 1.0),
+    ("episodes", ("hindsight",), DEFAULT_EPISODES),
+    ("time_limit", ("hindsight",), DEFAULT_TIME_LIMIT),
 )
 DESCRIPTION = "time the planner (planner table, paper scenarios 2-4) and the environments"
 WHAT = (
     "planner", "scenario2", "scenario3", "scenario4", "all", "full", "env", "fleet", "city", "soak",
+    "state", "hindsight",
 )  # fmt: skip
 
 
@@ -93,7 +109,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=WHAT,
         help="planner: the kernel table; scenarioN / all: the paper's study; full: both; "
         "env / fleet: environment throughput; city: the exact oracle on city maps; "
-        "soak: memory over many steps",
+        "soak: memory over many steps; state: env snapshots; hindsight: the hindsight solver",
     )
     parser.add_argument("--steps", type=int, default=None, help="soak: dispatch steps (1,000,000)")
     parser.add_argument("--fleet-steps", type=int, default=None, help="soak: fleet steps (200,000)")
@@ -124,13 +140,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config",
         default=None,
-        help="env / fleet: a scenario name or YAML file (default: paper_60x60, fleet/paper_60x60)",
+        help="env / fleet / state: a scenario name or YAML file (default: paper_60x60, "
+        "fleet/paper_60x60)",
     )
     parser.add_argument(
         "--duration",
         type=float,
         default=None,
-        help=f"env / fleet / city: seconds per measurement ({DURATION:g})",
+        help=f"env / fleet / city / state: seconds per measurement ({DURATION:g})",
     )
     parser.add_argument(
         "--num-envs",
@@ -138,6 +155,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help=f"env / fleet: envs of the vector env measurements (default {DEFAULT_NUM_ENVS} "
         f"for env, {DEFAULT_FLEETS} for fleet)",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help=f"hindsight: episodes per scenario (default {DEFAULT_EPISODES})",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        help=f"hindsight: seconds per episode (default {DEFAULT_TIME_LIMIT:g})",
     )
     parser.add_argument(
         "--no-planner",
@@ -213,6 +242,7 @@ def _check(args: argparse.Namespace) -> None:
     check_count(args.steps, "--steps", 1, MAX_STEPS)
     check_count(args.fleet_steps, "--fleet-steps", 1, MAX_STEPS)
     check_count(args.incidents, "--incidents", 1, MAX_STEPS)
+    check_count(args.episodes, "--episodes", 1, MAX_STEPS)
     if args.seed < 0:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")
     if not (math.isfinite(args.budget_scale) and args.budget_scale > 0):
@@ -224,12 +254,13 @@ def _check(args: argparse.Namespace) -> None:
             raise ValueError(f"{flag} is only for bench city, not bench {args.what}")
     if args.no_planner and args.what != "env":
         raise ValueError(f"--no-planner is only for bench env, not bench {args.what}")
-    for option, value in (("--num-envs", args.num_envs), ("--config", args.config)):
-        if value is not None and args.what not in ("env", "fleet"):
-            raise ValueError(
-                f"{option} is only for bench env and bench fleet, not bench {args.what}"
-            )
-    if args.overwrite and args.what in ("env", "fleet", "soak"):
+    if args.num_envs is not None and args.what not in ("env", "fleet"):
+        raise ValueError(f"--num-envs is only for bench env and bench fleet, not bench {args.what}")
+    if args.config is not None and args.what not in ("env", "fleet", "state", "hindsight"):
+        raise ValueError(
+            f"--config is only for bench env, fleet, state and hindsight, not bench {args.what}"
+        )
+    if args.overwrite and args.what in ("env", "fleet", "soak", "state", "hindsight"):
         raise ValueError(
             f"--overwrite is only for --out (bench planner, city, full, all, scenario2-4), "
             f"not bench {args.what}"
@@ -270,7 +301,7 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "planner":
         out = check_out(args.out, args.overwrite)
         _planner(args, [out] if out is not None else [], recheck=True)
-    elif args.what in ("env", "fleet") and args.out is not None:
+    elif args.what in ("env", "fleet", "state", "hindsight") and args.out is not None:
         raise ValueError(f"--out is not used by bench {args.what} (it prints its table)")
     elif args.what == "env":
         run_env_bench(
@@ -279,6 +310,13 @@ def run(args: argparse.Namespace) -> int:
             DEFAULT_NUM_ENVS if args.num_envs is None else args.num_envs,
             planner=not args.no_planner,
         )
+    elif args.what == "hindsight":
+        if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+            raise ValueError(f"--time-limit must be positive and finite, got {args.time_limit}")
+        configs = args.config.split(",") if args.config else list(DEFAULT_CONFIGS)
+        run_hindsight_bench(configs, args.episodes, args.time_limit)
+    elif args.what == "state":
+        run_state_bench(args.config or "paper_60x60", args.duration)
     elif args.what == "fleet":
         fleets = DEFAULT_FLEETS if args.num_envs is None else args.num_envs
         run_fleet_bench(args.config or "fleet/paper_60x60", args.duration, args.seed, fleets)
