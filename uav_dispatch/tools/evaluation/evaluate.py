@@ -49,6 +49,16 @@ from uav_dispatch.sim.yaml_io import parse_yaml
 from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
+from uav_dispatch.tools.evaluation.scores import (  # noqa: F401 (t_quantile_975: public here)
+    HINDSIGHT,
+    SCORE_FIELDS,
+    SCORE_INTERVAL,
+    hindsight_scores,
+    mean_interval,
+    score_cells,
+    score_header,
+    t_quantile_975,
+)
 from uav_dispatch.tools.io import (
     check_output_folder,
     output_lock,
@@ -95,49 +105,9 @@ SUMMARY_FIELDS = (
     "regret",
     "regret_ci95_low",
     "regret_ci95_high",
+    *SCORE_FIELDS,
 )
 INTERVAL = "two-sided 95% Student t interval over episodes (paired differences for regret)"
-# Student t 0.975 quantiles for 1..30 degrees of freedom (scipy.stats.t.ppf, 6 decimals).
-_T975 = (12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004,
-         2.262157, 2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905,
-         2.109816, 2.100922, 2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899,
-         2.059539, 2.055529, 2.051831, 2.048407, 2.045230, 2.042272)  # fmt: skip
-_Z975 = 1.959963984540054
-
-
-def t_quantile_975(df: int) -> float:
-    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (``df >= 1``).
-
-    A table up to 30, then the Cornish-Fisher expansion (error below 1e-7), so no scipy.
-    """
-    if df < 1:
-        raise ValueError(f"degrees of freedom must be >= 1, got {df}")
-    if df <= len(_T975):
-        return _T975[df - 1]
-    z = _Z975
-    terms = (
-        (z**3 + z) / 4,
-        (5 * z**5 + 16 * z**3 + 3 * z) / 96,
-        (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384,
-        (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160,
-    )
-    return z + sum(g / df ** (i + 1) for i, g in enumerate(terms))
-
-
-def mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
-    """``(mean, low, high)``: the mean of the finite values and its 95 % t interval.
-
-    ``nan`` for the mean when no value is finite, and for the bounds with fewer than two.
-    """
-    x = np.asarray(values, dtype=np.float64)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan, math.nan
-    mean = float(x.mean())
-    if x.size < 2:
-        return mean, math.nan, math.nan
-    half = t_quantile_975(x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
-    return mean, mean - half, mean + half
 
 
 @dataclasses.dataclass(frozen=True)
@@ -202,7 +172,10 @@ class Evaluation:
     def summary(self) -> list[dict[str, Any]]:
         """One ``summary.csv`` row per policy (see :data:`SUMMARY_FIELDS`)."""
         reference = self.of(REFERENCE) if REFERENCE in self.policies else None
-        return [self._summarise(name, reference) for name in self.policies]
+        scores = hindsight_scores(
+            {name: [e.mean_response_time for e in self.of(name)] for name in self.policies}
+        )
+        return [{**self._summarise(name, reference), **scores[name]} for name in self.policies]
 
     def _summarise(self, name: str, reference: list[EpisodeResult] | None) -> dict[str, Any]:
         runs = self.of(name)
@@ -221,7 +194,7 @@ class Evaluation:
             regret = mean_interval(gaps)
         return dict(
             zip(
-                SUMMARY_FIELDS,
+                SUMMARY_FIELDS[: -len(SCORE_FIELDS)],
                 (name, len(runs), mean, low, high, p50, p90, served, dropped, n_incidents,
                  dropped / n_incidents if n_incidents else math.nan,
                  float(np.mean([e.episode_return for e in runs])), *regret),
@@ -452,6 +425,7 @@ def write_outputs(
         "seeds": list(result.seeds),
         "interval": INTERVAL,
         "reference_policy": REFERENCE if REFERENCE in result.policies else None,
+        "score_interval": SCORE_INTERVAL if HINDSIGHT in result.policies else None,
         "summary": summary,
         "wall_seconds": result.wall_seconds,
         "versions": versions(),
@@ -474,10 +448,13 @@ def format_table(result: Evaluation) -> str:
     def interval(low: float, high: float) -> str:
         return f"[{number(low, 0)}, {number(high, 0)}]" if math.isfinite(low) else "n/a"
 
+    scored = HINDSIGHT in result.policies
     header = (
         f"{'policy':<24}{'mean RT':>9} {'95% CI':<20}{'p90':>9}{'served':>8}{'dropped':>8}"
         f"{'regret':>9} {'95% CI':<20}"
     )
+    if scored:
+        header += score_header()
     lines = [header, "-" * len(header)]
     for row in result.summary():
         lines.append(
@@ -486,9 +463,12 @@ def format_table(result: Evaluation) -> str:
             f"{number(row['p90_response_time'], 9)}{row['served']:>8}{row['dropped']:>8}"
             f"{number(row['regret'], 9)} "
             f"{interval(row['regret_ci95_low'], row['regret_ci95_high']):<20}"
+            + (score_cells(row) if scored else "")
         )
     lines.append(f"{len(result.seeds)} episodes (seeds {result.seeds[0]}..{result.seeds[-1]}).")
     lines.append(f"CI: {INTERVAL}; p90 over all served incidents; regret: vs {REFERENCE}.")
+    if scored:
+        lines.append(f"vs hindsight, gap closed: {SCORE_INTERVAL}.")
     return "\n".join(lines)
 
 
