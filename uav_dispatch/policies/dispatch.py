@@ -182,12 +182,19 @@ POLICIES: dict[str, Callable[[], DispatchPolicy]] = {
     "nearest_idle": NearestIdlePolicy,
     "random": RandomPolicy,
 }
+#: The baselines every evaluation runs by default (cheap, and defined in this module).
+BASELINES = tuple(POLICIES)
 #: Scheme -> factory taking the text after ``"scheme:"`` (e.g. a model path).
 POLICY_SCHEMES: dict[str, Callable[[str], DispatchPolicy]] = {}
 #: Scheme -> module that registers it when imported (lazily: it imports torch).
 SCHEME_MODULES: dict[str, str] = {
     "sb3": "uav_dispatch.policies.learned",
     "rllib": "uav_dispatch.policies.rllib_policy",
+}
+#: Policy name -> module that registers it (the name, and the ``"name:KEY=VALUE,..."``
+#: scheme of its options) when imported, on first use: these modules build on this one.
+POLICY_MODULES: dict[str, str] = {
+    "coverage": "uav_dispatch.policies.coverage",
 }
 
 
@@ -212,6 +219,9 @@ def make_policy(spec: str) -> DispatchPolicy:
         raise TypeError(f"policy must be given by name (str), got {type(spec).__name__}")
     name = spec.strip()
     scheme, sep, argument = name.partition(":")
+    module = POLICY_MODULES.get(scheme)
+    if module is not None and scheme not in POLICIES:
+        importlib.import_module(module)
     if sep:
         if scheme not in POLICY_SCHEMES and scheme in SCHEME_MODULES:
             importlib.import_module(SCHEME_MODULES[scheme])
@@ -222,8 +232,8 @@ def make_policy(spec: str) -> DispatchPolicy:
         return factory(argument)
     if name not in POLICIES:
         schemes = ", ".join(f"{s}:PATH" for s in sorted({*POLICY_SCHEMES, *SCHEME_MODULES}))
+        known = ", ".join(dict.fromkeys([*POLICIES, *POLICY_MODULES]))
         raise ValueError(
-            f"unknown policy {spec!r}; known policies: {', '.join(POLICIES)}, or {schemes} "
-            "(a trained model file)"
+            f"unknown policy {spec!r}; known policies: {known}, or {schemes} (a trained model file)"
         )
     return POLICIES[name]()

@@ -42,7 +42,8 @@ import uav_dispatch
 from uav_dispatch.envs.config import check_dispatch_kwargs
 from uav_dispatch.envs.registry import make_env, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
-from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
+from uav_dispatch.policies.dispatch import BASELINES, DispatchPolicy, make_policy
+from uav_dispatch.policies.specs import split_specs
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.sim.yaml_io import parse_yaml
@@ -73,7 +74,7 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 DESCRIPTION = "run policies on the same seeded episodes and compare"
 #: The policy whose mean response time the regret is measured against.
 REFERENCE = "oracle"
-DEFAULT_POLICIES = ",".join(POLICIES)
+DEFAULT_POLICIES = ",".join(BASELINES)
 #: Per-episode columns of ``results.csv``, in order.
 EPISODE_FIELDS = (
     "policy",
@@ -205,7 +206,7 @@ class Evaluation:
 
 def _resolve_policies(policies: Sequence[str | DispatchPolicy]) -> list[DispatchPolicy]:
     if isinstance(policies, str):
-        policies = [p for p in policies.split(",") if p.strip()]
+        policies = split_specs(policies)
     made = [make_policy(p) if isinstance(p, str) else p for p in policies]
     if not made:
         raise ValueError("no policy given")

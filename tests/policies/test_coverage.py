@@ -1,0 +1,108 @@
+"""The coverage-aware dispatch rule: its cover term against a brute-force twin, the oracle at
+weight 0, options and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import uav_dispatch.envs  # noqa: F401 (registers the envs)
+from uav_dispatch.policies.coverage import CoveragePolicy
+from uav_dispatch.policies.dispatch import OraclePolicy, make_policy
+from uav_dispatch.policies.specs import split_specs
+from uav_dispatch.sim.incidents import incident_weights
+
+HOTSPOTS = "uav_dispatch/Dispatch-Hotspots-v0"
+
+
+def slow_covers(env, info) -> np.ndarray:
+    """The expected next response after each choice, cell by cell with oracle.distance."""
+    base = env.unwrapped
+    field, oracle, incidents = base.field, base.oracle, base.config.incidents
+    weights = incident_weights(field, incidents)
+    t_next = info["time"] + 1.0 / incidents.rate
+    k_count = len(info["etas"])
+    covers = np.full(k_count, np.inf)
+    for k in range(k_count):
+        if not math.isfinite(info["etas"][k]):
+            continue
+        cells = list(info["uav_cells"])
+        ready = list(info["ready_times"])
+        cells[k], ready[k] = info["incident"], info["etas"][k] + incidents.service_time
+        total = mass = 0.0
+        for c, w in zip(field.free_cells.tolist(), weights.tolist(), strict=True):
+            answers = [
+                max(ready[j] - t_next, 0.0) + oracle.distance(cells[j], c) / info["speeds"][j]
+                for j in range(k_count)
+            ]
+            if w > 0 and math.isfinite(min(answers)):
+                total += w * min(answers)
+                mass += w
+        covers[k] = total / mass
+    return covers
+
+
+def test_covers_equal_a_brute_force_twin():
+    env = gym.make(HOTSPOTS)
+    policy = CoveragePolicy()
+    obs, info = env.reset(seed=4)
+    policy.reset(env, seed=4)
+    for step in range(40):
+        if step in (0, 26):  # the first decision, and one with busy and returning UAVs
+            fast = policy.covers(info)
+            np.testing.assert_allclose(fast, slow_covers(env, info), rtol=1e-5)
+        obs, _, _, _, info = env.step(policy.act(obs, info))
+
+
+@pytest.mark.parametrize("env_id", [HOTSPOTS, "uav_dispatch/Dispatch-Tiny-v0"])
+def test_weight_zero_is_the_oracle_and_positive_weight_differs(env_id):
+    env = gym.make(env_id)
+    zero, oracle, weighted = CoveragePolicy(weight=0.0), OraclePolicy(), CoveragePolicy()
+    obs, info = env.reset(seed=1)
+    for policy in (zero, oracle, weighted):
+        policy.reset(env, seed=1)
+    differ = 0
+    done = False
+    while not done:
+        choice = oracle.act(obs, info)
+        assert zero.act(obs, info) == choice
+        differ += weighted.act(obs, info) != choice
+        obs, _, terminated, truncated, info = env.step(choice)
+        done = terminated or truncated
+    if env_id == HOTSPOTS:
+        assert differ > 0
+
+
+def test_only_reachable_uavs_are_chosen():
+    env = gym.make(HOTSPOTS)
+    policy = CoveragePolicy(weight=50.0)
+    obs, info = env.reset(seed=0)
+    policy.reset(env, seed=0)
+    info = {**info, "etas": np.where(np.arange(5) == 3, info["etas"], np.inf)}
+    assert policy.act(obs, info) == 3
+    assert np.isinf(policy.covers(info)[[0, 1, 2, 4]]).all()
+
+
+def test_specs_and_bad_input():
+    assert make_policy("coverage").weight == 2.0
+    policy = make_policy("coverage:weight=0.5")
+    assert policy.weight == 0.5 and policy.name == "coverage:weight=0.5"
+    assert split_specs("oracle, rollout:M=8,H=10,coverage:weight=1,random") == [
+        "oracle", "rollout:M=8,H=10", "coverage:weight=1", "random",
+    ]  # fmt: skip
+    for spec, message in [
+        ("coverage:weight=-1", "weight must be finite and >= 0"),
+        ("coverage:weight=nan", "finite"),
+        ("coverage:weight=x", "must be a number"),
+        ("coverage:w=1", "bad option 'w=1'"),
+        ("coverage:weight=1,weight=2", "given twice"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            make_policy(spec)
+    with pytest.raises(TypeError, match="number"):
+        CoveragePolicy(weight=True)
+    with pytest.raises(ValueError, match="coverage"):
+        make_policy("nope")
