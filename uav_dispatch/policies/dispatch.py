@@ -195,6 +195,7 @@ SCHEME_MODULES: dict[str, str] = {
 #: scheme of its options) when imported, on first use: these modules build on this one.
 POLICY_MODULES: dict[str, str] = {
     "coverage": "uav_dispatch.policies.coverage",
+    "rollout": "uav_dispatch.policies.rollout",
 }
 
 

@@ -8,6 +8,7 @@ never on the dispatch decisions: policies compared on the same seeds meet the sa
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -36,6 +37,15 @@ class IncidentStream:
 
     def __len__(self) -> int:
         return int(self.times.size)
+
+
+class IncidentSample(NamedTuple):
+    """M sampled futures of H incidents (:meth:`IncidentSampler.sample`): ``(M, H)`` arrays of
+    arrival times after the present, cells and service times."""
+
+    times: np.ndarray
+    cells: np.ndarray
+    service: np.ndarray
 
 
 def incident_weights(field: Field, config: IncidentConfig) -> np.ndarray:
@@ -89,6 +99,23 @@ class IncidentSampler:
             np.minimum(picks, free.size - 1, out=picks)  # cdf[-1] may round below 1
         cells = free[picks]
         return IncidentStream(times=times, cells=cells, service=self._service(rng, n))
+
+    def sample(self, rng: np.random.Generator, shape: tuple[int, int]) -> IncidentSample:
+        """``shape = (M, H)``: M independent futures of H incidents each, from the same model
+        as :meth:`draw` (what a planner may know of the incidents to come, never the episode's
+        own stream). Times are gaps after the present (cumulative: the arrival process is
+        memoryless, so the future starts now whatever the last arrival).
+        """
+        m, h = shape
+        gaps = np.cumsum(rng.exponential(1.0 / self.config.rate, size=(m, h)), axis=1)
+        free = self.field.free_cells
+        if self._uniform:
+            picks = rng.integers(0, free.size, size=(m, h))
+        else:
+            picks = np.searchsorted(self._cdf, rng.random((m, h)), side="right")
+            np.minimum(picks, free.size - 1, out=picks)
+        service = self._service(rng, m * h).reshape(m, h)
+        return IncidentSample(times=gaps, cells=free[picks], service=service)
 
     def _service(self, rng: np.random.Generator, n: int) -> np.ndarray:
         mean = self.config.service_time
