@@ -49,6 +49,11 @@ from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.sim.yaml_io import parse_yaml
 from uav_dispatch.tools.distributed import RAY_ADDRESS_HELP, check_address, check_workers
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
+from uav_dispatch.tools.evaluation.hindsight import (
+    add_hindsight_argument,
+    apply_time_limit,
+    write_plans,
+)
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
 from uav_dispatch.tools.evaluation.scores import (  # noqa: F401 (t_quantile_975: public here)
     HINDSIGHT,
@@ -127,6 +132,8 @@ class EpisodeResult:
     episode_return: float
     steps: int
     response_times: tuple[float, ...]
+    #: The ``hindsight/plans.jsonl`` record of a policy that has one (the hindsight plan).
+    plan: Mapping[str, Any] | None = None
 
     def row(self) -> dict[str, Any]:
         """The ``results.csv`` row."""
@@ -135,7 +142,7 @@ class EpisodeResult:
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> EpisodeResult:
         """The result of a progress-file record (:meth:`record` read back)."""
-        fields = {f.name: record[f.name] for f in dataclasses.fields(cls)}
+        fields = {f.name: record.get(f.name) for f in dataclasses.fields(cls)}
         fields["response_times"] = tuple(float(t) for t in fields["response_times"])
         return cls(**fields)
 
@@ -353,6 +360,7 @@ def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResul
             "info['metrics'] (a time limit below the incident count?)"
         )
     m = info["metrics"]
+    episode_record = getattr(policy, "episode_record", None)
     return EpisodeResult(
         policy=policy.name,
         episode=index,
@@ -366,6 +374,7 @@ def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResul
         episode_return=total,
         steps=steps,
         response_times=tuple(float(t) for t in m["response_times"]),
+        plan=None if episode_record is None else episode_record(m),
     )
 
 
@@ -437,6 +446,7 @@ def write_outputs(
         write_csv(folder / "summary.csv", summary, SUMMARY_FIELDS),
         write_json(folder / "summary.json", document),
         save_figure(plot_results(result), folder / "response_times.png", dpi=110),
+        *write_plans(folder, [e.plan for e in result.episodes if e.plan is not None]),
     ]
 
 
@@ -491,6 +501,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results", help="output folder (default ./results)")
     add_env_kwarg_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_hindsight_argument(parser)
     add_run_arguments(parser)
 
 
@@ -558,6 +569,7 @@ def run(args: argparse.Namespace) -> int:
     seed = _check_count(args.seed, "--seed", 0)
     workers, address = check_workers(args.workers), check_address(args.ray_address)
     policies = _resolve_policies(args.policies)
+    apply_time_limit(policies, args.hindsight_time_limit)
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
@@ -573,6 +585,8 @@ def run(args: argparse.Namespace) -> int:
             "policies": [p.name for p in policies],
             "seed": seed,
         }
+        if HINDSIGHT in fingerprint["policies"]:
+            fingerprint["hindsight_time_limit"] = args.hindsight_time_limit
         log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
         if log.resumed:
             print(f"resuming: {log.resumed} episodes done in {log.path}")
@@ -586,7 +600,7 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(result))
         extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
         with staged_folder(out, then=log.discard) as staging:
-            names = [path.name for path in write_outputs(result, staging, extra)]
+            names = [path.relative_to(staging) for path in write_outputs(result, staging, extra)]
         for name in names:
             print(f"wrote {out / name}")
     return 0
