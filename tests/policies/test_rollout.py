@@ -107,3 +107,35 @@ def test_sampled_futures_follow_the_incident_model():
     rows, cols = np.divmod(future.cells, field.width)
     assert np.mean(np.hypot(rows - 6, cols - 6) <= 4.0) == pytest.approx(expected, abs=0.01)
     assert (future.service == 1.0).all()  # the scenario's constant service time
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        (HOTSPOTS, {}),
+        ("uav_dispatch/Dispatch-Paper10x10-v0", {}),  # random bases
+        ("uav_dispatch/Dispatch-Tiny-v0", {"after_service": "stay"}),  # two speeds, no return
+    ],
+)
+def test_compiled_branches_equal_the_simulator_branches(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    fast = RolloutPolicy(samples=3, horizon=6)
+    slow = RolloutPolicy(samples=3, horizon=6, compiled=False)
+    obs, info = env.reset(seed=3)
+    fast.reset(env, seed=3)
+    slow.reset(env, seed=3)
+    checked = 0
+    for _ in range(30):
+        state = env.unwrapped.sim.get_state()
+        candidates = np.flatnonzero(np.isfinite(info["etas"]))
+        horizon = min(6, env.unwrapped.config.incidents.n_incidents - state.index - 1)
+        if candidates.size > 1 and horizon > 0:
+            slow.rng = copy.deepcopy(fast.rng)
+            compiled = fast.future_costs(state, candidates, horizon)
+            assert fast._tables is not None  # the kernel ran
+            np.testing.assert_array_equal(compiled, slow.future_costs(state, candidates, horizon))
+            checked += 1
+        obs, _, terminated, _, info = env.step(fast.act(obs, info))
+        if terminated:
+            break
+    assert checked >= 5

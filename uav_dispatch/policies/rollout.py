@@ -32,12 +32,13 @@ import numpy as np
 
 from uav_dispatch.planner.rule import soonest
 from uav_dispatch.policies.dispatch import DEFAULT_TIE_RTOL, DispatchPolicy, register_policy
+from uav_dispatch.policies.rollout_kernel import RolloutTables, greedy_rollouts, rollout_tables
 from uav_dispatch.policies.specs import parse_options
 from uav_dispatch.sim.incidents import IncidentStream
 from uav_dispatch.sim.simulator import DispatchSimulator, SimState
 
 #: Sampled futures per decision (M) and incidents per future (H).
-DEFAULT_SAMPLES = 8
+DEFAULT_SAMPLES = 64
 DEFAULT_HORIZON = 10
 
 
@@ -49,6 +50,9 @@ class RolloutPolicy(DispatchPolicy):
         horizon: H, incidents per future (>= 0; cut at the episode's end).
         seed: Seed of the policy's generator when ``reset`` gets none.
         name: Name in tables.
+        compiled: Play the branches in the compiled kernel
+            (:mod:`~uav_dispatch.policies.rollout_kernel`) where the field has an all-pairs
+            table; ``False``: on a simulator (the same costs, slower).
     """
 
     def __init__(
@@ -57,6 +61,7 @@ class RolloutPolicy(DispatchPolicy):
         horizon: int = DEFAULT_HORIZON,
         seed: int | None = None,
         name: str = "rollout",
+        compiled: bool = True,
     ) -> None:
         for key, value in (("samples", samples), ("horizon", horizon)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -69,6 +74,8 @@ class RolloutPolicy(DispatchPolicy):
         self.tie_rtol = DEFAULT_TIE_RTOL
         self.sim: DispatchSimulator | None = None
         self._branch: DispatchSimulator | None = None
+        self.compiled = bool(compiled)
+        self._tables: tuple[tuple, RolloutTables] | None = None
 
     def __repr__(self) -> str:
         return f"RolloutPolicy(samples={self.samples}, horizon={self.horizon})"
@@ -104,24 +111,51 @@ class RolloutPolicy(DispatchPolicy):
     def future_costs(self, state: SimState, candidates: np.ndarray, horizon: int) -> np.ndarray:
         """float64 ``(M, len(candidates))``: the summed response times of the ``horizon``
         sampled incidents after giving the current one to each candidate, per future."""
+        future = state.sampler.sample(self.rng, (self.samples, horizon + 1))
+        # Column 0 of the sample is only the current incident's unknown service time.
+        times = state.time + (future.times[:, 1:] - future.times[:, :1])
+        cells, service = future.cells[:, 1:], future.service
+        tables = self._tables_for(state)
+        if tables is None:
+            return self._branch_costs(state, candidates, times, cells, service)
+        fleet = state.timelines
+        width = max(fleet.plan_cells.shape[1], tables.route_cells.shape[2])
+        return greedy_rollouts(
+            fleet.free_cell, fleet.free_time, _widened(fleet.plan_cells, width),
+            _widened(fleet.plan_times, width), fleet.plan_len, fleet.pending, fleet.bases,
+            fleet.speeds, fleet.returns, *tables, candidates.astype(np.int64), state.etas,
+            state.incident, times, cells, service, self.tie_rtol,
+        )  # fmt: skip
+
+    def _tables_for(self, state: SimState) -> RolloutTables | None:
+        """The compiled branches' tables of the state's field and bases (``None``: use the
+        simulator branches, for fields without an all-pairs table or when not compiled)."""
+        if not self.compiled or state.routes.oracle.engine != "floyd_warshall":
+            return None
+        key = (state.field, tuple(state.timelines.bases.tolist()))
+        if self._tables is None or self._tables[0] != key:
+            self._tables = (key, rollout_tables(state.routes, state.timelines.bases))
+        return self._tables[1]
+
+    def _branch_costs(self, state, candidates, times, cells, service) -> np.ndarray:
+        """:meth:`future_costs` on the simulator branch (the compiled kernel's slow twin)."""
         branch = self._branch
         assert branch is not None
+        n_futures, horizon = times.shape
         i = state.index
-        future = state.sampler.sample(self.rng, (self.samples, horizon + 1))
-        costs = np.empty((self.samples, candidates.size))
+        costs = np.empty((n_futures, candidates.size))
         length = i + 1 + horizon
-        times = np.full(length, state.time)
-        cells = np.full(length, state.incident, dtype=np.int64)
-        service = np.zeros(length)
         decided = slice(i + 1, length)
-        for m in range(self.samples):
-            # Column 0 of the sample is only the current incident's unknown service time.
-            times[decided] = state.time + future.times[m, 1:] - future.times[m, 0]
-            cells[decided] = future.cells[m, 1:]
-            service[i:] = future.service[m]
+        for m in range(n_futures):
+            stream_times = np.full(length, state.time)
+            stream_cells = np.full(length, state.incident, dtype=np.int64)
+            stream_service = np.zeros(length)
+            stream_times[decided] = times[m]
+            stream_cells[decided] = cells[m]
+            stream_service[i:] = service[m]
             sampled = state._replace(
                 stream=IncidentStream(
-                    times=times.copy(), cells=cells.copy(), service=service.copy()
+                    times=stream_times, cells=stream_cells, service=stream_service
                 )
             )
             for c, k in enumerate(candidates.tolist()):
@@ -135,6 +169,14 @@ class RolloutPolicy(DispatchPolicy):
                         total += outcome.response_time
                 costs[m, c] = total
         return costs
+
+
+def _widened(array: np.ndarray, width: int) -> np.ndarray:
+    if array.shape[1] >= width:
+        return array
+    out = np.zeros((array.shape[0], width), dtype=array.dtype)
+    out[:, : array.shape[1]] = array
+    return out
 
 
 def make_rollout(argument: str) -> RolloutPolicy:
