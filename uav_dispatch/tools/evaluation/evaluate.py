@@ -142,7 +142,7 @@ class EpisodeResult:
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> EpisodeResult:
         """The result of a progress-file record (:meth:`record` read back)."""
-        fields = {f.name: record.get(f.name) for f in dataclasses.fields(cls)}
+        fields: dict[str, Any] = {f.name: record.get(f.name) for f in dataclasses.fields(cls)}
         fields["response_times"] = tuple(float(t) for t in fields["response_times"])
         return cls(**fields)
 
@@ -585,7 +585,7 @@ def run(args: argparse.Namespace) -> int:
             "policies": [p.name for p in policies],
             "seed": seed,
         }
-        if HINDSIGHT in fingerprint["policies"]:
+        if HINDSIGHT in [p.name for p in policies]:
             fingerprint["hindsight_time_limit"] = args.hindsight_time_limit
         log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
         if log.resumed:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,12 +44,12 @@ def apply_time_limit(policies: Sequence[DispatchPolicy], seconds: object) -> Non
             policy.time_limit = limit
 
 
-def plan_lines(plans: Iterable[dict[str, Any]]) -> str:
+def plan_lines(plans: Iterable[Mapping[str, Any]]) -> str:
     """The ``plans.jsonl`` text: one object per plan, keys in contract order."""
     return "".join(json.dumps({key: plan[key] for key in PLAN_KEYS}) + "\n" for plan in plans)
 
 
-def write_plans(folder: Path, plans: Sequence[dict[str, Any]]) -> list[Path]:
+def write_plans(folder: Path, plans: Sequence[Mapping[str, Any]]) -> list[Path]:
     """Write ``folder/hindsight/plans.jsonl`` atomically when there are plans."""
     if not plans:
         return []

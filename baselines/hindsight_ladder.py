@@ -1,0 +1,151 @@
+"""The baseline ladder (``docs/baselines.md``): every rung from random to the hindsight optimum.
+
+    python baselines/hindsight_ladder.py             # tiny, paper_10x10, hotspots; 20 episodes
+    python baselines/hindsight_ladder.py --quick     # 2 episodes of tiny (a smoke run)
+
+For each scenario it runs
+
+    uav-dispatch evaluate --config <scenario> --policies <LADDER> --episodes N --seed S \\
+        --hindsight-time-limit T --out baselines/results/hindsight_ladder/<scenario>
+
+(the same seeded episodes for every policy), then writes ``table.md``: per policy the mean
+response time, the regret against the hindsight optimum and the share of the greedy-to-hindsight
+gap it closes, each with its 95 % interval, and per scenario the hindsight solver's gaps
+``(value - lower_bound) / value``, its share of episodes solved to optimality and its time, with
+the machine's load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from uav_dispatch.cli import run_or_exit
+from uav_dispatch.envs.registry import SCENARIO_IDS
+from uav_dispatch.policies.dispatch import make_policy
+
+OUT = Path(__file__).resolve().parent / "results" / Path(__file__).stem
+
+SCENARIOS = ("tiny", "paper_10x10", "hotspots")
+LADDER = "random,nearest_idle,nearest_straight_line,oracle,coverage,rollout,hindsight"
+
+
+def fmt(x: float | None, sign: bool = False) -> str:
+    if x is None or not np.isfinite(x):
+        return "-"
+    return f"{x:+.3f}" if sign else f"{x:.3f}"
+
+
+def interval(low: float | None, high: float | None, sign: bool = False) -> str:
+    if low is None or not np.isfinite(low):
+        return ""
+    return f" [{fmt(low, sign)}, {fmt(high, sign)}]"
+
+
+def ladder_table(folder: Path, scenarios: tuple[str, ...]) -> str:
+    """The Markdown ladder from each scenario's ``summary.json``."""
+    lines = [
+        "| scenario | policy | mean response time [95 % CI] | regret vs hindsight [95 % CI] "
+        "| share of the greedy-to-hindsight gap closed [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    for name in scenarios:
+        for row in json.loads((folder / name / "summary.json").read_text())["summary"]:
+            regret = (row["hindsight_regret_ci95_low"], row["hindsight_regret_ci95_high"])
+            lines.append(
+                f"| {name} | {row['policy']} | {fmt(row['mean_response_time'])}"
+                f"{interval(row['ci95_low'], row['ci95_high'])} | "
+                f"{fmt(row['hindsight_regret'], True)}"
+                f"{interval(*regret, True)}"
+                f" | {fmt(row['gap_closed'])}"
+                f"{interval(row['gap_closed_ci95_low'], row['gap_closed_ci95_high'])} |"
+            )
+    return "\n".join(lines)
+
+
+def solver_table(folder: Path, scenarios: tuple[str, ...]) -> str:
+    """Per scenario: the distribution of the solver's relative gaps, optimal share, time."""
+    lines = [
+        "| scenario | episodes | optimal | gap median | gap p90 | gap max | seconds median | "
+        "seconds max |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in scenarios:
+        path = folder / name / "hindsight" / "plans.jsonl"
+        plans = [json.loads(line) for line in path.read_text().splitlines()]
+        value = np.array([p["value"] for p in plans])
+        bound = np.array([p["lower_bound"] for p in plans])
+        gaps = (value - bound) / value
+        seconds = np.array([p["seconds"] for p in plans])
+        optimal = sum(p["status"] == "optimal" for p in plans)
+        lines.append(
+            f"| {name} | {len(plans)} | {optimal} | {np.median(gaps):.2%} | "
+            f"{np.percentile(gaps, 90):.2%} | {gaps.max():.2%} | {np.median(seconds):.2f} | "
+            f"{seconds.max():.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def decision_rates(scenario: str, policies: list[str], episodes: int, seed: int) -> str:
+    """Decisions per second of each online policy on the same episodes, and the ratio to
+    the oracle's, measured in this run (the env's step included)."""
+    env = gym.make(SCENARIO_IDS[scenario])
+    rates = {}
+    for spec in policies:
+        policy, steps = make_policy(spec), 0
+        start = time.perf_counter()
+        for i in range(episodes):
+            obs, info = env.reset(seed=seed + i)
+            policy.reset(env, seed=seed + i)
+            done = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+                steps, done = steps + 1, terminated or truncated
+        rates[spec] = steps / (time.perf_counter() - start)
+    lines = ["| policy | decisions/s | vs oracle |", "|---|---:|---:|"]
+    lines += [f"| {p} | {r:,.0f} | {r / rates['oracle']:.3f} |" for p, r in rates.items()]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a short run (CI smoke test)")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--episodes", type=int, default=20, help="paired episodes (20)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of episode 0 (0)")
+    parser.add_argument("--hindsight-time-limit", default="60", help="seconds per episode (60)")
+    args = parser.parse_args()
+    scenarios = ("tiny",) if args.quick else tuple(args.scenarios.split(","))
+    episodes = "2" if args.quick else str(args.episodes)
+    limit = "5" if args.quick else args.hindsight_time_limit
+    for name in scenarios:
+        run_or_exit(["evaluate", "--config", name, "--policies", LADDER, "--episodes", episodes,
+                     "--seed", str(args.seed), "--hindsight-time-limit", limit,
+                     "--out", str(OUT / name), "--no-progress"])  # fmt: skip
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    command = (
+        f"python baselines/hindsight_ladder.py --scenarios {','.join(scenarios)} --episodes "
+        f"{episodes} --seed {args.seed} --hindsight-time-limit {limit}"
+    )
+    speed_scenario = scenarios[-1]
+    online = ["oracle", "coverage", "rollout"]
+    rates = decision_rates(speed_scenario, online, 1 if args.quick else 3, args.seed)
+    text = (
+        f"{ladder_table(OUT, scenarios)}\n\nHindsight solver ({limit} s per episode):\n\n"
+        f"{solver_table(OUT, scenarios)}\n\nOnline policies' speed on {speed_scenario}:\n\n"
+        f"{rates}\n\nCommand: `{command}`; machine: {platform.machine()}, "
+        f"{os.cpu_count()} cores; load average when it ended (1, 5, 15 min): {load}\n"
+    )
+    (OUT / "table.md").write_text(text, encoding="utf-8")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
