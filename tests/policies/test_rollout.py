@@ -139,3 +139,15 @@ def test_compiled_branches_equal_the_simulator_branches(env_id, kwargs):
         if terminated:
             break
     assert checked >= 5
+
+
+@pytest.mark.slow  # 20 hotspots episodes of the default rollout: about 10 s
+def test_rollout_beats_the_oracle_on_hotspots():
+    from uav_dispatch.envs.scenarios import load_scenario
+    from uav_dispatch.tools.evaluation.evaluate import evaluate
+
+    env_id, kwargs = load_scenario("hotspots")
+    result = evaluate(env_id, kwargs, ["oracle", "coverage", "rollout"], 20, seed=500)
+    rows = {row["policy"]: row for row in result.summary()}
+    assert rows["coverage"]["regret_ci95_high"] < 0
+    assert rows["rollout"]["regret_ci95_high"] < 0

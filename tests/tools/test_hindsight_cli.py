@@ -130,3 +130,27 @@ def make_env_config():
 
     _, kwargs = load_scenario("tiny")
     return DispatchConfig.from_dict(kwargs)
+
+
+def test_plans_survive_the_progress_log_and_specs_with_options_split(tmp_path):
+    from uav_dispatch.tools.evaluation import evaluate as ev
+
+    plan = {"seed": 3, "actions": [0, 1], "value": 1.5, "lower_bound": 1.25, "status": "gap",
+            "seconds": 0.5}  # fmt: skip
+    result = ev.EpisodeResult("hindsight", 0, 3, 2, 2, 0, 1.5, 1.5, 1.5, -3.0, 2, (1.0, 2.0), plan)
+    back = ev.EpisodeResult.from_record(json.loads(json.dumps(result.record())))
+    assert back == result
+    old = {k: v for k, v in result.record().items() if k != "plan"}  # a record without plans
+    assert ev.EpisodeResult.from_record(old).plan is None
+    out = tmp_path / "out"
+    args = [
+        "evaluate",
+        "--config",
+        "tiny",
+        "--policies",
+        "oracle,rollout:M=2,H=3,coverage:weight=1",
+    ]
+    assert main([*args, "--episodes", "1", "--out", str(out), "--no-progress"]) == 0
+    names = [r["policy"] for r in read_csv(out / "summary.csv")]
+    assert names == ["oracle", "rollout:M=2,H=3", "coverage:weight=1"]
+    assert not (out / "hindsight").exists()
