@@ -18,9 +18,9 @@ import pytest
 
 from uav_dispatch.cli import main
 from uav_dispatch.envs.dispatch_env import DispatchEnv
-from uav_dispatch.policies import hindsight as hindsight_policy
+from uav_dispatch.policies import hindsight_replay as hindsight_policy
 from uav_dispatch.policies.dispatch import make_policy
-from uav_dispatch.policies.hindsight import PLAN_KEYS, HindsightPolicy
+from uav_dispatch.policies.hindsight_replay import PLAN_KEYS, HindsightPolicy
 
 
 def brute_force(config, seed: int, time_limit: float):

@@ -196,7 +196,7 @@ SCHEME_MODULES: dict[str, str] = {
 POLICY_MODULES: dict[str, str] = {
     "coverage": "uav_dispatch.policies.coverage",
     "rollout": "uav_dispatch.policies.rollout",
-    "hindsight": "uav_dispatch.policies.hindsight",
+    "hindsight": "uav_dispatch.policies.hindsight_replay",
 }
 
 

@@ -4,7 +4,7 @@
 policy of the run; the output folder gets ``hindsight/plans.jsonl``, one JSON object per
 episode (``seed``, ``actions``, ``value``, ``lower_bound``, ``status``, ``seconds``: the
 evaluation contract), whose ``actions`` replayed from ``reset(seed=seed)`` give exactly
-``value`` (checked as the episode is played: :meth:`~uav_dispatch.policies.hindsight.
+``value`` (checked as the episode is played: :meth:`~uav_dispatch.policies.hindsight_replay.
 HindsightPolicy.episode_record`).
 """
 
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from uav_dispatch.policies.dispatch import DispatchPolicy
-from uav_dispatch.policies.hindsight import DEFAULT_TIME_LIMIT, PLAN_KEYS, check_time_limit
+from uav_dispatch.policies.hindsight_replay import DEFAULT_TIME_LIMIT, PLAN_KEYS, check_time_limit
 from uav_dispatch.tools.io import write_text
 
 #: Where the plans go inside the output folder.

@@ -23,7 +23,7 @@ from uav_dispatch.policies.dispatch import DispatchPolicy, register_policy
 DEFAULT_TIME_LIMIT = 10.0
 #: ``module:function`` of the solver: ``function(config, seed, time_limit=...)`` returns a plan
 #: with ``actions``, ``value``, ``lower_bound``, ``status`` and ``seconds``.
-SOLVER = "uav_dispatch.sim.hindsight:solve_hindsight"
+SOLVER = "uav_dispatch.policies.hindsight:solve_hindsight"
 #: Keys of a plan record (``hindsight/plans.jsonl``), in order.
 PLAN_KEYS = ("seed", "actions", "value", "lower_bound", "status", "seconds")
 
