@@ -97,17 +97,22 @@ def decision_rates(scenario: str, policies: list[str], episodes: int, seed: int)
     """Decisions per second of each online policy on the same episodes, and the ratio to
     the oracle's, measured in this run (the env's step included)."""
     env = gym.make(SCENARIO_IDS[scenario])
+
+    def play(policy, episode_seed: int) -> int:
+        obs, info = env.reset(seed=episode_seed)
+        policy.reset(env, seed=episode_seed)
+        steps, done = 0, False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+            steps, done = steps + 1, terminated or truncated
+        return steps
+
     rates = {}
     for spec in policies:
-        policy, steps = make_policy(spec), 0
+        policy = make_policy(spec)
+        play(policy, seed + episodes)  # untimed: compiles kernels, builds per-field tables
         start = time.perf_counter()
-        for i in range(episodes):
-            obs, info = env.reset(seed=seed + i)
-            policy.reset(env, seed=seed + i)
-            done = False
-            while not done:
-                obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
-                steps, done = steps + 1, terminated or truncated
+        steps = sum(play(policy, seed + i) for i in range(episodes))
         rates[spec] = steps / (time.perf_counter() - start)
     lines = ["| policy | decisions/s | vs oracle |", "|---|---:|---:|"]
     lines += [f"| {p} | {r:,.0f} | {r / rates['oracle']:.3f} |" for p, r in rates.items()]
