@@ -154,3 +154,15 @@ def test_plans_survive_the_progress_log_and_specs_with_options_split(tmp_path):
     names = [r["policy"] for r in read_csv(out / "summary.csv")]
     assert names == ["oracle", "rollout:M=2,H=3", "coverage:weight=1"]
     assert not (out / "hindsight").exists()
+
+
+def test_the_solve_bar_counts_seconds(capsys):
+    import time
+
+    with hindsight_policy.solve_bar(2.0, "hindsight seed 7", True):
+        time.sleep(0.8)
+    err = capsys.readouterr().err
+    assert "hindsight seed 7" in err and "/2 s" in err
+    with hindsight_policy.solve_bar(2.0, "quiet", False):
+        pass
+    assert "quiet" not in capsys.readouterr().err

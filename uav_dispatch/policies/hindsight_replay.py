@@ -10,12 +10,17 @@ returns the plan as one line of ``hindsight/plans.jsonl``.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import math
-from collections.abc import Callable, Mapping
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from uav_dispatch.policies.dispatch import DispatchPolicy, register_policy
 
@@ -35,6 +40,35 @@ def check_time_limit(value: object, name: str = "time_limit") -> float:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a finite number of seconds > 0, got {value}")
     return float(value)
+
+
+@contextlib.contextmanager
+def solve_bar(seconds: float, desc: str, enabled: bool) -> Iterator[None]:
+    """A tqdm bar (stderr, below the evaluation's own) that counts the seconds of a solve up
+    to its time limit, ticked by a thread while the block runs; nothing when not ``enabled``."""
+    if not enabled:
+        yield
+        return
+    stop = threading.Event()
+    bar = tqdm(
+        total=round(seconds, 1), desc=desc, unit="s", file=sys.stderr, leave=False, position=1,
+        dynamic_ncols=True, bar_format="{desc}: {bar} {n:.0f}/{total:.0f} s",
+    )  # fmt: skip
+
+    def tick() -> None:
+        start = time.perf_counter()
+        while not stop.wait(0.5):
+            bar.n = min(round(time.perf_counter() - start, 1), bar.total)
+            bar.refresh()
+
+    ticker = threading.Thread(target=tick, daemon=True)
+    ticker.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        ticker.join()
+        bar.close()
 
 
 def default_solver() -> Callable[..., Any]:
@@ -64,6 +98,8 @@ class HindsightPolicy(DispatchPolicy):
         self.plan: Any = None
         self.seed: int | None = None
         self._step = 0
+        #: Show a tqdm bar of the solve's seconds on stderr (the evaluation CLI sets it).
+        self.progress = False
 
     def __repr__(self) -> str:
         return f"HindsightPolicy(time_limit={self.time_limit})"
@@ -72,7 +108,8 @@ class HindsightPolicy(DispatchPolicy):
         if seed is None:
             raise ValueError("the hindsight policy solves the episode of a seed: reset(env, seed)")
         solver = self.solver if self.solver is not None else default_solver()
-        self.plan = solver(env.unwrapped.config, int(seed), time_limit=self.time_limit)
+        with solve_bar(self.time_limit, f"hindsight seed {seed}", self.progress):
+            self.plan = solver(env.unwrapped.config, int(seed), time_limit=self.time_limit)
         self.seed = int(seed)
         self._step = 0
 

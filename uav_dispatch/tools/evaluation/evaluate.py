@@ -569,7 +569,8 @@ def run(args: argparse.Namespace) -> int:
     seed = _check_count(args.seed, "--seed", 0)
     workers, address = check_workers(args.workers), check_address(args.ray_address)
     policies = _resolve_policies(args.policies)
-    apply_time_limit(policies, args.hindsight_time_limit)
+    bars = not args.no_progress and sys.stderr.isatty()
+    apply_time_limit(policies, args.hindsight_time_limit, progress=bars)
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.

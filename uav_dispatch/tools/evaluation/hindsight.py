@@ -17,7 +17,12 @@ from pathlib import Path
 from typing import Any
 
 from uav_dispatch.policies.dispatch import DispatchPolicy
-from uav_dispatch.policies.hindsight_replay import DEFAULT_TIME_LIMIT, PLAN_KEYS, check_time_limit
+from uav_dispatch.policies.hindsight_replay import (
+    DEFAULT_TIME_LIMIT,
+    PLAN_KEYS,
+    HindsightPolicy,
+    check_time_limit,
+)
 from uav_dispatch.tools.io import write_text
 
 #: Where the plans go inside the output folder.
@@ -35,13 +40,16 @@ def add_hindsight_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def apply_time_limit(policies: Sequence[DispatchPolicy], seconds: object) -> None:
-    """Set the solver's time limit of every hindsight policy (checked even when there is
-    none, so that a bad flag is named whatever the policies)."""
+def apply_time_limit(
+    policies: Sequence[DispatchPolicy], seconds: object, progress: bool = False
+) -> None:
+    """Set the solver's time limit (and progress bar) of every hindsight policy; the limit is
+    checked even when there is none, so that a bad flag is named whatever the policies."""
     limit = check_time_limit(seconds, "--hindsight-time-limit")
     for policy in policies:
-        if hasattr(policy, "episode_record") and hasattr(policy, "time_limit"):
+        if isinstance(policy, HindsightPolicy):
             policy.time_limit = limit
+            policy.progress = progress
 
 
 def plan_lines(plans: Iterable[Mapping[str, Any]]) -> str:
