@@ -18,6 +18,7 @@ the machine's load.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -30,8 +31,11 @@ import numpy as np
 from uav_dispatch.cli import run_or_exit
 from uav_dispatch.envs.registry import SCENARIO_IDS
 from uav_dispatch.policies.dispatch import make_policy
+from uav_dispatch.tools.evaluation.scores import gap_closed_interval, mean_interval
 
 OUT = Path(__file__).resolve().parent / "results" / Path(__file__).stem
+#: Earlier evaluations of the learned dispatchers (``docs/TRAINING.md``, seeds 20000-20099).
+LEARNED = Path(__file__).resolve().parents[1] / "docs" / "results"
 
 SCENARIOS = ("tiny", "paper_10x10", "hotspots")
 LADDER = "random,nearest_idle,nearest_straight_line,oracle,coverage,rollout,hindsight"
@@ -68,6 +72,42 @@ def ladder_table(folder: Path, scenarios: tuple[str, ...]) -> str:
                 f"{interval(row['gap_closed_ci95_low'], row['gap_closed_ci95_high'])} |"
             )
     return "\n".join(lines)
+
+
+def _episode_means(path: Path) -> dict[str, dict[int, float]]:
+    """Policy -> seed -> mean response time, from a ``results.csv``."""
+    means: dict[str, dict[int, float]] = {}
+    with open(path, newline="") as handle:
+        for row in csv.DictReader(handle):
+            means.setdefault(row["policy"], {})[int(row["seed"])] = float(row["mean_response_time"])
+    return means
+
+
+def learned_rows(folder: Path, name: str, earlier: Path) -> list[str]:
+    """Ladder rows of the learned dispatchers of an earlier evaluation of the same seeds.
+
+    The models are not rerun: their per-episode results are paired with this run's oracle and
+    hindsight on the seeds where the earlier run's oracle gave exactly this run's result (the
+    same episode), and scored with the same statistics.
+    """
+    now, before = _episode_means(folder / name / "results.csv"), _episode_means(earlier)
+    oracle, hindsight = now["oracle"], now["hindsight"]
+    seeds = [s for s in oracle if before.get("oracle", {}).get(s) == oracle[s]]
+    rows = []
+    for policy, values in before.items():
+        if policy in LADDER.split(",") or not all(s in values for s in seeds) or not seeds:
+            continue
+        o, h = np.array([oracle[s] for s in seeds]), np.array([hindsight[s] for s in seeds])
+        p = np.array([values[s] for s in seeds])
+        mean, low, high = mean_interval(p)
+        regret = mean_interval(p - h)
+        share = gap_closed_interval(o, p, h)
+        rows.append(
+            f"| {name} | {policy} (earlier run, {len(seeds)} of {len(oracle)} episodes) | "
+            f"{fmt(mean)}{interval(low, high)} | {fmt(regret[0], True)}"
+            f"{interval(*regret[1:], True)} | {fmt(share[0])}{interval(*share[1:])} |"
+        )
+    return rows
 
 
 def solver_table(folder: Path, scenarios: tuple[str, ...]) -> str:
@@ -124,7 +164,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a short run (CI smoke test)")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
     parser.add_argument("--episodes", type=int, default=20, help="paired episodes (20)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of episode 0 (0)")
+    parser.add_argument(
+        "--seed", type=int, default=20_000, help="seed of episode 0 (20000: the learned runs')"
+    )
     parser.add_argument("--hindsight-time-limit", default="60", help="seconds per episode (60)")
     args = parser.parse_args()
     scenarios = ("tiny",) if args.quick else tuple(args.scenarios.split(","))
@@ -142,8 +184,15 @@ def main() -> None:
     speed_scenario = scenarios[-1]
     online = ["oracle", "coverage", "rollout"]
     rates = decision_rates(speed_scenario, online, 1 if args.quick else 3, args.seed)
+    learned = [
+        row
+        for name in scenarios
+        if (LEARNED / name / "results.csv").is_file()
+        for row in learned_rows(OUT, name, LEARNED / name / "results.csv")
+    ]
+    ladder = "\n".join([ladder_table(OUT, scenarios), *learned])
     text = (
-        f"{ladder_table(OUT, scenarios)}\n\nHindsight solver ({limit} s per episode):\n\n"
+        f"{ladder}\n\nHindsight solver ({limit} s per episode):\n\n"
         f"{solver_table(OUT, scenarios)}\n\nOnline policies' speed on {speed_scenario}:\n\n"
         f"{rates}\n\nCommand: `{command}`; machine: {platform.machine()}, "
         f"{os.cpu_count()} cores; load average when it ended (1, 5, 15 min): {load}\n"
