@@ -61,6 +61,25 @@ def read_csv(path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+def test_evaluate_with_the_package_solver_gives_the_brute_force_optimum(tmp_path):
+    out = tmp_path / "out"
+    args = ["evaluate", "--config", "tiny", "--policies", "oracle,hindsight,nearest_idle"]
+    assert main([*args, "--episodes", "2", "--out", str(out), "--no-progress"]) == 0
+    plans = [
+        json.loads(line) for line in (out / "hindsight" / "plans.jsonl").read_text().splitlines()
+    ]
+    assert [list(p) for p in plans] == [list(PLAN_KEYS)] * 2
+    config = make_env_config()
+    for plan in plans:
+        assert plan["status"] == "optimal" and plan["lower_bound"] == pytest.approx(plan["value"])
+        assert plan["value"] == pytest.approx(
+            brute_force(config, plan["seed"], 1.0).value, rel=1e-12
+        )
+    summary = {r["policy"]: r for r in read_csv(out / "summary.csv")}
+    assert float(summary["hindsight"]["hindsight_regret"]) == 0.0
+    assert float(summary["oracle"]["hindsight_regret"]) > 0  # seed 0: 2.674 against 2.137
+
+
 def test_evaluate_writes_plans_and_scores(solver, tmp_path, capsys):
     out = tmp_path / "out"
     args = ["evaluate", "--config", "tiny", "--policies", "oracle,hindsight,nearest_idle"]
