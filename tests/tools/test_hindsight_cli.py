@@ -185,3 +185,21 @@ def test_the_solve_bar_counts_seconds(capsys):
     with hindsight_policy.solve_bar(2.0, "quiet", False):
         pass
     assert "quiet" not in capsys.readouterr().err
+
+
+@pytest.mark.slow  # the ladder script end to end on two tiny episodes (about 30 s)
+def test_hindsight_ladder_quick_run_writes_the_table(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "baselines" / "hindsight_ladder.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--quick"], cwd=tmp_path, capture_output=True, text=True,
+        timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    table = (script.parent / "results" / "hindsight_ladder" / "table.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("| tiny |")]
+    assert len(rows) >= 7 and "| tiny | hindsight |" in table
+    assert "| tiny | oracle |" in table and "| 0.000 [0.000, 0.000] |" in table
