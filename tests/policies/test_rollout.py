@@ -128,7 +128,7 @@ def test_compiled_branches_equal_the_simulator_branches(env_id, kwargs):
     for _ in range(30):
         state = env.unwrapped.sim.get_state()
         candidates = np.flatnonzero(np.isfinite(info["etas"]))
-        horizon = min(6, env.unwrapped.config.incidents.n_incidents - state.index - 1)
+        horizon = min(6, env.unwrapped.config.incidents.n_incidents - state.decided - 1)
         if candidates.size > 1 and horizon > 0:
             slow.rng = copy.deepcopy(fast.rng)
             compiled = fast.future_costs(state, candidates, horizon)

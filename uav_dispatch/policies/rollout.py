@@ -98,7 +98,7 @@ class RolloutPolicy(DispatchPolicy):
         etas = np.asarray(info["etas"], dtype=np.float64)
         candidates = np.flatnonzero(np.isfinite(etas))
         state = self.sim.get_state()
-        horizon = min(self.horizon, self.n_incidents - state.index - 1)
+        horizon = min(self.horizon, self.n_incidents - state.decided - 1)
         if candidates.size <= 1 or horizon <= 0 or self.samples == 0:
             chosen = soonest(etas, self.tie_rtol)
             return 0 if chosen is None else chosen
@@ -142,7 +142,7 @@ class RolloutPolicy(DispatchPolicy):
         branch = self._branch
         assert branch is not None
         n_futures, horizon = times.shape
-        i = state.index
+        i = state.decided
         costs = np.empty((n_futures, candidates.size))
         length = i + 1 + horizon
         decided = slice(i + 1, length)
