@@ -42,7 +42,8 @@ import uav_dispatch
 from uav_dispatch.envs.config import check_dispatch_kwargs
 from uav_dispatch.envs.registry import make_env, registered_kwargs
 from uav_dispatch.envs.scenarios import load_scenario
-from uav_dispatch.policies.dispatch import POLICIES, DispatchPolicy, make_policy
+from uav_dispatch.policies.dispatch import BASELINES, DispatchPolicy, make_policy
+from uav_dispatch.policies.specs import split_specs
 from uav_dispatch.render.charts import plot_response_times
 from uav_dispatch.sim.scenario_files import resolve_scenario
 from uav_dispatch.sim.yaml_io import parse_yaml
@@ -53,7 +54,22 @@ from uav_dispatch.tools.distributed import (
     check_workers,
 )
 from uav_dispatch.tools.distributed import run_episodes as run_tasks
+from uav_dispatch.tools.evaluation.hindsight import (
+    add_hindsight_argument,
+    apply_time_limit,
+    write_plans,
+)
 from uav_dispatch.tools.evaluation.progress import EpisodeLog, progress_path
+from uav_dispatch.tools.evaluation.scores import (  # noqa: F401 (t_quantile_975: public here)
+    HINDSIGHT,
+    SCORE_FIELDS,
+    SCORE_INTERVAL,
+    hindsight_scores,
+    mean_interval,
+    score_cells,
+    score_header,
+    t_quantile_975,
+)
 from uav_dispatch.tools.io import (
     check_output_folder,
     output_lock,
@@ -69,7 +85,7 @@ from uav_dispatch.tools.threads import add_threads_argument, set_threads
 DESCRIPTION = "run policies on the same seeded episodes and compare"
 #: The policy whose mean response time the regret is measured against.
 REFERENCE = "oracle"
-DEFAULT_POLICIES = ",".join(POLICIES)
+DEFAULT_POLICIES = ",".join(BASELINES)
 #: Per-episode columns of ``results.csv``, in order.
 EPISODE_FIELDS = (
     "policy",
@@ -101,49 +117,9 @@ SUMMARY_FIELDS = (
     "regret",
     "regret_ci95_low",
     "regret_ci95_high",
+    *SCORE_FIELDS,
 )
 INTERVAL = "two-sided 95% Student t interval over episodes (paired differences for regret)"
-# Student t 0.975 quantiles for 1..30 degrees of freedom (scipy.stats.t.ppf, 6 decimals).
-_T975 = (12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004,
-         2.262157, 2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905,
-         2.109816, 2.100922, 2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899,
-         2.059539, 2.055529, 2.051831, 2.048407, 2.045230, 2.042272)  # fmt: skip
-_Z975 = 1.959963984540054
-
-
-def t_quantile_975(df: int) -> float:
-    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (``df >= 1``).
-
-    A table up to 30, then the Cornish-Fisher expansion (error below 1e-7), so no scipy.
-    """
-    if df < 1:
-        raise ValueError(f"degrees of freedom must be >= 1, got {df}")
-    if df <= len(_T975):
-        return _T975[df - 1]
-    z = _Z975
-    terms = (
-        (z**3 + z) / 4,
-        (5 * z**5 + 16 * z**3 + 3 * z) / 96,
-        (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384,
-        (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160,
-    )
-    return z + sum(g / df ** (i + 1) for i, g in enumerate(terms))
-
-
-def mean_interval(values: Sequence[float]) -> tuple[float, float, float]:
-    """``(mean, low, high)``: the mean of the finite values and its 95 % t interval.
-
-    ``nan`` for the mean when no value is finite, and for the bounds with fewer than two.
-    """
-    x = np.asarray(values, dtype=np.float64)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan, math.nan
-    mean = float(x.mean())
-    if x.size < 2:
-        return mean, math.nan, math.nan
-    half = t_quantile_975(x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
-    return mean, mean - half, mean + half
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,6 +138,8 @@ class EpisodeResult:
     episode_return: float
     steps: int
     response_times: tuple[float, ...]
+    #: The ``hindsight/plans.jsonl`` record of a policy that has one (the hindsight plan).
+    plan: Mapping[str, Any] | None = None
 
     def row(self) -> dict[str, Any]:
         """The ``results.csv`` row."""
@@ -170,7 +148,7 @@ class EpisodeResult:
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> EpisodeResult:
         """The result of a progress-file record (:meth:`record` read back)."""
-        fields = {f.name: record[f.name] for f in dataclasses.fields(cls)}
+        fields: dict[str, Any] = {f.name: record.get(f.name) for f in dataclasses.fields(cls)}
         fields["response_times"] = tuple(float(t) for t in fields["response_times"])
         return cls(**fields)
 
@@ -208,7 +186,10 @@ class Evaluation:
     def summary(self) -> list[dict[str, Any]]:
         """One ``summary.csv`` row per policy (see :data:`SUMMARY_FIELDS`)."""
         reference = self.of(REFERENCE) if REFERENCE in self.policies else None
-        return [self._summarise(name, reference) for name in self.policies]
+        scores = hindsight_scores(
+            {name: [e.mean_response_time for e in self.of(name)] for name in self.policies}
+        )
+        return [{**self._summarise(name, reference), **scores[name]} for name in self.policies]
 
     def _summarise(self, name: str, reference: list[EpisodeResult] | None) -> dict[str, Any]:
         runs = self.of(name)
@@ -227,7 +208,7 @@ class Evaluation:
             regret = mean_interval(gaps)
         return dict(
             zip(
-                SUMMARY_FIELDS,
+                SUMMARY_FIELDS[: -len(SCORE_FIELDS)],
                 (name, len(runs), mean, low, high, p50, p90, served, dropped, n_incidents,
                  dropped / n_incidents if n_incidents else math.nan,
                  float(np.mean([e.episode_return for e in runs])), *regret),
@@ -238,7 +219,7 @@ class Evaluation:
 
 def _resolve_policies(policies: Sequence[str | DispatchPolicy]) -> list[DispatchPolicy]:
     if isinstance(policies, str):
-        policies = [p for p in policies.split(",") if p.strip()]
+        policies = split_specs(policies)
     made = [make_policy(p) if isinstance(p, str) else p for p in policies]
     if not made:
         raise ValueError("no policy given")
@@ -396,6 +377,7 @@ def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResul
             "info['metrics'] (a time limit below the incident count?)"
         )
     m = info["metrics"]
+    episode_record = getattr(policy, "episode_record", None)
     return EpisodeResult(
         policy=policy.name,
         episode=index,
@@ -409,6 +391,7 @@ def _episode(env, policy: DispatchPolicy, index: int, seed: int) -> EpisodeResul
         episode_return=total,
         steps=steps,
         response_times=tuple(float(t) for t in m["response_times"]),
+        plan=None if episode_record is None else episode_record(m),
     )
 
 
@@ -469,6 +452,7 @@ def write_outputs(
         "seeds": list(result.seeds),
         "interval": INTERVAL,
         "reference_policy": REFERENCE if REFERENCE in result.policies else None,
+        "score_interval": SCORE_INTERVAL if HINDSIGHT in result.policies else None,
         "summary": summary,
         "wall_seconds": result.wall_seconds,
         "versions": versions(),
@@ -479,6 +463,7 @@ def write_outputs(
         write_csv(folder / "summary.csv", summary, SUMMARY_FIELDS),
         write_json(folder / "summary.json", document),
         save_figure(plot_results(result), folder / "response_times.png", dpi=110),
+        *write_plans(folder, [e.plan for e in result.episodes if e.plan is not None]),
     ]
 
 
@@ -491,10 +476,13 @@ def format_table(result: Evaluation) -> str:
     def interval(low: float, high: float) -> str:
         return f"[{number(low, 0)}, {number(high, 0)}]" if math.isfinite(low) else "n/a"
 
+    scored = HINDSIGHT in result.policies
     header = (
         f"{'policy':<24}{'mean RT':>9} {'95% CI':<20}{'p90':>9}{'served':>8}{'dropped':>8}"
         f"{'regret':>9} {'95% CI':<20}"
     )
+    if scored:
+        header += score_header()
     lines = [header, "-" * len(header)]
     for row in result.summary():
         lines.append(
@@ -503,9 +491,12 @@ def format_table(result: Evaluation) -> str:
             f"{number(row['p90_response_time'], 9)}{row['served']:>8}{row['dropped']:>8}"
             f"{number(row['regret'], 9)} "
             f"{interval(row['regret_ci95_low'], row['regret_ci95_high']):<20}"
+            + (score_cells(row) if scored else "")
         )
     lines.append(f"{len(result.seeds)} episodes (seeds {result.seeds[0]}..{result.seeds[-1]}).")
     lines.append(f"CI: {INTERVAL}; p90 over all served incidents; regret: vs {REFERENCE}.")
+    if scored:
+        lines.append(f"vs hindsight, gap closed: {SCORE_INTERVAL}.")
     return "\n".join(lines)
 
 
@@ -527,6 +518,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results", help="output folder (default ./results)")
     add_env_kwarg_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_hindsight_argument(parser)
     add_run_arguments(parser)
 
 
@@ -605,6 +597,8 @@ def run(args: argparse.Namespace) -> int:
     seed = _check_count(args.seed, "--seed", 0)
     workers, address = check_worker_options(args.workers, args.ray_address)
     policies = _resolve_policies(args.policies)
+    bars = not args.no_progress and sys.stderr.isatty()
+    apply_time_limit(policies, args.hindsight_time_limit, progress=bars)
     env_id, env_kwargs = load_scenario(config)
     if args.env_kwarg:
         # Start from the id's registered kwargs so a dotted key edits, not replaces, a block.
@@ -620,6 +614,8 @@ def run(args: argparse.Namespace) -> int:
             "policies": [p.name for p in policies],
             "seed": seed,
         }
+        if HINDSIGHT in [p.name for p in policies]:
+            fingerprint["hindsight_time_limit"] = args.hindsight_time_limit
         log = EpisodeLog(progress_path(out), fingerprint, resume=args.resume)
         if log.resumed:
             print(f"resuming: {log.resumed} episodes done in {log.path}")
@@ -633,7 +629,7 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(result))
         extra = {"config_path": str(config), "env_kwarg_overrides": list(args.env_kwarg)}
         with staged_folder(out, then=log.discard, overwrite=args.overwrite) as staging:
-            names = [path.name for path in write_outputs(result, staging, extra)]
+            names = [path.relative_to(staging) for path in write_outputs(result, staging, extra)]
         for name in names:
             print(f"wrote {out / name}")
     return 0
