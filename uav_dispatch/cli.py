@@ -33,9 +33,17 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "uav_dispatch.tools.evaluation.fleet",
         "run flight policies on the same seeded fleet-env episodes and compare",
     ),
+    "dataset": (
+        "uav_dispatch.tools.dataset",
+        "record a policy's episodes as a Minari dataset (imitation / offline RL data)",
+    ),
     "train": (
         "uav_dispatch.tools.training.command",
         "train a stable-baselines3 policy from a YAML config",
+    ),
+    "bc": (
+        "uav_dispatch.tools.training.bc",
+        "train a dispatcher by behaviour cloning on a Minari dataset (uav-dispatch dataset)",
     ),
     "report": (
         "uav_dispatch.tools.training.results",
