@@ -21,10 +21,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from uav_dispatch.planner.rule import soonest_rows
@@ -54,6 +55,20 @@ class Steps:
     episodes: np.ndarray
     #: Share of the actions equal to the greedy oracle's (the soonest UAV by the step's ETAs).
     greedy_agreement: float
+
+
+class _SpacesEnv(gym.Env):
+    """The dataset's spaces as an env, for the SB3 constructor; it is never reset or stepped."""
+
+    def __init__(self, observation_space: gym.Space, action_space: gym.Space) -> None:
+        self.observation_space = observation_space
+        self.action_space = action_space
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        raise RuntimeError("behaviour cloning takes no environment steps")
+
+    def step(self, action: Any) -> Any:
+        raise RuntimeError("behaviour cloning takes no environment steps")
 
 
 def dataset_steps(data: Any) -> Steps:
@@ -101,6 +116,7 @@ def behaviour_cloning(
     net_arch: Sequence[int] = (64, 64),
     validation: float = 0.1,
     seed: int = 0,
+    on_epoch: Callable[[dict[str, Any]], object] | None = None,
 ) -> dict[str, Any]:
     """Fit an SB3 policy network to a dataset's actions and save it as ``model_path``.
 
@@ -115,6 +131,7 @@ def behaviour_cloning(
         validation: Share of the episodes held out for the accuracy on unseen episodes
             ([0, 0.5]; at least one episode stays for training).
         seed: Seed of the network's initialisation, the split and the batch order.
+        on_epoch: Called with each epoch's history entry as it ends (the CLI prints it).
 
     Returns:
         The run record (``bc.json``): settings, per-epoch loss and accuracies, sizes.
@@ -143,14 +160,13 @@ def behaviour_cloning(
     is_val = np.isin(steps.episodes, held_out)
     train_idx, val_idx = np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
-    env = data.recover_environment()
-    try:
-        model = algo_class(algo)(
-            "MlpPolicy", env, seed=seed, device="cpu", verbose=0,
-            policy_kwargs={"net_arch": list(net_arch), "activation_fn": torch.nn.Tanh},
-        )  # fmt: skip
-    finally:
-        env.close()
+    # The model needs only the spaces: an env that has them, never stepped (building the
+    # scenario's env would plan its whole field first).
+    model = algo_class(algo)(
+        "MlpPolicy", _SpacesEnv(data.observation_space, data.action_space), seed=seed,
+        device="cpu", verbose=0,
+        policy_kwargs={"net_arch": list(net_arch), "activation_fn": torch.nn.Tanh},
+    )  # fmt: skip
     policy = model.policy
     masked = algo == "maskable_ppo"
     obs = torch.as_tensor(steps.observations)
@@ -173,28 +189,15 @@ def behaviour_cloning(
             best = dist.distribution.probs.argmax(dim=1)
         return float((best == actions[chosen]).float().mean())
 
-    torch.manual_seed(seed)
-    optimiser = torch.optim.Adam(policy.parameters(), lr=learning_rate)
-    history = []
-    start = time.perf_counter()
-    policy.set_training_mode(True)
-    for epoch in range(epochs):
-        order = rng.permutation(train_idx)
-        total = 0.0
-        for first in range(0, order.size, batch_size):
-            batch = order[first : first + batch_size]
-            loss = -log_probs(batch).mean()
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-            total += float(loss.detach()) * batch.size
-        history.append({
-            "epoch": epoch + 1,
-            "loss": total / max(order.size, 1),
-            "train_accuracy": accuracy(train_idx),
-            "validation_accuracy": accuracy(val_idx),
-        })  # fmt: skip
-    policy.set_training_mode(False)
+    # Batches of a 64x64 MLP are too small for intra-op threads: on a shared 2-core machine
+    # they only spin; one thread, restored afterwards.
+    saved_threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        history, seconds = _fit(policy, log_probs, accuracy, train_idx, val_idx, rng, epochs,
+                                batch_size, learning_rate, seed, on_epoch)  # fmt: skip
+    finally:
+        torch.set_num_threads(saved_threads)
     with atomic_path(model_path) as temporary:
         # SB3 appends ".zip" to a path without it; the temporary name ends in the target's.
         model.save(temporary)
@@ -216,8 +219,40 @@ def behaviour_cloning(
         "validation_steps": int(val_idx.size),
         "dataset_greedy_agreement": steps.greedy_agreement,
         "history": history,
-        "seconds": time.perf_counter() - start,
+        "seconds": seconds,
     }
+
+
+def _fit(policy, log_probs, accuracy, train_idx, val_idx, rng, epochs, batch_size,
+         learning_rate, seed, on_epoch) -> tuple[list[dict[str, Any]], float]:  # fmt: skip
+    """Adam on the mean negative log-likelihood of the actions; the per-epoch history."""
+    import torch
+
+    torch.manual_seed(seed)
+    optimiser = torch.optim.Adam(policy.parameters(), lr=learning_rate)
+    history = []
+    start = time.perf_counter()
+    policy.set_training_mode(True)
+    for epoch in range(epochs):
+        order = rng.permutation(train_idx)
+        total = 0.0
+        for first in range(0, order.size, batch_size):
+            batch = order[first : first + batch_size]
+            loss = -log_probs(batch).mean()
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            total += float(loss.detach()) * batch.size
+        history.append({
+            "epoch": epoch + 1,
+            "loss": total / max(order.size, 1),
+            "train_accuracy": accuracy(train_idx),
+            "validation_accuracy": accuracy(val_idx),
+        })  # fmt: skip
+        if on_epoch is not None:
+            on_epoch(history[-1])
+    policy.set_training_mode(False)
+    return history, time.perf_counter() - start
 
 
 # ---------------------------------------------------------------------------- command line
@@ -244,6 +279,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_threads_argument(parser)
 
 
+def _print_epoch(entry: dict[str, Any]) -> None:
+    print(
+        f"epoch {entry['epoch']}: loss {entry['loss']:.4f}, accuracy {entry['train_accuracy']:.3f}"
+        f" (held-out {entry['validation_accuracy']:.3f})",
+        flush=True,
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Check the inputs, fit the network, write the run folder."""
     try:
@@ -265,6 +308,7 @@ def run(args: argparse.Namespace) -> int:
                 dataset, staging / "model.zip", algo=args.algo, epochs=args.epochs,
                 batch_size=args.batch_size, learning_rate=args.learning_rate,
                 net_arch=net_arch, validation=args.validation, seed=args.seed,
+                on_epoch=_print_epoch,
             )  # fmt: skip
             write_json(staging / "bc.json", record)
     last = record["history"][-1]
