@@ -269,7 +269,6 @@ def _count(value: object, name: str, minimum: int) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Check every input, play the episodes and write the dataset folder."""
-    import_minari()
     config = resolve_scenario(args.config)
     episodes = _count(args.episodes, "--episodes", 1)
     seed = _count(args.seed, "--seed", 0)
@@ -281,10 +280,14 @@ def run(args: argparse.Namespace) -> int:
     bars = not args.no_progress and sys.stderr.isatty()
     apply_time_limit([policy], args.hindsight_time_limit, progress=bars)
     dataset = args.dataset_id or dataset_id(Path(config).stem, policy.name)
-    # Minari's own check of the id's form, before any episode runs.
-    from minari.dataset.minari_dataset import parse_dataset_id
+    import_minari()
+    # Minari's own form of an id, checked before any episode runs (its parser lets an id
+    # without a version through to an int(None)).
+    from minari.dataset.minari_dataset import DATASET_ID_RE
 
-    parse_dataset_id(dataset)
+    match = DATASET_ID_RE.fullmatch(dataset)
+    if match is None or match.group("version") is None:
+        raise ValueError(f"--dataset-id must look like [namespace/]name-v<N>, got {dataset!r}")
     owned = ownership(args.overwrite)
     out = check_output_folder(args.out, **owned)
     with output_lock(out):

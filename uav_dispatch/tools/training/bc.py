@@ -162,12 +162,13 @@ def behaviour_cloning(
 
     # The model needs only the spaces: an env that has them, never stepped (building the
     # scenario's env would plan its whole field first).
-    model = algo_class(algo)(
+    algorithm: Any = algo_class(algo)  # PPO or MaskablePPO: learning_rate has a default
+    model = algorithm(
         "MlpPolicy", _SpacesEnv(data.observation_space, data.action_space), seed=seed,
         device="cpu", verbose=0,
         policy_kwargs={"net_arch": list(net_arch), "activation_fn": torch.nn.Tanh},
     )  # fmt: skip
-    policy = model.policy
+    policy: Any = model.policy  # ActorCriticPolicy or MaskableActorCriticPolicy
     masked = algo == "maskable_ppo"
     obs = torch.as_tensor(steps.observations)
     actions = torch.as_tensor(steps.actions)
