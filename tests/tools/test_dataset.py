@@ -22,7 +22,6 @@ from uav_dispatch.envs.registry import make_env
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import make_policy
 from uav_dispatch.tools import dataset as dataset_module
-from uav_dispatch.tools import io
 from uav_dispatch.tools.dataset import MISSING_EXTRA, dataset_id, datasets_path
 
 minari = pytest.importorskip("minari")
@@ -133,8 +132,6 @@ def test_hindsight_dataset_holds_the_plan(tmp_path, home, monkeypatch) -> None:
 
 
 def test_refuses_a_user_folder(tmp_path, capsys) -> None:
-    if not hasattr(io, "MARK_NAME"):
-        pytest.skip("tools/io.py has no output ownership rule on this branch")
     out = tmp_path / "notes"
     out.mkdir()
     (out / "mine.txt").write_text("user data")
@@ -157,7 +154,10 @@ def test_missing_extra_is_one_line(tmp_path, monkeypatch, capsys) -> None:
 
 @pytest.mark.parametrize(
     ("flag", "value", "words"),
-    [("--episodes", "0", "--episodes must be >= 1"), ("--seed", "-1", "--seed must be >= 0")],
+    [
+        ("--episodes", "0", "--episodes must be within 1..1000000"),
+        ("--seed", "-1", "--seed must be >= 0"),
+    ],
 )
 def test_bad_counts(tmp_path, capsys, flag, value, words) -> None:
     argv = ["dataset", "--config", "tiny", "--policy", "oracle", "--out", str(tmp_path / "x")]

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import inspect
 import os
 import re
 import sys
@@ -52,6 +51,7 @@ from uav_dispatch.tools.evaluation.hindsight import (
     write_plans,
 )
 from uav_dispatch.tools.io import check_output_folder, output_lock, staged_folder, write_json
+from uav_dispatch.tools.options import MAX_EPISODES, check_count
 from uav_dispatch.tools.threads import add_threads_argument, set_threads
 
 DESCRIPTION = "record a policy's episodes as a Minari dataset (imitation / offline RL data)"
@@ -250,15 +250,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_threads_argument(parser)
 
 
-def ownership(overwrite: bool) -> dict[str, Any]:
-    """The keywords of the output ownership rule for ``check_output_folder`` and
-    ``staged_folder``: ``overwrite=`` where :mod:`uav_dispatch.tools.io` has the rule (a
-    folder this command did not write is refused unless ``--overwrite``), none where it has
-    not yet."""
-    accepted = inspect.signature(check_output_folder).parameters
-    return {"overwrite": bool(overwrite)} if "overwrite" in accepted else {}
-
-
 def _count(value: object, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise TypeError(f"{name} must be an integer, got {value!r}")
@@ -270,7 +261,7 @@ def _count(value: object, name: str, minimum: int) -> int:
 def run(args: argparse.Namespace) -> int:
     """Check every input, play the episodes and write the dataset folder."""
     config = resolve_scenario(args.config)
-    episodes = _count(args.episodes, "--episodes", 1)
+    episodes = check_count(args.episodes, "--episodes", 1, MAX_EPISODES)
     seed = _count(args.seed, "--seed", 0)
     env_id, env_kwargs = load_scenario(config)
     if env_id != "uav_dispatch/Dispatch-v0":
@@ -288,12 +279,11 @@ def run(args: argparse.Namespace) -> int:
     match = DATASET_ID_RE.fullmatch(dataset)
     if match is None or match.group("version") is None:
         raise ValueError(f"--dataset-id must look like [namespace/]name-v<N>, got {dataset!r}")
-    owned = ownership(args.overwrite)
-    out = check_output_folder(args.out, **owned)
+    out = check_output_folder(args.out, overwrite=args.overwrite)
     with output_lock(out):
         set_threads(args.threads)
         env_kwargs = {**registered_kwargs(env_id), **env_kwargs}
-        with staged_folder(out, **owned) as staging:
+        with staged_folder(out, overwrite=args.overwrite) as staging:
             record = write_dataset(
                 staging, env_id, env_kwargs, policy, episodes, seed, dataset, progress=bars
             )

@@ -30,7 +30,7 @@ import numpy as np
 
 from uav_dispatch.planner.rule import soonest_rows
 from uav_dispatch.policies.dispatch import DEFAULT_TIE_RTOL
-from uav_dispatch.tools.dataset import RECORD_FILE, load_dataset, ownership
+from uav_dispatch.tools.dataset import RECORD_FILE, load_dataset
 from uav_dispatch.tools.io import (
     atomic_path,
     check_output_folder,
@@ -300,11 +300,10 @@ def run(args: argparse.Namespace) -> int:
     if not (dataset / RECORD_FILE).is_file():
         raise ValueError(f"--dataset {str(dataset)!r} is not a folder written by uav-dispatch "
                          "dataset")  # fmt: skip
-    owned = ownership(args.overwrite)
-    out = check_output_folder(args.out, **owned)
+    out = check_output_folder(args.out, overwrite=args.overwrite)
     with output_lock(out):
         set_threads(args.threads)
-        with staged_folder(out, **owned) as staging:
+        with staged_folder(out, overwrite=args.overwrite) as staging:
             record = behaviour_cloning(
                 dataset, staging / "model.zip", algo=args.algo, epochs=args.epochs,
                 batch_size=args.batch_size, learning_rate=args.learning_rate,
