@@ -13,7 +13,7 @@ from uav_dispatch.envs.registry import register_envs
 from uav_dispatch.lazy import lazy_getattr
 
 #: The package version (the one place it is written; ``pyproject.toml`` reads it).
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 register_envs()
 

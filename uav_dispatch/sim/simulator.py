@@ -62,8 +62,8 @@ class Outcome(NamedTuple):
 
 
 class SimState(NamedTuple):
-    """A snapshot of a :class:`DispatchSimulator` mid-episode (:meth:`DispatchSimulator.
-    get_state`). Opaque: copies of every array the simulator changes, the immutable parts of
+    """A snapshot of a :class:`DispatchSimulator` mid-episode
+    (:meth:`DispatchSimulator.get_state`). Opaque: copies of every array the simulator changes, the immutable parts of
     the episode (field, routes, incident stream) shared. Restoring it never changes it, so one
     snapshot can be restored any number of times. Immutable (a named tuple: cheap to build)."""
 
@@ -113,7 +113,9 @@ class DispatchSimulator:
             :meth:`reset`.
         stream: The episode's incidents, after :meth:`reset`.
         index: Number of incidents decided so far (the one to decide now).
-        time, incident, uav_cells, ready_times, etas: The pending decision (see module doc).
+
+    The pending decision is in the attributes ``time``, ``incident``, ``uav_cells``,
+    ``ready_times`` and ``etas`` (see the module docstring).
     """
 
     def __init__(self, field: FieldConfig, uavs: UavConfig, incidents: IncidentConfig) -> None:
