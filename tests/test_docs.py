@@ -167,6 +167,8 @@ REPO_PATH = re.compile(
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 #: Paths the build or a command writes (not in a clean checkout).
 WRITTEN = ("docs/_build", "docs/generated", "baselines/results")
+#: A Minari dataset id (``uav-dispatch dataset``: namespace/scenario/policy-vN), not a path.
+DATASET_ID = re.compile(r"uav_dispatch/[\w.-]+/[\w.-]+-v\d+")
 
 
 def mentioned_paths(path: Path) -> list[tuple[str, Path]]:
@@ -180,7 +182,12 @@ def mentioned_paths(path: Path) -> list[tuple[str, Path]]:
             found.append((target, (path.parent / target).resolve()))
     pattern = REPO_PATH if path.suffix == ".md" else re.compile(r"(docs/[\w./-]*\w)")
     for match in pattern.findall(text):
-        if set("<*{") & set(match) or match.startswith(WRITTEN) or FULL_ID.match(match):
+        if (
+            set("<*{") & set(match)
+            or match.startswith(WRITTEN)
+            or FULL_ID.match(match)
+            or DATASET_ID.fullmatch(match)
+        ):
             continue
         found.append((match, (ROOT / match).resolve()))
     return found
