@@ -39,6 +39,9 @@ LAZY_ALLOWED = {
     "uav_dispatch.render",
     # Ray and RLlib: the optional `ray` extra (distributed runs, RLlib training), slow to import.
     "ray",
+    # Minari (and its HDF5 storage): the optional `dataset` extra of `uav-dispatch dataset`.
+    "minari",
+    "h5py",
 }
 GYM_FREE = ("world", "planner", "sim", "render")
 

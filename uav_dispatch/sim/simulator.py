@@ -63,9 +63,10 @@ class Outcome(NamedTuple):
 
 class SimState(NamedTuple):
     """A snapshot of a :class:`DispatchSimulator` mid-episode
-    (:meth:`DispatchSimulator.get_state`). Opaque: copies of every array the simulator changes, the immutable parts of
-    the episode (field, routes, incident stream) shared. Restoring it never changes it, so one
-    snapshot can be restored any number of times. Immutable (a named tuple: cheap to build)."""
+    (:meth:`DispatchSimulator.get_state`). Opaque: copies of every array the simulator
+    changes, the immutable parts of the episode (field, routes, incident stream) shared.
+    Restoring it never changes it, so one snapshot can be restored any number of times.
+    Immutable (a named tuple: cheap to build)."""
 
     uav_config: UavConfig
     field: Field

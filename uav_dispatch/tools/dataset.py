@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import re
 import sys
@@ -113,8 +114,6 @@ def load_dataset(folder: str | os.PathLike[str], dataset: str | None = None) -> 
         record = folder / RECORD_FILE
         if not record.is_file():
             raise ValueError(f"{str(folder)!r} is not a folder written by uav-dispatch dataset")
-        import json
-
         dataset = str(json.loads(record.read_text(encoding="utf-8"))["dataset_id"])
     with datasets_path(folder):
         return minari.load_dataset(dataset)

@@ -30,6 +30,7 @@ import numpy as np
 
 from uav_dispatch.planner.rule import soonest_rows
 from uav_dispatch.policies.dispatch import DEFAULT_TIE_RTOL
+from uav_dispatch.policies.learned import algo_class
 from uav_dispatch.tools.dataset import RECORD_FILE, load_dataset
 from uav_dispatch.tools.io import (
     atomic_path,
@@ -148,8 +149,6 @@ def behaviour_cloning(
     seed = _check(seed, "seed", int, 0)
 
     import torch
-
-    from uav_dispatch.policies.learned import algo_class
 
     data = load_dataset(dataset)
     steps = dataset_steps(data)
