@@ -83,12 +83,15 @@ def _episode(env: gym.Env, seed: int, policy) -> tuple[list, dict]:
 def test_gymnasium_and_sb3_env_checkers(env_id: str, kwargs: dict):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make(env_id, **kwargs)
+    # Made outside the strict block: gymnasium.make warns that a v0 city id has a v1 (kept on
+    # purpose: the v0 ids keep incidents anywhere); the checkers must raise no warning.
+    env, twin = gym.make(env_id, **kwargs), gym.make(env_id, **kwargs)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=not HAS_RENDER)
-        sb3_check_env(gym.make(env_id, **kwargs).unwrapped, warn=True)
+        sb3_check_env(twin.unwrapped, warn=True)
     env.close()
+    twin.close()
 
 
 def test_obstacle_image_observation_passes_the_checkers():

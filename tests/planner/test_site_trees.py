@@ -64,6 +64,7 @@ def test_compiled_trees_equal_the_twin_and_float64(field: Field, sites: np.ndarr
     _check_against_float64(field, trees)
 
 
+@pytest.mark.slow  # the parallel compile (small fields' trees run the serial one)
 def test_parallel_and_serial_kernels_agree(field: Field, sites: np.ndarray) -> None:
     table = VisibilityTable(field.obstacles)
     out = []

@@ -96,6 +96,7 @@ def _mask_sequence(sim: DispatchSimulator, rng: np.random.Generator) -> list[flo
     return out
 
 
+@pytest.mark.slow  # compiles the solver's kernels (tens of seconds from a cold numba cache)
 @pytest.mark.parametrize("after_service", ["return", "stay"])
 def test_compiled_transition_is_the_simulators(after_service: str) -> None:
     rng = np.random.default_rng(0)

@@ -61,6 +61,7 @@ def read_csv(path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+@pytest.mark.slow  # the package's solver: its compile dominates (the double covers the CLI)
 def test_evaluate_with_the_package_solver_gives_the_brute_force_optimum(tmp_path):
     out = tmp_path / "out"
     args = ["evaluate", "--config", "tiny", "--policies", "oracle,hindsight,nearest_idle"]

@@ -53,6 +53,10 @@ __all__ = [
 SITE_FORMAT_VERSION = 1
 #: Below this many sites the trees are computed by the serial compile (no thread start-up).
 PARALLEL_MIN_SITES = 4
+#: Below this much work (sites x free cells) too: small fields' trees take microseconds each,
+#: less than a parallel region costs on a busy 2-core machine (and the parallel compile is
+#: then never needed).
+PARALLEL_MIN_WORK = 100_000
 
 
 def site_successor_dtype(n_free: int) -> np.dtype:
@@ -224,7 +228,8 @@ class SiteTrees:
         dist = np.empty((sites.size, m), dtype=np.float32)
         nxt = np.empty((sites.size, m), dtype=dtype)
         roots = table.compact[sites].astype(np.int64)
-        kernel = _trees_serial if run_serially(sites.size, PARALLEL_MIN_SITES) else _trees_parallel
+        serial = sites.size * m < PARALLEL_MIN_WORK or run_serially(sites.size, PARALLEL_MIN_SITES)
+        kernel = _trees_serial if serial else _trees_parallel
         unreached = int(np.iinfo(dtype).max)
         kernel(
             table.width, table.compact, table.rows, table.cols, table.offsets, table.runs,
