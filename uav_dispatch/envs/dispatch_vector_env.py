@@ -23,6 +23,7 @@ from uav_dispatch.envs.config import DispatchConfig
 from uav_dispatch.envs.dispatch_env import DispatchEnv, feature_xy
 from uav_dispatch.planner.oracle import TIE_RTOL
 from uav_dispatch.sim import batch
+from uav_dispatch.sim.batch import readonly_view
 from uav_dispatch.sim.checks import check_keys, resolve_cell
 from uav_dispatch.sim.config import UavConfig
 from uav_dispatch.sim.incidents import IncidentSampler
@@ -465,11 +466,14 @@ class DispatchVectorEnv(VectorEnv):
             )
 
     def _run_kernel(self, mode: np.ndarray, actions: np.ndarray) -> None:
+        # The kernel only reads the distance tables; read-only views whatever their owners
+        # (the oracle's table and the site trees are read-only, a regenerated slot table is
+        # not), so numba compiles one specialisation of the kernel instead of three.
         tables = (
-            self._dist,
+            readonly_view(self._dist),
             self._dist_offset,
             self._target_row,
-            self._home,
+            readonly_view(self._home),
             self._home_row,
             self._hops,
             self._hop_row,

@@ -305,3 +305,13 @@ def step_batch(
             speed_feature, with_eta, target, index[i] / n,
         )  # fmt: skip
         oracle[i] = soonest_row(etas[i], tie_rtol)
+
+
+def readonly_view(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array`` (the array itself when it is read-only already); its
+    owner can still write through ``array``."""
+    if not array.flags.writeable:
+        return array
+    view = array.view()
+    view.setflags(write=False)
+    return view

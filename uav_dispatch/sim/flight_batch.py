@@ -47,6 +47,7 @@ import numpy as np
 
 from uav_dispatch.planner.threads import parallel_and_serial, run_serially
 from uav_dispatch.sim import flight
+from uav_dispatch.sim.batch import readonly_view
 from uav_dispatch.sim.config import FlightConfig
 from uav_dispatch.sim.flight import (
     ARRIVED,
@@ -1023,7 +1024,10 @@ class FlightBatch:
         if self._world is None:
             raise RuntimeError("the batch has no field yet: reset every env first")
         grids, tables, hops, _, compacts, counts, paddeds, rows = self._world
-        return grids, counts, paddeds, tables, hops, compacts, rows
+        # The kernels only read the distance table. The site trees' table is read-only and the
+        # others are not; numba compiles one specialisation per mutability, so every table is
+        # handed over as a read-only view: one compile of each large kernel, not two.
+        return grids, counts, paddeds, readonly_view(tables), hops, compacts, rows
 
     def step(self, actions: np.ndarray, obs: np.ndarray, rewards: np.ndarray,
              terminated: np.ndarray, truncated: np.ndarray) -> None:  # fmt: skip
