@@ -18,6 +18,8 @@ from uav_dispatch.sim.scenario_files import scenario_names
 FLEET = [name for name in scenario_names() if name.startswith("fleet/")]
 FAST = {"fleet/tiny", "fleet/city_discrete", "fleet/rooms_hotspots"}
 EPISODES = 2
+#: Demand sites of the city scenarios here (they ship 2,000).
+MAX_SITES = 100
 
 
 def test_every_shipped_fleet_scenario_is_covered():
@@ -30,6 +32,14 @@ def test_every_shipped_fleet_scenario_is_covered():
 )
 def test_the_flight_oracle_serves_every_reachable_incident(name):
     _, kwargs = load_fleet_scenario(name)
+    sites = kwargs.get("incidents", {}).get("sites")
+    if isinstance(sites, dict) and sites.get("count", 0) > MAX_SITES:
+        # The city scenarios' 2,000 demand-site trees take minutes to build; the flight
+        # oracle reads them the same way whatever their number.
+        kwargs = {
+            **kwargs,
+            "incidents": {**kwargs["incidents"], "sites": {**sites, "count": MAX_SITES}},
+        }
     env = fleet_v0.parallel_env(**kwargs)
     served = reachable = 0
     for seed in range(EPISODES):
