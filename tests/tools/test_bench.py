@@ -26,13 +26,19 @@ from uav_dispatch.tools.benchmarks.study.fit import (
 from uav_dispatch.tools.benchmarks.study.report import write_scenario
 from uav_dispatch.tools.benchmarks.study.run import CSV_COLUMNS, Budget, Study
 from uav_dispatch.tools.benchmarks.study.scenarios import SCENARIOS, make_case, scenario
+from uav_dispatch.tools.io import MARK_NAME
 from uav_dispatch.tools.machine import PeakMemory, machine_info, run_isolated
 
 EXPECTED_CSV = ["scenario", "engine", "x", "repeat", "seed", "seconds", "n_free", "extrapolated"]
 
 
 def _no_temporaries(folder) -> None:
-    leftovers = [p.name for p in folder.iterdir() if p.name.startswith(".") or ".tmp" in p.name]
+    # The folder's ownership mark is the one dot file a command leaves on purpose.
+    leftovers = [
+        p.name
+        for p in folder.iterdir()
+        if (p.name.startswith(".") and p.name != MARK_NAME) or ".tmp" in p.name
+    ]
     assert leftovers == []
 
 

@@ -39,7 +39,14 @@ kwargs:
 EVAL = ["--policies", "oracle,nearest_straight_line,random", "--no-progress"]
 NEW_RUN = ["--episodes", "80", "--seed", "0"]
 OLD_RUN = ["--episodes", "3", "--seed", "1000"]
-OUT_FILES = ["response_times.png", "results.csv", "summary.csv", "summary.json"]
+#: An evaluation's folder: its ownership mark and its outputs.
+OUT_FILES = [
+    ".uav-dispatch.json",
+    "response_times.png",
+    "results.csv",
+    "summary.csv",
+    "summary.json",
+]
 TRAIN_STEPS = 3072
 MATRIX: list[str] = []
 
