@@ -1161,23 +1161,7 @@ class HindsightSolver:
             plan,
             out,
         )
-        return so_far + _bound(
-            d,
-            fc,
-            ft,
-            pend,
-            plan,
-            p.times,
-            p.dist,
-            p.bases,
-            p.speeds,
-            p.mask,
-            p.plan_cells,
-            p.plan_times,
-            p.plan_len,
-            self.static,
-            DISTANCE_SLACK,
-        )
+        return so_far + self._state_bound(d, fc, ft, pend, plan)
 
     def interval_bound(
         self, deadline: float, eps: float = 0.0, key_cap: int = 8, max_labels: int = 200_000
@@ -1448,11 +1432,17 @@ class HindsightSolver:
         return best_actions, cost, lower, total, finished
 
     def _root_bound(self) -> float:
-        p = self.p
         fc, ft, pend, plan = self.initial_state()
+        return self._state_bound(0, fc, ft, pend, plan)
+
+    def _state_bound(
+        self, d: int, fc: np.ndarray, ft: np.ndarray, pend: np.ndarray, plan: np.ndarray
+    ) -> float:
+        """:func:`_bound` of the fleet state ``(fc, ft, pend, plan)`` before incident ``d``."""
+        p = self.p
         return float(
             _bound(
-                0,
+                d,
                 fc,
                 ft,
                 pend,
