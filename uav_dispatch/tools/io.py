@@ -330,16 +330,25 @@ def check_output_folder(
             raise _refusal(label, why, option)
     # The probe goes into the nearest folder that exists: bad input found after this check
     # leaves no new folder behind (output_lock and staged_folder make the missing ones).
-    parent = ancestor
+    _probe_writable(ancestor, target, label)
+    return target if resolved else given
+
+
+def _probe_writable(folder: Path, target: Path, label: str) -> None:
+    """Create and remove a probe file in ``folder`` (the nearest existing folder of
+    ``target``): an unwritable place fails before any work, and nothing is left behind.
+
+    Raises:
+        PermissionError: ``folder`` takes no new file, naming ``label`` and the reason.
+    """
     try:
-        handle, probe = tempfile.mkstemp(dir=parent, prefix=side_name(target, "probe-"))
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=side_name(target, "probe-"))
         os.close(handle)
         os.unlink(probe)
     except OSError as error:
         raise PermissionError(
-            f"{label}: cannot write in {str(parent)!r} ({error.strerror})"
+            f"{label}: cannot write in {str(folder)!r} ({error.strerror})"
         ) from None
-    return target if resolved else given
 
 
 _FILE_KINDS = (
@@ -411,14 +420,7 @@ def check_output_file(
         raise ValueError(f"{label}: {str(ancestor)!r} is a file, not a folder")
     # A probe in the nearest folder that exists: an unwritable place fails now, not after
     # the episode or the benchmark (and nothing is created by bad input).
-    try:
-        handle, probe = tempfile.mkstemp(dir=ancestor, prefix=side_name(target, "probe-"))
-        os.close(handle)
-        os.unlink(probe)
-    except OSError as error:
-        raise PermissionError(
-            f"{label}: cannot write in {str(ancestor)!r} ({error.strerror})"
-        ) from None
+    _probe_writable(ancestor, target, label)
     return target
 
 
