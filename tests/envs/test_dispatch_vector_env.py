@@ -343,6 +343,10 @@ def test_bad_actions_name_the_env_and_run_nothing() -> None:
         vec.step([0, 1, 3])
     with pytest.raises(ValueError, match=r"actions\[0\]=-1 \(env 0\)"):
         vec.step([-1, 1, 1])
+    # int64 arrays (what policies pass) take a one-reduction range test: the same errors.
+    for bad, i in (([0, 1, 3], 2), ([0, -1, 0], 1), ([np.iinfo(np.int64).min, 0, 0], 0)):
+        with pytest.raises(ValueError, match=rf"actions\[{i}\]=-?\d+ \(env {i}\)"):
+            vec.step(np.array(bad, dtype=np.int64))
     # Nothing ran: the next valid step is the first decision's.
     single = gym.make("uav_dispatch/Dispatch-v0", **CONFIGS["fixed-few-incidents"])
     single.reset(seed=0)

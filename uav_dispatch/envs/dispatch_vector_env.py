@@ -249,6 +249,12 @@ class DispatchVectorEnv(VectorEnv):
         self._setup_fleet(template)
         self._setup_tables(template)
         self._allocate()
+        # Fixed bases on a fixed field are the same cells every episode (drawing them takes
+        # no randomness): resolved once instead of per episode.
+        self._fixed_bases: np.ndarray | None = None
+        if not self._regenerate and isinstance(self._uavs.bases, tuple):
+            self._fixed_bases = self._uavs.draw_bases(self._sampler.field, seeding.np_random(0)[0])
+        self._tables = self._kernel_tables()
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._started: bool = False
 
@@ -408,7 +414,7 @@ class DispatchVectorEnv(VectorEnv):
             return
         cfg, uavs, regenerate = self.config, self._uavs, self._regenerate
         times, cells, service = self._streams
-        bases_ = self._bases
+        bases_, fixed = self._bases, self._fixed_bases
         for i in envs:
             rng = self._rngs[i]
             if rng is None:
@@ -418,7 +424,10 @@ class DispatchVectorEnv(VectorEnv):
                 sampler = self._use_field(i, cfg.field.build(field_rng))
             else:
                 sampler = self._sampler
-            bases_[i] = bases = uavs.draw_bases(sampler.field, base_rng)
+            if fixed is None:
+                bases_[i] = bases = uavs.draw_bases(sampler.field, base_rng)
+            else:
+                bases_[i] = bases = fixed
             stream = sampler.draw(incident_rng)
             times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
             if regenerate:
@@ -465,11 +474,13 @@ class DispatchVectorEnv(VectorEnv):
                 oracle.next_hops(base)[free], oracle.free_index
             )
 
-    def _run_kernel(self, mode: np.ndarray, actions: np.ndarray) -> None:
+    def _kernel_tables(self) -> tuple:
+        """The ``tables`` argument of the kernel, built once: every array in it is updated
+        in place (a regenerated field's slot), never replaced."""
         # The kernel only reads the distance tables; read-only views whatever their owners
         # (the oracle's table and the site trees are read-only, a regenerated slot table is
         # not), so numba compiles one specialisation of the kernel instead of three.
-        tables = (
+        return (
             readonly_view(self._dist),
             self._dist_offset,
             self._target_row,
@@ -483,8 +494,10 @@ class DispatchVectorEnv(VectorEnv):
             self._xy,
             self._width,
         )
+
+    def _run_kernel(self, mode: np.ndarray, actions: np.ndarray) -> None:
         batch.step_batch(
-            mode, actions, tables, self._fleet, self._streams, self._episode, self._logs,
+            mode, actions, self._tables, self._fleet, self._streams, self._episode, self._logs,
             self._out,
         )  # fmt: skip
 
@@ -568,6 +581,11 @@ class DispatchVectorEnv(VectorEnv):
         """int64 ``(N,)`` UAV indices, or a ``TypeError``/``ValueError`` naming the env."""
         k = int(self.single_action_space.n)
         array = np.asarray(actions)
+        # What policies pass: one reduction (as unsigned, a negative index is above any
+        # valid one), where the general checks below cost a fifth of a city-map step.
+        fast = array.dtype == np.int64 and array.shape == (self.num_envs,)
+        if fast and array.view(np.uint64).max() < k:
+            return array.copy()
         if array.shape != (self.num_envs,):
             raise ValueError(
                 f"actions must have shape ({self.num_envs},) (one UAV index per env), "
@@ -605,7 +623,7 @@ class DispatchVectorEnv(VectorEnv):
             "idle": idle,
         }
         for key, value in arrays.items():
-            info[key], info[f"_{key}"] = np.array(value), every.copy()
+            info[key], info[f"_{key}"] = value.copy(), every.copy()
         if stepped is None or not stepped.any():
             return info  # as SyncVectorEnv: a key no env has is absent
         for key, outcome in (("response_time", response), ("dropped", dropped)):

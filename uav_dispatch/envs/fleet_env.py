@@ -305,8 +305,11 @@ class FleetEnv(UavEnvBase, ParallelEnv):
             array = np.array(values, dtype=np.float64)
         except (TypeError, ValueError):
             array = None
-        if array is not None and any(_has_bool(value) for value in values):
-            array = None  # np.array reads True as 1.0: name the agent instead
+        # np.array reads True as 1.0: name the agent instead. (Float arrays, what policies
+        # return, are checked by type alone: the general test costs a tenth of a city step.)
+        floats = all(type(value) is np.ndarray and value.dtype.kind == "f" for value in values)
+        if array is not None and not floats and any(_has_bool(value) for value in values):
+            array = None
         if array is None or array.shape != (len(values), 2) or not (np.abs(array) <= 1).all():
             for agent, value in zip(self.possible_agents, values, strict=True):
                 _check_box_action(agent, value)

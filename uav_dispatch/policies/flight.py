@@ -45,6 +45,18 @@ class FlightPolicy(abc.ABC):
         return f"{type(self).__name__}()"
 
 
+def _velocity(step: float, dx: int, dy: int) -> np.ndarray:
+    """The ``Box(-1, 1, (2,))`` command that moves by lattice ``(dx, dy)`` in one step of
+    ``step`` lattice units, or at full speed that way (the scaled components lie in
+    ``[-1, 1]`` up to a rounding of the division; clamped in float64 before the float32
+    cast, which is the same as clipping after it: the cast is monotone and keeps +-1)."""
+    length = math.hypot(dx, dy)
+    scale = 1.0 / max(length, step) if length else 0.0
+    vx = min(max(dx * scale, -1.0), 1.0)
+    vy = min(max(dy * scale, -1.0), 1.0)
+    return np.array((vx, vy), dtype=np.float32)
+
+
 def _heading(dx: float, dy: float) -> int:
     """The discrete heading nearest to the direction ``(dx, dy)`` (16: hover when zero)."""
     if dx == 0 and dy == 0:
@@ -64,10 +76,7 @@ class _StateReader(FlightPolicy):
         """The action that moves UAV ``k`` by lattice ``(dx, dy)``, or at full speed that way."""
         if self.discrete:
             return _heading(float(dx), float(dy))
-        step = self.sim.step_len[k] * flight.LATTICE
-        length = math.hypot(dx, dy)
-        scale = 1.0 / max(length, step) if length else 0.0
-        return np.clip(np.array([dx * scale, dy * scale], dtype=np.float32), -1.0, 1.0)
+        return _velocity(float(self.sim.step_len[k]) * flight.LATTICE, dx, dy)
 
     def _hover(self) -> Any:
         return 16 if self.discrete else np.zeros(2, dtype=np.float32)
@@ -98,7 +107,7 @@ class OracleFlightPolicy(_StateReader):
     def reset(self, env: Any, seed: int | None = None) -> None:
         super().reset(env, seed)
         k = self.env.config.n_uavs
-        self._plans: list[np.ndarray | None] = [None] * k
+        self._plans: list[list[list[int]] | None] = [None] * k
         self._targets = [-1] * k
         self._next = [0] * k
         # Discrete headings: the target's distance column, this leg's landing points, the
@@ -158,30 +167,37 @@ class OracleFlightPolicy(_StateReader):
         return best_h if best < math.inf else fallback_h
 
     def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
-        sim = self.sim
-        actions = {}
-        for agent in self.env.agents:
-            k = self.env.agent_index(agent)
-            if sim.serving[k]:
-                actions[agent] = self._hover()
+        sim, env = self.sim, self.env
+        if self.discrete:
+            return {
+                agent: self._hover() if sim.serving[k] else self.discrete_heading(k)
+                for agent, k in ((agent, env.agent_index(agent)) for agent in env.agents)
+            }
+        # Continuous: the fleet's state read once as Python numbers (a step of a 20-UAV
+        # fleet on a city map is a few hundred microseconds; per-element numpy calls were
+        # half of it). Waypoints are lists of (x, y) lattice pairs.
+        serving, targets = sim.serving.tolist(), sim.targets.tolist()
+        positions, step_lens = sim.pos.tolist(), sim.step_len.tolist()
+        actions: dict[str, Any] = {}
+        for agent in env.agents:
+            k = env.agent_index(agent)
+            if serving[k]:
+                actions[agent] = np.zeros(2, dtype=np.float32)
                 continue
-            if self.discrete:
-                actions[agent] = self.discrete_heading(k)
-                continue
-            if self._plans[k] is None or self._targets[k] != sim.targets[k]:
-                self._plans[k] = self.plan(k)
-                self._targets[k] = int(sim.targets[k])
+            if self._plans[k] is None or self._targets[k] != targets[k]:
+                self._plans[k] = self.plan(k).tolist()
+                self._targets[k] = targets[k]
                 self._next[k] = 0
-            waypoints, pos = self._plans[k], sim.pos[k]
-            i = self._next[k]
-            while i < len(waypoints) and (waypoints[i] == pos).all():
+            waypoints, (x, y) = self._plans[k], positions[k]
+            i, n = self._next[k], len(waypoints)
+            while i < n and waypoints[i][0] == x and waypoints[i][1] == y:
                 i += 1
             self._next[k] = i
-            if i == len(waypoints):
-                actions[agent] = self._hover()
+            if i == n:
+                actions[agent] = np.zeros(2, dtype=np.float32)
             else:
-                dx, dy = (waypoints[i] - pos).tolist()
-                actions[agent] = self._command(k, dx, dy)
+                step = step_lens[k] * flight.LATTICE
+                actions[agent] = _velocity(step, waypoints[i][0] - x, waypoints[i][1] - y)
         return actions
 
 

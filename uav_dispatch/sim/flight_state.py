@@ -206,7 +206,11 @@ class FlightState:
     def _set_target(self, k: int, cell: int) -> None:
         self.targets[k] = cell
         field, oracle = self._world
-        self.goal[k] = flight.cell_centers_lattice(np.array([cell]), field.width)[0]
+        # cell_centers_lattice of one cell, in Python numbers (numpy's per-call cost was a
+        # third of a new target's on the city maps).
+        row, col = divmod(int(cell), field.width)
+        half = flight.LATTICE // 2
+        self.goal[k] = (col * flight.LATTICE + half, row * flight.LATTICE + half)
         self.dist[k] = self._column(cell)
         if self.keep_next_hops:
             hops = self._hop_columns.get(cell)
