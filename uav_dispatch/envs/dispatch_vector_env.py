@@ -131,7 +131,12 @@ def episode_generators(rng: np.random.Generator) -> list[np.random.Generator]:
     ``np.random.default_rng``'s argument dispatch: ``Generator(PCG64(seed))`` is what it
     builds from an int seed, so the streams are the same (the tests compare them); a third
     of the cost of an episode draw."""
-    return [np.random.Generator(np.random.PCG64(seed)) for seed in episode_seeds(rng)]
+    return [_generator(seed) for seed in episode_seeds(rng)]
+
+
+def _generator(seed: int) -> np.random.Generator:
+    """``np.random.default_rng(seed)`` for an int seed, without its argument dispatch."""
+    return np.random.Generator(np.random.PCG64(seed))
 
 
 def _check_engine(routes: Routes, where: str) -> None:
@@ -403,6 +408,12 @@ class DispatchVectorEnv(VectorEnv):
         self._elapsed = np.zeros(n_envs, dtype=np.int64)
         self._autoreset = np.zeros(n_envs, dtype=np.bool_)
         self._no_actions = np.zeros(n_envs, dtype=np.int64)
+        # Constants of a step where every env decides. The mode stays writable (never
+        # written): numba compiles one kernel per array flag combination, and the other
+        # modes are fresh arrays.
+        self._all_step = np.full(n_envs, batch.STEP, dtype=np.int8)
+        self._all_true = np.ones(n_envs, dtype=np.bool_)
+        self._all_true.setflags(write=False)
         self._speeds_batch = np.tile(self._speeds, (n_envs, 1))
 
     # ------------------------------------------------------------------ episodes
@@ -419,16 +430,19 @@ class DispatchVectorEnv(VectorEnv):
             rng = self._rngs[i]
             if rng is None:
                 rng = self._rngs[i] = seeding.np_random(None)[0]
-            field_rng, base_rng, incident_rng = episode_generators(rng)
+            # The three seeds are always drawn (episode_generators); a generator is built
+            # only where it is used (a fixed field and fixed bases draw nothing), as a
+            # generator costs more than an episode's incident stream.
+            field_seed, base_seed, incident_seed = episode_seeds(rng)
             if regenerate:
-                sampler = self._use_field(i, cfg.field.build(field_rng))
+                sampler = self._use_field(i, cfg.field.build(_generator(field_seed)))
             else:
                 sampler = self._sampler
             if fixed is None:
-                bases_[i] = bases = uavs.draw_bases(sampler.field, base_rng)
+                bases_[i] = bases = uavs.draw_bases(sampler.field, _generator(base_seed))
             else:
                 bases_[i] = bases = fixed
-            stream = sampler.draw(incident_rng)
+            stream = sampler.draw(_generator(incident_seed))
             times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
             if regenerate:
                 self._set_base_hops(i, bases)
@@ -541,14 +555,18 @@ class DispatchVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("DispatchVectorEnv.step() called before reset(); call reset() first")
         checked = self._check_actions(actions)
-        self._new_episodes(np.flatnonzero(self._autoreset).tolist())
-        mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
+        if self._autoreset.any():
+            self._new_episodes(np.flatnonzero(self._autoreset).tolist())
+            mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
+            stepped = mode == batch.STEP
+        else:  # most steps: every env decides
+            mode, stepped = self._all_step, self._all_true
         self._run_kernel(mode, checked)
-        stepped = mode == batch.STEP
         reward, terminated = self._out[3], self._out[4]
         reward = reward.copy()
         self._elapsed += 1
-        self._elapsed[~stepped] = 0
+        if stepped is not self._all_true:
+            self._elapsed[~stepped] = 0
         terminated = terminated & stepped
         truncated = np.zeros(self.num_envs, dtype=np.bool_)
         if self.max_episode_steps is not None:
@@ -610,7 +628,7 @@ class DispatchVectorEnv(VectorEnv):
         """The batched info; ``stepped``: envs that decided an incident (``None``: reset)."""
         uav_cells, ready, etas, clock, incident = (self._episode[j] for j in (4, 5, 7, 9, 10))
         idle, mask, response, dropped = (self._out[j] for j in (1, 2, 5, 6))
-        every = np.ones(self.num_envs, dtype=np.bool_)
+        every = self._all_true  # copied per key below
         info: dict[str, Any] = {}
         arrays: dict[str, np.ndarray] = {
             "etas": etas,
