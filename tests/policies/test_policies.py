@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -213,3 +214,50 @@ def test_sb3_scheme_is_loaded_on_first_use(tmp_path):
     # uav_dispatch.policies.learned registers "sb3" when imported; make_policy imports it lazily.
     with pytest.raises(FileNotFoundError, match="not found"):
         make_policy(f"sb3:{tmp_path / 'missing.zip'}")
+
+
+def counted(function: Any, calls: list) -> Any:
+    """``function``, logging each argument in ``calls``."""
+
+    def wrapper(argument: Any) -> Any:
+        calls.append(argument)
+        return function(argument)
+
+    return wrapper
+
+
+@pytest.mark.parametrize("engine", ["floyd_warshall", "visibility_search"])
+def test_nearest_idle_on_site_trees_equals_the_exact_search(engine: str) -> None:
+    """With demand sites nearest-idle reads the incident's tree, and hands near ties between
+    different cells to the exact search: every choice equals the exact search's alone (its
+    slow twin: the policy with no routes), and both branches run."""
+    # Bases at the corners of an open square and sites on its axes: idle UAVs are often
+    # at equal distances from an incident (exact ties of different cells).
+    kwargs = {
+        "n_uavs": 5,
+        "bases": [[0, 0], [0, 8], [8, 0], [8, 8], [4, 1]],
+        "field": {"kind": "ascii", "ascii": "\n".join(["." * 9] * 9), "engine": engine},
+        "incidents": {
+            "rate": 0.4,
+            "n_incidents": 60,
+            "sites": [[4, 4], [0, 4], [4, 0], [8, 4], [4, 8], [2, 6], [6, 2], [1, 1]],
+        },
+    }
+    env = gym.make("uav_dispatch/Dispatch-v0", **kwargs)
+    fast, twin = NearestIdlePolicy(), NearestIdlePolicy()
+    searches, decisions = [], 0
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        fast.reset(env, seed)
+        twin.reset(env, seed)
+        twin.routes = None  # the exact search only
+        assert fast.routes is not None and fast.routes.site_trees
+        fast.oracle = SimpleNamespace(distances_to=counted(fast.oracle.distances_to, searches))
+        done = False
+        while not done:
+            action = fast.act(obs, info)
+            assert action == twin.act(obs, info), (seed, decisions)
+            obs, _, terminated, truncated, info = env.step(action)
+            done, decisions = terminated or truncated, decisions + 1
+    # Most decisions were look-ups; some near ties went to the search.
+    assert 0 < len(searches) < decisions / 2, (len(searches), decisions)

@@ -131,12 +131,18 @@ class NearestIdlePolicy(DispatchPolicy):
 
     name = "nearest_idle"
 
+    #: Relative gap below which two float32 site-tree distances of different cells are
+    #: a near tie that the float64 search decides (far above float32 rounding, 6e-8).
+    SITE_TIE_RTOL = 1e-6
+
     def __init__(self) -> None:
         self.oracle: Any = None
+        self.routes: Any = None
         self._fallback = OraclePolicy()
 
     def reset(self, env: Any, seed: int | None = None) -> None:
         self.oracle = env.unwrapped.oracle
+        self.routes = getattr(getattr(env.unwrapped, "sim", None), "routes", None)
         self._fallback.reset(env, seed)
 
     def act(self, obs: Any, info: Mapping[str, Any]) -> int:
@@ -145,11 +151,32 @@ class NearestIdlePolicy(DispatchPolicy):
         idle = np.asarray(info["idle"], dtype=bool)
         if idle.any():
             cells = np.asarray(info["uav_cells"], dtype=np.int64)
-            distance = self.oracle.distances_to(int(info["incident"]))[cells]
-            distance[~idle] = np.inf
+            distance = self.idle_distances(cells, idle, int(info["incident"]))
             if np.isfinite(distance).any():
                 return int(np.argmin(distance))
         return self._fallback.act(obs, info)
+
+    def idle_distances(self, cells: np.ndarray, idle: np.ndarray, target: int) -> np.ndarray:
+        """Float64 distances of the idle UAVs' ``cells`` to ``target`` (``inf`` for the busy
+        ones) whose argmin is the argmin of the oracle's exact float64 ``distances_to``.
+
+        An incident at a demand site reads its tree (a look-up; the full search is half a
+        second on a city map). The float32 tree is the rounding of an exact distance, and
+        rounding is monotone, so a minimum that beats every other cell's distance by more
+        than :attr:`SITE_TIE_RTOL` is the exact search's minimum too; a near tie between
+        different cells is decided by the exact search, as before.
+        """
+        tree = self.routes.tree(target) if self.routes is not None else None
+        if tree is not None:
+            distance = tree.distances(cells, target)
+            distance[~idle] = np.inf
+            best = distance.min()
+            near = distance <= best * (1.0 + self.SITE_TIE_RTOL)
+            if not np.isfinite(best) or (cells[near] == cells[np.argmin(distance)]).all():
+                return distance
+        distance = self.oracle.distances_to(target)[cells]
+        distance[~idle] = np.inf
+        return distance
 
 
 class RandomPolicy(DispatchPolicy):
