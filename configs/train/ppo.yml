@@ -37,3 +37,21 @@ hotspots:
   eval_freq: 50000
   save_freq: 200000
   gamma: 0.98
+# Berlin (256x256 street map, 20 UAVs, incidents at 2,000 demand sites): response times are
+# about five times those of hotspots (oracle about 47), so rewards are scaled by 0.005 (drop
+# penalty 100 -> 0.5, the env's ratio) and gamma is 0.95, so the value targets stay O(10)
+# (with 0.02 and gamma 0.98, targets of several hundred, 1 M steps barely moved the policy:
+# training return -1,709 -> -1,602 per episode, the oracle's about -190). The native batched env
+# (DispatchVectorEnv on the site trees) steps 16 episodes per numba call.
+#   python baselines/berlin_ppo.py   (docs/results/berlin/)
+berlin:
+  env_kwargs: {reward_scale: 0.005, drop_penalty: 0.5}
+  n_timesteps: 3000000
+  n_envs: 16
+  vec: native
+  n_steps: 256
+  batch_size: 512
+  eval_freq: 50000
+  n_eval_episodes: 10
+  save_freq: 500000
+  gamma: 0.95
