@@ -11,7 +11,7 @@ import pytest
 
 from uav_dispatch import Field, Oracle
 from uav_dispatch.planner import site_trees as st
-from uav_dispatch.planner.site_trees import SiteTrees, site_trees_for
+from uav_dispatch.planner.site_trees import SiteTrees, site_trees_for, site_trees_path
 from uav_dispatch.planner.visibility import cells_see
 from uav_dispatch.planner.visibility_search import VisibilityTable
 from uav_dispatch.world.memory import MemoryLimitError
@@ -110,6 +110,8 @@ def test_save_load_and_cache(field: Field, sites: np.ndarray, tmp_path: Path) ->
     trees = site_trees_for(field, sites, cache_dir=tmp_path)
     files = list(tmp_path.glob("*-sites-*.npz"))
     assert len(files) == 1 and not list(tmp_path.glob(".*tmp"))
+    assert files == [site_trees_path(tmp_path, field, sites)]  # what the city bench reads
+    assert site_trees_path(tmp_path, field, sites[:-1]) != files[0]
     again = site_trees_for(field, sites, table=lambda: pytest.fail("no build"), cache_dir=tmp_path)
     np.testing.assert_array_equal(again.dist, trees.dist)
     np.testing.assert_array_equal(again.next, trees.next)

@@ -45,6 +45,7 @@ __all__ = [
     "check_tree_memory",
     "site_successor_dtype",
     "site_trees_for",
+    "site_trees_path",
     "sites_hash",
     "tree_bytes",
 ]
@@ -364,6 +365,12 @@ def check_sites(field: Field, sites: object, name: str = "incidents.sites") -> n
     return array
 
 
+def site_trees_path(cache_dir: str | os.PathLike[str], field: Field, sites: np.ndarray) -> Path:
+    """The cache file of the trees of ``sites`` on ``field``:
+    ``<cache_dir>/<grid hash>-sites-<site set hash>.npz`` (prefixes of the two hashes)."""
+    return Path(cache_dir) / f"{field_hash(field)[:20]}-sites-{sites_hash(sites)[:16]}.npz"
+
+
 def site_trees_for(
     field: Field,
     sites: np.ndarray,
@@ -392,7 +399,7 @@ def site_trees_for(
 
     if cache_dir is None:
         return SiteTrees.build(field, sites, factory())
-    path = Path(cache_dir) / f"{field_hash(field)[:20]}-sites-{sites_hash(sites)[:16]}.npz"
+    path = site_trees_path(cache_dir, field, sites)
     if path.is_file():
         try:
             return SiteTrees.load(path, field, sites)

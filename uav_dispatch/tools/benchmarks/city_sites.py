@@ -36,6 +36,7 @@ from uav_dispatch import fleet_v0
 from uav_dispatch.envs.config import DispatchConfig
 from uav_dispatch.envs.registry import SCENARIO_IDS, without_sites
 from uav_dispatch.envs.scenarios import load_fleet_scenario, load_scenario
+from uav_dispatch.planner.site_trees import site_trees_path
 from uav_dispatch.policies import OracleFlightPolicy, OraclePolicy
 from uav_dispatch.sim.config import UavConfig
 from uav_dispatch.sim.routes import routes_for_config, use_demand_sites
@@ -101,8 +102,9 @@ def prepare_cold(name: str, n_sites: int, cache: str) -> dict[str, Any]:
     out["roots"] = int(trees.sites.size)
     out["trees_per_s"] = trees.sites.size / out["trees_s"]
     out["trees_mb"] = trees.nbytes / 1e6
-    files = sorted(folder.glob("*-sites-*.npz"), key=lambda p: p.stat().st_mtime)
-    out["file_mb"] = files[-1].stat().st_size / 1e6 if files else float("nan")
+    # This map's file of this tree set (the folder may hold other maps' and site sets').
+    saved = site_trees_path(folder, field, trees.sites)
+    out["file_mb"] = saved.stat().st_size / 1e6 if saved.is_file() else float("nan")
     out["total_s"] = out["oracle_s"] + out["trees_s"]
     # The fleet scenario's roots (its own bases) may differ: built here too, not timed.
     kw = load_fleet_scenario(fleet)[1]
