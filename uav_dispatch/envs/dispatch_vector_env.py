@@ -259,7 +259,7 @@ class DispatchVectorEnv(VectorEnv):
         self._fixed_bases: np.ndarray | None = None
         if not self._regenerate and isinstance(self._uavs.bases, tuple):
             self._fixed_bases = self._uavs.draw_bases(self._sampler.field, seeding.np_random(0)[0])
-        self._tables = self._kernel_tables()
+        self._tables: tuple = self._kernel_tables()
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._started: bool = False
 
