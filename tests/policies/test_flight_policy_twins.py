@@ -98,3 +98,73 @@ def test_oracle_flight_equals_its_twin_over_episodes(name: str) -> None:
             obs, _, _, _, infos = env.step(got)
             steps += 1
     assert steps > 100  # the comparison ran (episodes of tens of steps)
+
+
+def discrete_heading_twin(policy: OracleFlightPolicy, state: dict, k: int) -> int:
+    """``OracleFlightPolicy.discrete_heading`` as first written: the oracle's exact column of
+    every target, the choice in one pass (its own per-leg ``state``)."""
+    env, sim = policy.env, policy.sim
+    target = int(sim.targets[k])
+    if state.get(k, (None,))[0] != target:
+        state[k] = (target, env.oracle.distances_to(target), set(), policy.heading_moves(k))
+    _, column, visited, moves = state[k]
+    x0, y0 = int(sim.pos[k, 0]), int(sim.pos[k, 1])
+    visited.add((x0, y0))
+    best, best_h, fallback, fallback_h = math.inf, 16, math.inf, 16
+    for h in range(16):
+        x1, y1 = x0 + int(moves[h, 0]), y0 + int(moves[h, 1])
+        if flight.segment_blocked(sim.grid, x0, y0, x1, y1):
+            continue
+        value, _ = flight.entry(sim.grid, x1, y1, column)
+        if value < fallback:
+            fallback, fallback_h = value, h
+        if value < best and (x1, y1) not in visited:
+            best, best_h = value, h
+    return best_h if best < math.inf else fallback_h
+
+
+def test_discrete_oracle_flight_on_site_trees_equals_the_exact_column() -> None:
+    # Discrete headings with demand sites and fixed bases (every target has a tree): the
+    # policy reads the trees and hands near ties to the exact column; each heading equals
+    # the exact column's, and both branches run.
+    kwargs = {
+        "n_uavs": 3,
+        "speeds": [1.0, 1.5, 2.0],
+        "bases": [[0, 0], [9, 9], [5, 2]],
+        "field": {
+            "kind": "uniform",
+            "params": {"height": 10, "width": 10, "n_obstacles": 15},
+            "seed": 1,
+        },
+        "incidents": {
+            "rate": 0.5,
+            "n_incidents": 10,
+            "service_time": 0.5,
+            "sites": {"count": 6, "seed": 3},
+        },
+        "action_type": "discrete",
+        "max_cycles": 120,
+        "arrival_radius": 1.5,
+    }
+    env = fleet_v0.parallel_env(**kwargs)
+    policy = OracleFlightPolicy()
+    tree_steps = switched = steps = 0
+    for seed in (0, 1, 2):
+        obs, infos = env.reset(seed=seed)
+        policy.reset(env, seed)
+        state: dict = {}
+        while env.agents:
+            before = list(zip(policy._targets, policy._exact, strict=True))
+            want = {
+                agent: 16 if policy.sim.serving[k] else discrete_heading_twin(policy, state, k)
+                for agent, k in ((a, env.agent_index(a)) for a in env.agents)
+            }
+            got = policy.act(obs, infos)
+            assert got == want, (seed, steps)
+            after = list(zip(policy._targets, policy._exact, strict=True))
+            tree_steps += sum(not exact for _, exact in after)
+            switched += sum(b == (t, False) and a == (t, True) for b, a, t in
+                            zip(before, after, policy._targets, strict=True))  # fmt: skip
+            obs, _, _, _, infos = env.step(got)
+            steps += 1
+    assert steps > 100 and tree_steps > 0 and switched > 0, (steps, tree_steps, switched)

@@ -115,6 +115,7 @@ class OracleFlightPolicy(_StateReader):
         self._column: list[np.ndarray | None] = [None] * k
         self._visited: list[set[tuple[int, int]]] = [set() for _ in range(k)]
         self._moves: list[np.ndarray | None] = [None] * k
+        self._exact = [True] * k  # whether the leg's column is the oracle's float64 one
 
     def plan(self, k: int) -> np.ndarray:
         """Lattice waypoints ``(N, 2)`` of UAV ``k`` from where it is to its target."""
@@ -139,32 +140,52 @@ class OracleFlightPolicy(_StateReader):
             moves[h] = (math.floor(ax * factor + 0.5), math.floor(ay * factor + 0.5))
         return moves
 
+    #: Relative gap below which two headings' values read from a float32 site tree are a
+    #: near tie that the exact float64 column decides (far above float32 rounding, 6e-8).
+    TREE_TIE_RTOL = 1e-6
+
     def discrete_heading(self, k: int) -> int:
         """UAV ``k``'s heading: the unblocked move that lands nearest its target by the
-        planner's distance from a point, avoiding points already visited on this leg."""
+        planner's distance from a point, avoiding points already visited on this leg.
+
+        The distances are the oracle's exact float64 column of the target. A target with a
+        site tree (demand sites, fixed bases) first reads the tree's column (a look-up; the
+        exact column is a full search, a quarter of a second on a city map): float32 rounding
+        is monotone and changes a value by far less than :attr:`TREE_TIE_RTOL`, so a choice
+        that beats every other candidate by more is the exact column's choice too; otherwise
+        the leg switches to the exact column, and the choice is always the exact one.
+        """
         sim = self.sim
         target = int(sim.targets[k])
         if self._targets[k] != target or self._column[k] is None:
             self._targets[k] = target
-            self._column[k] = self.env.oracle.distances_to(target)
+            tree = sim.routes.tree(target) if sim.routes is not None else None
+            self._exact[k] = tree is None
+            self._column[k] = (
+                self.env.oracle.distances_to(target)
+                if tree is None
+                else sim.distance_column(target)
+            )
             self._visited[k] = set()
             self._moves[k] = self.heading_moves(k)
-        column, moves, visited = self._column[k], self._moves[k], self._visited[k]
-        if column is None or moves is None:  # set together above
+        moves, visited = self._moves[k], self._visited[k]
+        if self._column[k] is None or moves is None:  # set together above
             raise RuntimeError("OracleFlightPolicy: no plan for this leg")
         x0, y0 = int(sim.pos[k, 0]), int(sim.pos[k, 1])
         visited.add((x0, y0))
-        best, best_h, fallback, fallback_h = math.inf, 16, math.inf, 16
+        landings = []  # (heading, unvisited, x, y) of each unblocked move
         for h in range(16):
             x1, y1 = x0 + int(moves[h, 0]), y0 + int(moves[h, 1])
-            if flight.segment_blocked(sim.grid, x0, y0, x1, y1):
-                continue
-            value, _ = flight.entry(sim.grid, x1, y1, column)
-            if value < fallback:
-                fallback, fallback_h = value, h
-            if value < best and (x1, y1) not in visited:
-                best, best_h = value, h
-        return best_h if best < math.inf else fallback_h
+            if not flight.segment_blocked(sim.grid, x0, y0, x1, y1):
+                landings.append((h, (x1, y1) not in visited, x1, y1))
+        while True:
+            column = self._column[k]
+            values = [flight.entry(sim.grid, x1, y1, column)[0] for _, _, x1, y1 in landings]
+            chosen, clear = _heading_choice(landings, values, self.TREE_TIE_RTOL)
+            if clear or self._exact[k]:
+                return chosen
+            self._column[k] = self.env.oracle.distances_to(target)
+            self._exact[k] = True
 
     def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
         sim, env = self.sim, self.env
@@ -199,6 +220,27 @@ class OracleFlightPolicy(_StateReader):
                 step = step_lens[k] * flight.LATTICE
                 actions[agent] = _velocity(step, waypoints[i][0] - x, waypoints[i][1] - y)
         return actions
+
+
+def _heading_choice(
+    landings: list[tuple[int, bool, int, int]], values: list[float], rtol: float
+) -> tuple[int, bool]:
+    """The heading of :meth:`OracleFlightPolicy.discrete_heading` from each unblocked move's
+    ``(heading, unvisited, x, y)`` and value: the first smallest value among the unvisited
+    landings, else among all, else hover (16); and whether that minimum beats every other
+    value of its set by more than ``rtol`` (relative, at least absolute below 1)."""
+    for among_unvisited in (True, False):
+        pool = [(value, h) for (h, fresh, _, _), value in zip(landings, values, strict=True)
+                if fresh or not among_unvisited]  # fmt: skip
+        best, best_h = math.inf, 16
+        for value, h in pool:
+            if value < best:
+                best, best_h = value, h
+        if best < math.inf:
+            limit = best + rtol * max(1.0, best)
+            clear = all(value > limit for value, h in pool if h != best_h)
+            return best_h, clear
+    return 16, True  # nothing reaches the target: hover, whatever the column
 
 
 class StraightLineFlightPolicy(_StateReader):
