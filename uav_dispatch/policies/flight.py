@@ -168,8 +168,8 @@ class OracleFlightPolicy(_StateReader):
             )
             self._visited[k] = set()
             self._moves[k] = self.heading_moves(k)
-        moves, visited = self._moves[k], self._visited[k]
-        if self._column[k] is None or moves is None:  # set together above
+        column, moves, visited = self._column[k], self._moves[k], self._visited[k]
+        if column is None or moves is None:  # set together above
             raise RuntimeError("OracleFlightPolicy: no plan for this leg")
         x0, y0 = int(sim.pos[k, 0]), int(sim.pos[k, 1])
         visited.add((x0, y0))
@@ -179,12 +179,11 @@ class OracleFlightPolicy(_StateReader):
             if not flight.segment_blocked(sim.grid, x0, y0, x1, y1):
                 landings.append((h, (x1, y1) not in visited, x1, y1))
         while True:
-            column = self._column[k]
             values = [flight.entry(sim.grid, x1, y1, column)[0] for _, _, x1, y1 in landings]
             chosen, clear = _heading_choice(landings, values, self.TREE_TIE_RTOL)
             if clear or self._exact[k]:
                 return chosen
-            self._column[k] = self.env.oracle.distances_to(target)
+            column = self._column[k] = self.env.oracle.distances_to(target)
             self._exact[k] = True
 
     def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
