@@ -131,7 +131,12 @@ def episode_generators(rng: np.random.Generator) -> list[np.random.Generator]:
     ``np.random.default_rng``'s argument dispatch: ``Generator(PCG64(seed))`` is what it
     builds from an int seed, so the streams are the same (the tests compare them); a third
     of the cost of an episode draw."""
-    return [np.random.Generator(np.random.PCG64(seed)) for seed in episode_seeds(rng)]
+    return [_generator(seed) for seed in episode_seeds(rng)]
+
+
+def _generator(seed: int) -> np.random.Generator:
+    """``np.random.default_rng(seed)`` for an int seed, without its argument dispatch."""
+    return np.random.Generator(np.random.PCG64(seed))
 
 
 def _check_engine(routes: Routes, where: str) -> None:
@@ -249,6 +254,12 @@ class DispatchVectorEnv(VectorEnv):
         self._setup_fleet(template)
         self._setup_tables(template)
         self._allocate()
+        # Fixed bases on a fixed field are the same cells every episode (drawing them takes
+        # no randomness): resolved once instead of per episode.
+        self._fixed_bases: np.ndarray | None = None
+        if not self._regenerate and isinstance(self._uavs.bases, tuple):
+            self._fixed_bases = self._uavs.draw_bases(self._sampler.field, seeding.np_random(0)[0])
+        self._tables: tuple = self._kernel_tables()
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._started: bool = False
 
@@ -397,6 +408,12 @@ class DispatchVectorEnv(VectorEnv):
         self._elapsed = np.zeros(n_envs, dtype=np.int64)
         self._autoreset = np.zeros(n_envs, dtype=np.bool_)
         self._no_actions = np.zeros(n_envs, dtype=np.int64)
+        # Constants of a step where every env decides. The mode stays writable (never
+        # written): numba compiles one kernel per array flag combination, and the other
+        # modes are fresh arrays.
+        self._all_step = np.full(n_envs, batch.STEP, dtype=np.int8)
+        self._all_true = np.ones(n_envs, dtype=np.bool_)
+        self._all_true.setflags(write=False)
         self._speeds_batch = np.tile(self._speeds, (n_envs, 1))
 
     # ------------------------------------------------------------------ episodes
@@ -408,18 +425,24 @@ class DispatchVectorEnv(VectorEnv):
             return
         cfg, uavs, regenerate = self.config, self._uavs, self._regenerate
         times, cells, service = self._streams
-        bases_ = self._bases
+        bases_, fixed = self._bases, self._fixed_bases
         for i in envs:
             rng = self._rngs[i]
             if rng is None:
                 rng = self._rngs[i] = seeding.np_random(None)[0]
-            field_rng, base_rng, incident_rng = episode_generators(rng)
+            # The three seeds are always drawn (episode_generators); a generator is built
+            # only where it is used (a fixed field and fixed bases draw nothing), as a
+            # generator costs more than an episode's incident stream.
+            field_seed, base_seed, incident_seed = episode_seeds(rng)
             if regenerate:
-                sampler = self._use_field(i, cfg.field.build(field_rng))
+                sampler = self._use_field(i, cfg.field.build(_generator(field_seed)))
             else:
                 sampler = self._sampler
-            bases_[i] = bases = uavs.draw_bases(sampler.field, base_rng)
-            stream = sampler.draw(incident_rng)
+            if fixed is None:
+                bases_[i] = bases = uavs.draw_bases(sampler.field, _generator(base_seed))
+            else:
+                bases_[i] = bases = fixed
+            stream = sampler.draw(_generator(incident_seed))
             times[i], cells[i], service[i] = stream.times, stream.cells, stream.service
             if regenerate:
                 self._set_base_hops(i, bases)
@@ -465,11 +488,13 @@ class DispatchVectorEnv(VectorEnv):
                 oracle.next_hops(base)[free], oracle.free_index
             )
 
-    def _run_kernel(self, mode: np.ndarray, actions: np.ndarray) -> None:
+    def _kernel_tables(self) -> tuple:
+        """The ``tables`` argument of the kernel, built once: every array in it is updated
+        in place (a regenerated field's slot), never replaced."""
         # The kernel only reads the distance tables; read-only views whatever their owners
         # (the oracle's table and the site trees are read-only, a regenerated slot table is
         # not), so numba compiles one specialisation of the kernel instead of three.
-        tables = (
+        return (
             readonly_view(self._dist),
             self._dist_offset,
             self._target_row,
@@ -483,8 +508,10 @@ class DispatchVectorEnv(VectorEnv):
             self._xy,
             self._width,
         )
+
+    def _run_kernel(self, mode: np.ndarray, actions: np.ndarray) -> None:
         batch.step_batch(
-            mode, actions, tables, self._fleet, self._streams, self._episode, self._logs,
+            mode, actions, self._tables, self._fleet, self._streams, self._episode, self._logs,
             self._out,
         )  # fmt: skip
 
@@ -528,14 +555,18 @@ class DispatchVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("DispatchVectorEnv.step() called before reset(); call reset() first")
         checked = self._check_actions(actions)
-        self._new_episodes(np.flatnonzero(self._autoreset).tolist())
-        mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
+        if self._autoreset.any():
+            self._new_episodes(np.flatnonzero(self._autoreset).tolist())
+            mode = np.where(self._autoreset, batch.START, batch.STEP).astype(np.int8)
+            stepped = mode == batch.STEP
+        else:  # most steps: every env decides
+            mode, stepped = self._all_step, self._all_true
         self._run_kernel(mode, checked)
-        stepped = mode == batch.STEP
         reward, terminated = self._out[3], self._out[4]
         reward = reward.copy()
         self._elapsed += 1
-        self._elapsed[~stepped] = 0
+        if stepped is not self._all_true:
+            self._elapsed[~stepped] = 0
         terminated = terminated & stepped
         truncated = np.zeros(self.num_envs, dtype=np.bool_)
         if self.max_episode_steps is not None:
@@ -568,6 +599,11 @@ class DispatchVectorEnv(VectorEnv):
         """int64 ``(N,)`` UAV indices, or a ``TypeError``/``ValueError`` naming the env."""
         k = int(self.single_action_space.n)
         array = np.asarray(actions)
+        # What policies pass: one reduction (as unsigned, a negative index is above any
+        # valid one), where the general checks below cost a fifth of a city-map step.
+        fast = array.dtype == np.int64 and array.shape == (self.num_envs,)
+        if fast and array.view(np.uint64).max() < k:
+            return array.copy()
         if array.shape != (self.num_envs,):
             raise ValueError(
                 f"actions must have shape ({self.num_envs},) (one UAV index per env), "
@@ -592,7 +628,7 @@ class DispatchVectorEnv(VectorEnv):
         """The batched info; ``stepped``: envs that decided an incident (``None``: reset)."""
         uav_cells, ready, etas, clock, incident = (self._episode[j] for j in (4, 5, 7, 9, 10))
         idle, mask, response, dropped = (self._out[j] for j in (1, 2, 5, 6))
-        every = np.ones(self.num_envs, dtype=np.bool_)
+        every = self._all_true  # copied per key below
         info: dict[str, Any] = {}
         arrays: dict[str, np.ndarray] = {
             "etas": etas,
@@ -605,7 +641,7 @@ class DispatchVectorEnv(VectorEnv):
             "idle": idle,
         }
         for key, value in arrays.items():
-            info[key], info[f"_{key}"] = np.array(value), every.copy()
+            info[key], info[f"_{key}"] = value.copy(), every.copy()
         if stepped is None or not stepped.any():
             return info  # as SyncVectorEnv: a key no env has is absent
         for key, outcome in (("response_time", response), ("dropped", dropped)):

@@ -45,6 +45,18 @@ class FlightPolicy(abc.ABC):
         return f"{type(self).__name__}()"
 
 
+def _velocity(step: float, dx: int, dy: int) -> np.ndarray:
+    """The ``Box(-1, 1, (2,))`` command that moves by lattice ``(dx, dy)`` in one step of
+    ``step`` lattice units, or at full speed that way (the scaled components lie in
+    ``[-1, 1]`` up to a rounding of the division; clamped in float64 before the float32
+    cast, which is the same as clipping after it: the cast is monotone and keeps +-1)."""
+    length = math.hypot(dx, dy)
+    scale = 1.0 / max(length, step) if length else 0.0
+    vx = min(max(dx * scale, -1.0), 1.0)
+    vy = min(max(dy * scale, -1.0), 1.0)
+    return np.array((vx, vy), dtype=np.float32)
+
+
 def _heading(dx: float, dy: float) -> int:
     """The discrete heading nearest to the direction ``(dx, dy)`` (16: hover when zero)."""
     if dx == 0 and dy == 0:
@@ -64,10 +76,7 @@ class _StateReader(FlightPolicy):
         """The action that moves UAV ``k`` by lattice ``(dx, dy)``, or at full speed that way."""
         if self.discrete:
             return _heading(float(dx), float(dy))
-        step = self.sim.step_len[k] * flight.LATTICE
-        length = math.hypot(dx, dy)
-        scale = 1.0 / max(length, step) if length else 0.0
-        return np.clip(np.array([dx * scale, dy * scale], dtype=np.float32), -1.0, 1.0)
+        return _velocity(float(self.sim.step_len[k]) * flight.LATTICE, dx, dy)
 
     def _hover(self) -> Any:
         return 16 if self.discrete else np.zeros(2, dtype=np.float32)
@@ -98,7 +107,7 @@ class OracleFlightPolicy(_StateReader):
     def reset(self, env: Any, seed: int | None = None) -> None:
         super().reset(env, seed)
         k = self.env.config.n_uavs
-        self._plans: list[np.ndarray | None] = [None] * k
+        self._plans: list[list[list[int]] | None] = [None] * k
         self._targets = [-1] * k
         self._next = [0] * k
         # Discrete headings: the target's distance column, this leg's landing points, the
@@ -106,6 +115,7 @@ class OracleFlightPolicy(_StateReader):
         self._column: list[np.ndarray | None] = [None] * k
         self._visited: list[set[tuple[int, int]]] = [set() for _ in range(k)]
         self._moves: list[np.ndarray | None] = [None] * k
+        self._exact = [True] * k  # whether the leg's column is the oracle's float64 one
 
     def plan(self, k: int) -> np.ndarray:
         """Lattice waypoints ``(N, 2)`` of UAV ``k`` from where it is to its target."""
@@ -130,14 +140,32 @@ class OracleFlightPolicy(_StateReader):
             moves[h] = (math.floor(ax * factor + 0.5), math.floor(ay * factor + 0.5))
         return moves
 
+    #: Relative gap below which two headings' values read from a float32 site tree are a
+    #: near tie that the exact float64 column decides (far above float32 rounding, 6e-8).
+    TREE_TIE_RTOL = 1e-6
+
     def discrete_heading(self, k: int) -> int:
         """UAV ``k``'s heading: the unblocked move that lands nearest its target by the
-        planner's distance from a point, avoiding points already visited on this leg."""
+        planner's distance from a point, avoiding points already visited on this leg.
+
+        The distances are the oracle's exact float64 column of the target. A target with a
+        site tree (demand sites, fixed bases) first reads the tree's column (a look-up; the
+        exact column is a full search, a quarter of a second on a city map): float32 rounding
+        is monotone and changes a value by far less than :attr:`TREE_TIE_RTOL`, so a choice
+        that beats every other candidate by more is the exact column's choice too; otherwise
+        the leg switches to the exact column, and the choice is always the exact one.
+        """
         sim = self.sim
         target = int(sim.targets[k])
         if self._targets[k] != target or self._column[k] is None:
             self._targets[k] = target
-            self._column[k] = self.env.oracle.distances_to(target)
+            tree = sim.routes.tree(target) if sim.routes is not None else None
+            self._exact[k] = tree is None
+            self._column[k] = (
+                self.env.oracle.distances_to(target)
+                if tree is None
+                else sim.distance_column(target)
+            )
             self._visited[k] = set()
             self._moves[k] = self.heading_moves(k)
         column, moves, visited = self._column[k], self._moves[k], self._visited[k]
@@ -145,44 +173,73 @@ class OracleFlightPolicy(_StateReader):
             raise RuntimeError("OracleFlightPolicy: no plan for this leg")
         x0, y0 = int(sim.pos[k, 0]), int(sim.pos[k, 1])
         visited.add((x0, y0))
-        best, best_h, fallback, fallback_h = math.inf, 16, math.inf, 16
+        landings = []  # (heading, unvisited, x, y) of each unblocked move
         for h in range(16):
             x1, y1 = x0 + int(moves[h, 0]), y0 + int(moves[h, 1])
-            if flight.segment_blocked(sim.grid, x0, y0, x1, y1):
-                continue
-            value, _ = flight.entry(sim.grid, x1, y1, column)
-            if value < fallback:
-                fallback, fallback_h = value, h
-            if value < best and (x1, y1) not in visited:
-                best, best_h = value, h
-        return best_h if best < math.inf else fallback_h
+            if not flight.segment_blocked(sim.grid, x0, y0, x1, y1):
+                landings.append((h, (x1, y1) not in visited, x1, y1))
+        while True:
+            values = [flight.entry(sim.grid, x1, y1, column)[0] for _, _, x1, y1 in landings]
+            chosen, clear = _heading_choice(landings, values, self.TREE_TIE_RTOL)
+            if clear or self._exact[k]:
+                return chosen
+            column = self._column[k] = self.env.oracle.distances_to(target)
+            self._exact[k] = True
 
     def act(self, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> dict[str, Any]:
-        sim = self.sim
-        actions = {}
-        for agent in self.env.agents:
-            k = self.env.agent_index(agent)
-            if sim.serving[k]:
-                actions[agent] = self._hover()
+        sim, env = self.sim, self.env
+        if self.discrete:
+            return {
+                agent: self._hover() if sim.serving[k] else self.discrete_heading(k)
+                for agent, k in ((agent, env.agent_index(agent)) for agent in env.agents)
+            }
+        # Continuous: the fleet's state read once as Python numbers (a step of a 20-UAV
+        # fleet on a city map is a few hundred microseconds; per-element numpy calls were
+        # half of it). Waypoints are lists of (x, y) lattice pairs.
+        serving, targets = sim.serving.tolist(), sim.targets.tolist()
+        positions, step_lens = sim.pos.tolist(), sim.step_len.tolist()
+        actions: dict[str, Any] = {}
+        for agent in env.agents:
+            k = env.agent_index(agent)
+            if serving[k]:
+                actions[agent] = np.zeros(2, dtype=np.float32)
                 continue
-            if self.discrete:
-                actions[agent] = self.discrete_heading(k)
-                continue
-            if self._plans[k] is None or self._targets[k] != sim.targets[k]:
-                self._plans[k] = self.plan(k)
-                self._targets[k] = int(sim.targets[k])
+            if self._plans[k] is None or self._targets[k] != targets[k]:
+                self._plans[k] = self.plan(k).tolist()
+                self._targets[k] = targets[k]
                 self._next[k] = 0
-            waypoints, pos = self._plans[k], sim.pos[k]
-            i = self._next[k]
-            while i < len(waypoints) and (waypoints[i] == pos).all():
+            waypoints, (x, y) = self._plans[k], positions[k]
+            i, n = self._next[k], len(waypoints)
+            while i < n and waypoints[i][0] == x and waypoints[i][1] == y:
                 i += 1
             self._next[k] = i
-            if i == len(waypoints):
-                actions[agent] = self._hover()
+            if i == n:
+                actions[agent] = np.zeros(2, dtype=np.float32)
             else:
-                dx, dy = (waypoints[i] - pos).tolist()
-                actions[agent] = self._command(k, dx, dy)
+                step = step_lens[k] * flight.LATTICE
+                actions[agent] = _velocity(step, waypoints[i][0] - x, waypoints[i][1] - y)
         return actions
+
+
+def _heading_choice(
+    landings: list[tuple[int, bool, int, int]], values: list[float], rtol: float
+) -> tuple[int, bool]:
+    """The heading of :meth:`OracleFlightPolicy.discrete_heading` from each unblocked move's
+    ``(heading, unvisited, x, y)`` and value: the first smallest value among the unvisited
+    landings, else among all, else hover (16); and whether that minimum beats every other
+    value of its set by more than ``rtol`` (relative, at least absolute below 1)."""
+    for among_unvisited in (True, False):
+        pool = [(value, h) for (h, fresh, _, _), value in zip(landings, values, strict=True)
+                if fresh or not among_unvisited]  # fmt: skip
+        best, best_h = math.inf, 16
+        for value, h in pool:
+            if value < best:
+                best, best_h = value, h
+        if best < math.inf:
+            limit = best + rtol * max(1.0, best)
+            clear = all(value > limit for value, h in pool if h != best_h)
+            return best_h, clear
+    return 16, True  # nothing reaches the target: hover, whatever the column
 
 
 class StraightLineFlightPolicy(_StateReader):
