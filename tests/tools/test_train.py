@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from uav_dispatch.policies.dispatch import make_policy
 from uav_dispatch.tools import io
 from uav_dispatch.tools.training.command import check_resume, train
 from uav_dispatch.tools.training.config import load_train_config
+from uav_dispatch.tools.training.results import decision_stats
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = SCENARIOS_DIR / "tiny.yaml"
@@ -378,3 +380,19 @@ def test_report_replaces_its_folder_as_a_whole(ppo_run, tmp_path: Path, capsys) 
     assert cli.main(argv) == 0
     assert not (out / "old-scenario").exists() and (out / "tiny" / "summary.csv").is_file()
     capsys.readouterr()
+
+
+def test_decision_stats_leave_out_incidents_no_uav_reaches() -> None:
+    # Both bases left of a wall with no door: every incident on the right is dropped whatever
+    # the choice (all ETAs inf). Those decisions count, but give up no ETA, and warn nothing.
+    kwargs = {
+        "field": {"kind": "ascii", "ascii": "...#...\n...#..."},
+        "n_uavs": 2,
+        "bases": [0, 1],
+        "incidents": {"n_incidents": 30},
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (row,) = decision_stats("uav_dispatch/Dispatch-v0", kwargs, ["oracle"], 2, 0)
+    assert row["decisions"] == 60 and row["agree_with_oracle"] == 1.0
+    assert row["mean_extra_eta"] == 0.0

@@ -187,7 +187,11 @@ def _decisions(env: Any, policy: Any, episodes: int, seed: int):
             gap = np.subtract(
                 divmod(int(info["incident"]), width), divmod(int(bases[action]), width)
             )
-            out.append((action == oracle.act(obs, info), etas[action] - etas.min(), action,
+            # An incident no UAV reaches is dropped whatever the choice: NaN, left out of the
+            # mean below like an unreachable choice (inf), without numpy's inf - inf warning.
+            best = etas.min()
+            given_up = np.nan if np.isinf(best) else float(etas[action] - best)
+            out.append((action == oracle.act(obs, info), given_up, action,
                         float(np.hypot(*gap))))  # fmt: skip
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
