@@ -53,6 +53,14 @@ DISTANCE_SLACK = 1e-5
 CHUNK_NODES = 20_000
 #: Largest number of combinations of one local-search window.
 WINDOW_COMBINATIONS = 1024
+#: Share of the time left after the local search that the interval DP may take.
+DP_SHARE = 0.05
+#: Share of the time left after the interval DP that column generation may take.
+COLUMNS_SHARE = 0.85
+#: Column generation runs on episodes of at most this many incidents. On longer ones (150
+#: incidents on ``hotspots``) its pricing does not converge within a minute and the bound at
+#: the unconverged duals is weaker than the one subgradient steps reach in that time.
+COLUMNS_MAX_INCIDENTS = 100
 
 Status = Literal["optimal", "gap"]
 
@@ -1279,10 +1287,11 @@ class HindsightSolver:
         eps: float = 0.0,
         key_caps: tuple[int, ...] = (4, 32),
         max_iterations: int = 10_000,
+        start: np.ndarray | None = None,
     ) -> tuple[float, int]:
         """The best Lagrangian bound on the sum of responses found by subgradient steps
-        (Polyak steps towards ``upper``, the incumbent's cost) from ``lam = 0`` before
-        ``deadline``; returns it and the iterations run.
+        (Polyak steps towards ``upper``, the incumbent's cost) from ``lam = start`` (default
+        0) before ``deadline``; returns it and the iterations run.
 
         The time is split evenly between the per-UAV DPs of ``key_caps`` labels per code, in
         order, each phase going on from the last one's multipliers: few labels make fast
@@ -1290,12 +1299,12 @@ class HindsightSolver:
         """
         p = self.p
         served = p.mask.any(axis=1)
-        lam = np.zeros(p.n)
+        lam = np.zeros(p.n) if start is None else np.asarray(start, dtype=np.float64).copy()
         best = -math.inf
         iterations = 0
-        start = time.perf_counter()
+        began = time.perf_counter()
         for phase, key_cap in enumerate(key_caps):
-            stop = start + (deadline - start) * (phase + 1) / len(key_caps)
+            stop = began + (deadline - began) * (phase + 1) / len(key_caps)
             theta, stale = 1.0, 0
             while iterations < max_iterations and time.perf_counter() < stop:
                 iterations += 1
@@ -1475,6 +1484,9 @@ def warm_up() -> None:
     solver.bound_after(actions[:2])
     solver.lagrangian_bound(math.inf, solver.cost(actions), max_iterations=2)
     solver.lagrangian_value(np.ones(solver.p.n))
+    from uav_dispatch.sim.hindsight_columns import column_generation
+
+    column_generation(solver, [actions], math.inf)
 
 
 def solve_simulator(
@@ -1484,10 +1496,14 @@ def solve_simulator(
     after the episode played with the plan (its ``metrics()`` are the plan's).
 
     Steps: the greedy plan; the window local search (at most ``local_share`` of the time);
-    the interval DP (exact while its labels stay few, then merging; its bound and witness
-    plan); unless that closed the gap, the Lagrangian bound (half the time left); the branch
-    and bound for the rest. The value is the best plan's mean replayed in ``sim``; the bound
-    the best of the DP's, the Lagrangian's and the search's.
+    the interval DP (:data:`DP_SHARE` of the time left; exact while its labels stay few,
+    then merging; its bound and witness plan); unless that closed the gap, column generation
+    (:data:`COLUMNS_SHARE` of the time left, on episodes of at most
+    :data:`COLUMNS_MAX_INCIDENTS` incidents: the bound at the master's duals and the integer
+    master's plan, :mod:`uav_dispatch.sim.hindsight_columns`), then the Lagrangian bound by
+    subgradient steps from those duals (half the time left); the branch and bound for the
+    rest. The value is the best plan's mean replayed in ``sim``; the bound the best of the
+    DP's, column generation's, the Lagrangian's and the search's.
 
     Args:
         sim: A simulator at the start of an episode.
@@ -1507,6 +1523,9 @@ def solve_simulator(
         isinstance(local_share, (int, float)) and 0 <= local_share <= 1
     ):
         raise ValueError(f"local_share must be in [0, 1], got {local_share!r}")
+    # Here, not at the top: the column generation module builds on this one.
+    from uav_dispatch.sim.hindsight_columns import column_generation
+
     started = time.perf_counter()
     deadline = started + time_limit
     solver = HindsightSolver(compile_problem(sim))
@@ -1516,20 +1535,36 @@ def solve_simulator(
     actions = greedy.copy()
     cost, evaluated = solver.local_search(actions, started + local_share * time_limit)
     now = time.perf_counter()
-    dp_bound, witness, labels = solver.interval_bound(now + 0.3 * (deadline - now))
+    dp_bound, witness, labels = solver.interval_bound(now + DP_SHARE * (deadline - now))
     evaluated += labels
     if witness is not None:
         witness_cost, more = solver.local_search(witness, started + local_share * time_limit)
         evaluated += more
         if witness_cost < cost:
             actions, cost = witness, witness_cost
-    closed = served and dp_bound >= cost - OPTIMAL_RTOL * 1e-3 * abs(cost)
-    if not closed and served:
+
+    def closes(bound: float) -> bool:
+        return bool(served) and bound >= cost - OPTIMAL_RTOL * 1e-3 * abs(cost)
+
+    duals = None
+    if not closes(dp_bound) and served and solver.p.n <= COLUMNS_MAX_INCIDENTS:
         now = time.perf_counter()
-        lagrangian, iterations = solver.lagrangian_bound(now + 0.5 * (deadline - now), cost)
+        columns = column_generation(
+            solver, [greedy, actions], now + COLUMNS_SHARE * (deadline - now), upper=cost
+        )
+        evaluated += columns.rounds
+        duals = columns.pi
+        dp_bound = max(dp_bound, columns.bound)
+        if columns.actions is not None and columns.cost < cost:
+            actions, cost = columns.actions, columns.cost
+    if not closes(dp_bound) and served:
+        now = time.perf_counter()
+        lagrangian, iterations = solver.lagrangian_bound(
+            now + 0.5 * (deadline - now), cost, start=duals
+        )
         evaluated += iterations
         dp_bound = max(dp_bound, lagrangian)
-        closed = dp_bound >= cost - OPTIMAL_RTOL * 1e-3 * abs(cost)
+    closed = closes(dp_bound)
     if closed or not served:
         plan, lower, expansions = actions, min(dp_bound, cost), 0
     else:
