@@ -19,7 +19,9 @@ Search (``docs/hindsight.md`` has the argument):
 2. bounds: an interval DP over the incidents (:func:`_dp_stage`; exact while its labels
    stay few, so it solves small episodes outright), and a Lagrangian relaxation of "each
    incident served once" whose per-UAV problems are one-UAV interval DPs (:func:`_uav_dp`),
-   raised by subgradient steps;
+   raised by subgradient steps; on episodes of up to :data:`COLUMNS_MAX_INCIDENTS` incidents,
+   column generation first (:mod:`uav_dispatch.sim.hindsight_columns`: the set partition's
+   master LP, the Lagrangian bound at its duals, and the integer master's plan);
 3. depth-first branch and bound over the compiled transition, children in bound then ETA
    order, pruned by a valid lower bound (:func:`_bound`): the cost so far plus, for every
    undecided incident, the smallest lower bound over its reachable UAVs of that UAV's

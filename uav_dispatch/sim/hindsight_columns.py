@@ -18,9 +18,9 @@ transition, :func:`_uav_costs`).
 
 The bound never relies on the pricing being exact: for any ``pi``,
 ``L(pi) = sum_j pi_j + sum_k min_S (cost_k(S) - pi(S))`` is a lower bound on every plan
-(``docs/hindsight.md``), and the per-UAV minima are bounded from below by the valid, merging
-one-UAV interval DP (:func:`uav_dispatch.sim.hindsight._uav_dp`). The master's duals are
-good multipliers: with exact pricing and no column left to add, ``L(pi)`` is the LP value.
+(``docs/hindsight.md``), and the per-UAV minima are bounded from below by a one-UAV interval
+DP with bucketed merges (:func:`_bucket_bound`), valid at any bucket width. The master's duals
+are good multipliers: with exact pricing and no column left to add, ``L(pi)`` is the LP value.
 
 The integer master over the pool (``scipy.optimize.milp``) picks one column per UAV that
 cover every servable incident once: a partition, hence a plan, replayed exactly.
@@ -47,8 +47,11 @@ from uav_dispatch.sim.hindsight import (
 
 #: Labels per code the pricing beam keeps.
 PRICING_BEAM = 16
-#: Columns (the cheapest final labels) the pricing returns per UAV and round.
-PRICING_COLUMNS = 32
+#: The beams column generation prices with, each used until it finds no column.
+PRICING_BEAMS = (16, 64, 256, 1024)
+#: Columns (the cheapest exact final labels) the pricing returns per UAV and round: more per
+#: round made fewer but slower rounds (bigger LPs) and no faster convergence on paper_10x10.
+PRICING_COLUMNS = 1
 #: Smallest reduced cost that counts as negative (relative to the incumbent's mean response).
 REDUCED_COST_TOL = 1e-9
 
@@ -297,7 +300,7 @@ class ColumnGeneration:
     """Column generation on one compiled episode (see the module docstring).
 
     Args:
-        solver: The episode's :class:`HindsightSolver` (its valid one-UAV DP gives the bound).
+        solver: The episode's :class:`HindsightSolver`.
     """
 
     def __init__(self, solver: HindsightSolver) -> None:
@@ -319,6 +322,7 @@ class ColumnGeneration:
         #: Per UAV, the smallest reduced cost of a real set the last pricing found (<= 0: the
         #: empty set).
         self.best_exact = np.zeros(p.k)
+        #: The last pricing's bound was attained by a real set for every UAV (exact pricing).
         self.exact = False
 
     # -- the pool
@@ -426,11 +430,6 @@ class ColumnGeneration:
                 most = min(most, float((values[:found] - self.mu[k]).min()))
                 added += self.add_columns(k, sets[:found][good])
         return added, most, bound
-
-    def bound(self, key_cap: int = 32) -> float:
-        """``L(pi)`` at the current duals, per-UAV minima by ``_uav_dp`` (for comparison)."""
-        value, _ = self.solver.lagrangian_value(self.pi, eps=0.0, key_cap=key_cap)
-        return value
 
     def solve_integer(self, time_limit: float) -> np.ndarray | None:
         """The integer master over the pool: a plan (one UAV index per incident) or None."""
@@ -720,10 +719,10 @@ def column_generation(
     """Column generation from the columns of ``plans`` until ``deadline``.
 
     The first ``pricing_share`` of the time goes to master LPs and heuristic pricing rounds
-    (one column per UAV and round); the rest to the valid bound at the last duals, with
-    ever finer bucket widths (:data:`BOUND_WIDTHS`) while the next one is expected to fit,
-    and to the integer master over the pool. ``upper`` (the incumbent's cost) stops early
-    when the bound meets it.
+    (one column per UAV and round, with the beams of :data:`PRICING_BEAMS` in turn); the rest
+    to the valid bound at the last duals, with ever finer bucket widths (:data:`BOUND_WIDTHS`)
+    while the next one is expected to fit, and to the integer master over the pool.
+    ``upper`` (the incumbent's cost) stops the bound early when the bound meets it.
     """
     started = time.perf_counter()
     result = ColumnResult()
@@ -731,16 +730,22 @@ def column_generation(
     for plan in plans:
         cg.add_plan(plan)
     stop = started + pricing_share * (deadline - started)
+    beams = iter(PRICING_BEAMS)
+    beam = next(beams)
     while time.perf_counter() < stop:
         cg.solve_lp()
         result.rounds += 1
-        added, _, _ = cg.price(n_out=1)
+        added, _, _ = cg.price(beam=beam)
         if added == 0:
-            result.converged = True
-            break
+            # A narrow beam can stop at degenerate duals (the LP at the incumbent) that a
+            # wider one still prices out: widen it before calling the pricing converged.
+            beam = next(beams, 0)
+            if beam == 0:
+                result.converged = True
+                break
     result.lp_value = cg.solve_lp()
     result.pi = cg.pi.copy()
-    cg.price(n_out=1)  # real sets at these duals: they let the bound's DP drop labels
+    cg.price()  # real sets at these duals: they let the bound's DP drop labels
     result.columns = len(cg.sets)
     rate = 1e6  # labels per second, measured by each width for the next
     for width in BOUND_WIDTHS:
