@@ -1,7 +1,12 @@
 """The baseline ladder (``docs/baselines.md``): every rung from random to the hindsight optimum.
 
-    python baselines/hindsight_ladder.py             # tiny, paper_10x10, hotspots; 20 episodes
+    python baselines/hindsight_ladder.py             # every scenario of SCENARIOS (hours)
+    python baselines/hindsight_ladder.py --scenarios tiny,paper_10x10,hotspots --episodes 20
     python baselines/hindsight_ladder.py --quick     # 2 episodes of tiny (a smoke run)
+
+The long scenarios (``LONG``: the 60x60 field, rooms, city and the Berlin street map) run at
+most their own number of episodes and hindsight seconds per episode, whatever ``--episodes``
+and ``--hindsight-time-limit`` say; the solver table gives each scenario's episodes and limit.
 
 For each scenario it runs
 
@@ -37,7 +42,11 @@ OUT = Path(__file__).resolve().parent / "results" / Path(__file__).stem
 #: Earlier evaluations of the learned dispatchers (``docs/TRAINING.md``, seeds 20000-20099).
 LEARNED = Path(__file__).resolve().parents[1] / "docs" / "results"
 
-SCENARIOS = ("tiny", "paper_10x10", "hotspots")
+SCENARIOS = ("tiny", "paper_10x10", "hotspots", "paper_60x60", "rooms", "city", "berlin")
+#: Most episodes and hindsight seconds per episode of the long scenarios (200 incidents and 8
+#: UAVs on the 60x60 field, 150 incidents and 6 UAVs on rooms and city, 200 incidents and 20
+#: UAVs on the Berlin map): every policy of the ladder runs on each episode.
+LONG = {"paper_60x60": (10, 30), "rooms": (10, 30), "city": (10, 30), "berlin": (5, 30)}
 LADDER = "random,nearest_idle,nearest_straight_line,oracle,coverage,rollout,hindsight"
 
 
@@ -110,12 +119,18 @@ def learned_rows(folder: Path, name: str, earlier: Path) -> list[str]:
     return rows
 
 
-def solver_table(folder: Path, scenarios: tuple[str, ...]) -> str:
+def settings(name: str, episodes: int, limit: float) -> tuple[int, float]:
+    """Episodes and hindsight seconds per episode of scenario ``name`` (``LONG`` caps both)."""
+    most_episodes, most_seconds = LONG.get(name, (episodes, limit))
+    return min(episodes, most_episodes), min(limit, most_seconds)
+
+
+def solver_table(folder: Path, scenarios: tuple[str, ...], limits: dict[str, float]) -> str:
     """Per scenario: the distribution of the solver's relative gaps, optimal share, time."""
     lines = [
-        "| scenario | episodes | optimal | gap median | gap p90 | gap max | seconds median | "
-        "seconds max |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| scenario | episodes | time limit | optimal | gap median | gap p90 | gap max | "
+        "seconds median | seconds max |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name in scenarios:
         path = folder / name / "hindsight" / "plans.jsonl"
@@ -126,7 +141,7 @@ def solver_table(folder: Path, scenarios: tuple[str, ...]) -> str:
         seconds = np.array([p["seconds"] for p in plans])
         optimal = sum(p["status"] == "optimal" for p in plans)
         lines.append(
-            f"| {name} | {len(plans)} | {optimal} | {np.median(gaps):.2%} | "
+            f"| {name} | {len(plans)} | {limits[name]:g} s | {optimal} | {np.median(gaps):.2%} | "
             f"{np.percentile(gaps, 90):.2%} | {gaps.max():.2%} | {np.median(seconds):.2f} | "
             f"{seconds.max():.2f} |"
         )
@@ -172,16 +187,19 @@ def main() -> None:
     scenarios = ("tiny",) if args.quick else tuple(args.scenarios.split(","))
     episodes = "2" if args.quick else str(args.episodes)
     limit = "5" if args.quick else args.hindsight_time_limit
+    limits = {}
     for name in scenarios:
-        run_or_exit(["evaluate", "--config", name, "--policies", LADDER, "--episodes", episodes,
-                     "--seed", str(args.seed), "--hindsight-time-limit", limit,
-                     "--out", str(OUT / name), "--no-progress"])  # fmt: skip
+        count, seconds = settings(name, int(episodes), float(limit))
+        limits[name] = seconds
+        run_or_exit(["evaluate", "--config", name, "--policies", LADDER, "--episodes",
+                     str(count), "--seed", str(args.seed), "--hindsight-time-limit",
+                     f"{seconds:g}", "--out", str(OUT / name), "--no-progress"])  # fmt: skip
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     command = (
         f"python baselines/hindsight_ladder.py --scenarios {','.join(scenarios)} --episodes "
         f"{episodes} --seed {args.seed} --hindsight-time-limit {limit}"
     )
-    speed_scenario = scenarios[-1]
+    speed_scenario = "hotspots" if "hotspots" in scenarios else scenarios[-1]
     online = ["oracle", "coverage", "rollout"]
     rates = decision_rates(speed_scenario, online, 1 if args.quick else 3, args.seed)
     learned = [
@@ -192,8 +210,8 @@ def main() -> None:
     ]
     ladder = "\n".join([ladder_table(OUT, scenarios), *learned])
     text = (
-        f"{ladder}\n\nHindsight solver ({limit} s per episode):\n\n"
-        f"{solver_table(OUT, scenarios)}\n\nOnline policies' speed on {speed_scenario}:\n\n"
+        f"{ladder}\n\nHindsight solver:\n\n"
+        f"{solver_table(OUT, scenarios, limits)}\n\nOnline policies' speed on {speed_scenario}:\n\n"
         f"{rates}\n\nCommand: `{command}`; machine: {platform.machine()}, "
         f"{os.cpu_count()} cores; load average when it ended (1, 5, 15 min): {load}\n"
     )

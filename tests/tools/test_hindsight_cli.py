@@ -204,3 +204,20 @@ def test_hindsight_ladder_quick_run_writes_the_table(tmp_path):
     rows = [line for line in table.splitlines() if line.startswith("| tiny |")]
     assert len(rows) >= 7 and "| tiny | hindsight |" in table
     assert "| tiny | oracle |" in table and "| 0.000 [0.000, 0.000] |" in table
+
+
+def test_hindsight_ladder_caps_the_long_scenarios():
+    """The ladder's long scenarios run at most their own episodes and seconds; the others what
+    the command line says."""
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "baselines" / "hindsight_ladder.py"
+    spec = importlib.util.spec_from_file_location("hindsight_ladder", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert set(module.LONG) <= set(module.SCENARIOS)
+    assert {"paper_60x60", "rooms", "city", "berlin"} <= set(module.SCENARIOS)
+    assert module.settings("tiny", 20, 60.0) == (20, 60.0)
+    assert module.settings("berlin", 20, 60.0) == (5, 30)
+    assert module.settings("city", 3, 5.0) == (3, 5.0)
