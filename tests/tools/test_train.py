@@ -330,6 +330,18 @@ def test_results_collect_tables_and_plots(ppo_run, tmp_path: Path) -> None:
     assert (tmp_path / "results" / "runs" / "ppo-tiny-s0" / "config.yaml").is_file()
 
 
+def test_results_collect_with_the_hindsight_optimum(ppo_run, tmp_path: Path) -> None:
+    from uav_dispatch.tools.training.results import collect
+
+    collect([ppo_run.run_dir], episodes=2, out=tmp_path / "results", hindsight_time_limit=2.0)
+    folder = tmp_path / "results" / "tiny"
+    rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["summary"]}
+    assert "hindsight" in rows and rows["hindsight"]["hindsight_regret"] == 0.0
+    assert rows["oracle"]["hindsight_regret"] >= 0.0
+    plans = (folder / "hindsight" / "plans.jsonl").read_text().splitlines()
+    assert len(plans) == 2
+
+
 def test_unfinished_run_and_bad_fleet_input_are_rejected(tmp_path: Path, capsys) -> None:
     assert cli.main(["report", "--runs", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
     assert "not a run folder" in capsys.readouterr().err

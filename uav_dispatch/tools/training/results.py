@@ -36,10 +36,12 @@ from gymnasium import spaces
 from uav_dispatch.envs.registry import make_env
 from uav_dispatch.envs.scenarios import load_scenario
 from uav_dispatch.policies.dispatch import DispatchPolicy, OraclePolicy, make_policy
+from uav_dispatch.policies.hindsight_replay import check_time_limit
 from uav_dispatch.policies.learned import SB3Policy
 from uav_dispatch.sim.yaml_io import load_yaml
 from uav_dispatch.tools.evaluation.evaluate import add_overwrite_argument, evaluate, write_outputs
 from uav_dispatch.tools.evaluation.fleet import compare_fleet
+from uav_dispatch.tools.evaluation.hindsight import apply_time_limit
 from uav_dispatch.tools.io import (
     check_output_folder,
     output_lock,
@@ -142,10 +144,16 @@ def plot_curves(runs: Sequence[tuple[Path, dict[str, Any]]], title: str):
 
 
 def evaluate_group(
-    scenario: str, runs: list, episodes: int, seed: int, out: Path
+    scenario: str,
+    runs: list,
+    episodes: int,
+    seed: int,
+    out: Path,
+    hindsight_time_limit: float | None = None,
 ) -> tuple[list[dict], list[dict] | None]:
-    """Evaluate one scenario's models with the baselines and write its files; the summary
-    rows and (dispatch env) the :func:`decision_stats` rows."""
+    """Evaluate one scenario's models with the baselines (and, given its time limit, the
+    hindsight optimum of each episode: regret and gap-closed columns, ``hindsight/plans.jsonl``)
+    and write its files; the summary rows and (dispatch env) the :func:`decision_stats` rows."""
 
     spec = runs[0][1]
     env_id, kwargs = load_scenario(spec.scenario)
@@ -156,10 +164,12 @@ def evaluate_group(
         policies = ["oracle_flight", "straight_line", *(f"sb3:{m}" for m in models)]
         summary, decisions = compare_fleet(kwargs, policies, episodes, seed, folder), None
     else:
-        candidates: list[str | DispatchPolicy] = [
-            *DISPATCH_BASELINES,
-            *(SB3Policy(m) for m in models),
-        ]
+        baselines: list[str | DispatchPolicy] = list(DISPATCH_BASELINES)
+        if hindsight_time_limit is not None:
+            hindsight = make_policy("hindsight")
+            apply_time_limit([hindsight], hindsight_time_limit)
+            baselines.append(hindsight)
+        candidates: list[str | DispatchPolicy] = [*baselines, *(SB3Policy(m) for m in models)]
         result = evaluate(env_id, kwargs, candidates, episodes, seed)
         write_outputs(result, folder, {"scenario": spec.scenario, "models": models})
         summary = result.summary()
@@ -289,8 +299,15 @@ def runs_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMPARE_SEED) -> Path:
-    """Evaluate and tabulate the runs into ``out`` (see the module docstring)."""
+def collect(
+    run_dirs: Sequence[Path],
+    episodes: int,
+    out: Path,
+    seed: int = COMPARE_SEED,
+    hindsight_time_limit: float | None = None,
+) -> Path:
+    """Evaluate and tabulate the runs into ``out`` (see the module docstring); with
+    ``hindsight_time_limit`` the dispatch scenarios get the ``hindsight`` policy too."""
     loaded = [(Path(d), *load_run(Path(d))) for d in run_dirs]
     groups: dict[str, list] = {}
     for run_dir, spec, record in loaded:
@@ -298,7 +315,9 @@ def collect(run_dirs: Sequence[Path], episodes: int, out: Path, seed: int = COMP
         groups.setdefault(key, []).append((run_dir, spec, record))
     sections = []
     for scenario, runs in groups.items():
-        summary, decisions = evaluate_group(scenario, runs, episodes, seed, out)
+        summary, decisions = evaluate_group(
+            scenario, runs, episodes, seed, out, hindsight_time_limit
+        )
         if decisions is None:
             sections.append(fleet_table(scenario.removeprefix("fleet-"), summary, episodes, seed))
             continue
@@ -326,6 +345,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=100, help="paired episodes per policy")
     parser.add_argument("--seed", type=int, default=COMPARE_SEED, help="seed of episode 0")
     parser.add_argument("--out", default="docs/results", help="output folder, replaced as a whole")
+    parser.add_argument(
+        "--hindsight-time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="also evaluate the hindsight optimum of each episode (dispatch runs), S seconds "
+        "per episode (> 0; off by default)",
+    )
     add_overwrite_argument(parser)
     add_threads_argument(parser)
 
@@ -334,6 +361,8 @@ def run(args: argparse.Namespace) -> int:
     """Collect the runs into tables and plots; returns the exit code."""
     check_count(args.episodes, "--episodes", 1, MAX_EPISODES)
     check_count(args.seed, "--seed", 0)
+    if args.hindsight_time_limit is not None:
+        check_time_limit(args.hindsight_time_limit, "--hindsight-time-limit")
     out = check_output_folder(args.out, overwrite=args.overwrite)
     for run_dir in args.runs:  # read now: a bad run is refused before any folder is made
         load_run(Path(run_dir))
@@ -341,6 +370,12 @@ def run(args: argparse.Namespace) -> int:
     # Written into a staging folder that then replaces --out as a whole (no earlier
     # report's sub-folders left beside a results.md that no longer lists them).
     with output_lock(out), staged_folder(out, overwrite=args.overwrite) as staging:
-        path = collect([Path(r) for r in args.runs], args.episodes, staging, args.seed)
+        path = collect(
+            [Path(r) for r in args.runs],
+            args.episodes,
+            staging,
+            args.seed,
+            args.hindsight_time_limit,
+        )
     print(f"wrote {out / path.name}")
     return 0
