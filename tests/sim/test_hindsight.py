@@ -19,8 +19,8 @@ from uav_dispatch.sim.hindsight import (
     _arrival_at,
     _arrival_range,
     compile_problem,
-    solve_simulator,
 )
+from uav_dispatch.sim.hindsight_solve import solve_simulator
 from uav_dispatch.sim.simulator import DispatchSimulator
 
 #: A wall with no door: UAV 2's base is on the right, the others' on the left, so incidents

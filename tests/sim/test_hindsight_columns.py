@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tests.sim.test_hindsight import _brute_force, _config, _mask_sequence, _sim
-from uav_dispatch.sim.hindsight import HindsightSolver, compile_problem, solve_simulator
+from uav_dispatch.sim.hindsight import HindsightSolver, compile_problem
 from uav_dispatch.sim.hindsight_columns import (
     ColumnGeneration,
     _bucket_bound,
@@ -22,6 +22,7 @@ from uav_dispatch.sim.hindsight_columns import (
     bound_at,
     column_generation,
 )
+from uav_dispatch.sim.hindsight_solve import solve_simulator
 
 
 def _costs(solver: HindsightSolver, k: int, sets: np.ndarray) -> np.ndarray:

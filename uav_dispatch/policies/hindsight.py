@@ -25,7 +25,8 @@ from numbers import Integral
 from typing import Any
 
 from uav_dispatch.envs import DispatchConfig, DispatchEnv, load_scenario
-from uav_dispatch.sim.hindsight import OPTIMAL_RTOL, HindsightPlan, solve_simulator
+from uav_dispatch.sim.hindsight import OPTIMAL_RTOL, HindsightPlan
+from uav_dispatch.sim.hindsight_solve import solve_simulator
 
 __all__ = ["OPTIMAL_RTOL", "HindsightPlan", "hindsight_env", "solve_hindsight"]
 

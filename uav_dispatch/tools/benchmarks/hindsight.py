@@ -18,7 +18,7 @@ from __future__ import annotations
 import statistics
 
 from uav_dispatch.policies.hindsight import hindsight_env, solve_hindsight
-from uav_dispatch.sim.hindsight import warm_up
+from uav_dispatch.sim.hindsight_solve import warm_up
 from uav_dispatch.tools.benchmarks.env import uptime
 
 #: Scenarios of the default run.
