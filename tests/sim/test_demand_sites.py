@@ -77,6 +77,30 @@ def test_incidents_land_on_sites_with_the_hotspot_weights() -> None:
     assert counts.size == SITES["count"] and counts.min() > 4000 / 12 * 0.7
 
 
+def test_sampled_futures_land_on_sites_with_the_model_probabilities() -> None:
+    # What a planner samples (rollout's futures) is the model the episodes are drawn from:
+    # on the sites, with their weights. (It once drew free cells by the sites' weights.)
+    field = FieldConfig(**FIELD).sample()
+    spot = [int(field.free_cells[40]), 6.0, 3.0]
+    config = IncidentConfig(background_weight=1.0, hotspots=[spot], sites={"count": 30, "seed": 5})
+    sampler = IncidentSampler(field, config)
+    assert sampler.sites is not None
+    np.testing.assert_array_equal(sampler.cells, sampler.sites)
+    assert sampler.probabilities.shape == (30,) and sampler.probabilities.sum() == pytest.approx(1)
+    assert np.ptp(sampler.probabilities) > 0  # the hotspot's sites weigh more
+    future = sampler.sample(np.random.default_rng(3), (500, 40))
+    assert np.isin(future.cells, sampler.sites).all()
+    index = {int(c): i for i, c in enumerate(sampler.sites.tolist())}
+    counts = np.bincount([index[int(c)] for c in future.cells.ravel()], minlength=30)
+    np.testing.assert_allclose(counts / counts.sum(), sampler.probabilities, atol=0.006)
+    drawn = IncidentSampler(field, IncidentConfig(**{**config.to_dict(), "n_incidents": 20_000}))
+    counts = np.bincount([index[int(c)] for c in drawn.draw(np.random.default_rng(4)).cells])
+    np.testing.assert_allclose(counts / counts.sum(), sampler.probabilities, atol=0.006)
+    anywhere = IncidentSampler(field, IncidentConfig(hotspots=[spot]))
+    np.testing.assert_array_equal(anywhere.cells, field.free_cells)
+    assert np.isin(anywhere.sample(np.random.default_rng(3), (4, 5)).cells, field.free_cells).all()
+
+
 def test_dispatch_simulator_etas_and_paths_from_site_trees() -> None:
     uavs = UavConfig(n_uavs=4, bases="random", after_service="return")
     sim = DispatchSimulator(FieldConfig(**FIELD), uavs, IncidentConfig(**_incidents()))

@@ -83,6 +83,9 @@ class IncidentSampler:
 
     Attributes:
         sites: The demand-site cells (int64, read-only), or ``None`` for incidents anywhere.
+        cells: The cells an incident can land on: the sites, or every free cell (int64).
+        probabilities: The probability of each of ``cells`` (float64, sums to 1): the model
+            a planner may know (coverage rules, sampled futures).
     """
 
     def __init__(self, field: Field, config: IncidentConfig) -> None:
@@ -109,6 +112,10 @@ class IncidentSampler:
                     )
         cdf = np.cumsum(weights)
         self._cdf = cdf / cdf[-1]
+        self.cells = self._cells
+        self.probabilities = np.asarray(weights, dtype=np.float64) / np.sum(weights)
+        for array in (self.cells, self.probabilities):
+            array.setflags(write=False)
 
     def draw(self, rng: np.random.Generator) -> IncidentStream:
         """One episode's stream of ``config.n_incidents`` incidents."""
@@ -132,7 +139,7 @@ class IncidentSampler:
         """
         m, h = shape
         gaps = np.cumsum(rng.exponential(1.0 / self.config.rate, size=(m, h)), axis=1)
-        free = self.field.free_cells
+        free = self._cells  # the demand sites, where the scenario has them
         if self._uniform:
             picks = rng.integers(0, free.size, size=(m, h))
         else:
