@@ -21,21 +21,28 @@ HOTSPOTS = "uav_dispatch/Dispatch-Hotspots-v0"
 def slow_covers(env, info) -> np.ndarray:
     """The expected next response after each choice, cell by cell with oracle.distance."""
     base = env.unwrapped
-    field, oracle, incidents = base.field, base.oracle, base.config.incidents
-    weights = incident_weights(field, incidents)
+    oracle, incidents = base.oracle, base.config.incidents
+    # The incident model from its definition: the hotspot weights of every free cell, or of
+    # the demand sites only.
+    weights = incident_weights(base.field, incidents)
+    cells = base.field.free_cells
+    if incidents.sites is not None:
+        sites = incidents.sites.cells_on(base.field)
+        weights = weights[np.searchsorted(cells, sites)]
+        cells = sites
     t_next = info["time"] + 1.0 / incidents.rate
     k_count = len(info["etas"])
     covers = np.full(k_count, np.inf)
     for k in range(k_count):
         if not math.isfinite(info["etas"][k]):
             continue
-        cells = list(info["uav_cells"])
+        at = list(info["uav_cells"])
         ready = list(info["ready_times"])
-        cells[k], ready[k] = info["incident"], info["etas"][k] + incidents.service_time
+        at[k], ready[k] = info["incident"], info["etas"][k] + incidents.service_time
         total = mass = 0.0
-        for c, w in zip(field.free_cells.tolist(), weights.tolist(), strict=True):
+        for c, w in zip(cells.tolist(), weights.tolist(), strict=True):
             answers = [
-                max(ready[j] - t_next, 0.0) + oracle.distance(cells[j], c) / info["speeds"][j]
+                max(ready[j] - t_next, 0.0) + oracle.distance(at[j], c) / info["speeds"][j]
                 for j in range(k_count)
             ]
             if w > 0 and math.isfinite(min(answers)):
@@ -55,6 +62,30 @@ def test_covers_equal_a_brute_force_twin():
             fast = policy.covers(info)
             np.testing.assert_allclose(fast, slow_covers(env, info), rtol=1e-5)
         obs, _, _, _, info = env.step(policy.act(obs, info))
+
+
+def test_covers_on_demand_sites_read_the_trees_and_equal_the_twin():
+    # Incidents at 25 sites (hotspot-weighted): the next incident is drawn from the sites, and
+    # the flight times come from the site trees (float32, hence the tolerance).
+    params = {"height": 24, "width": 26, "n_obstacles": 110}
+    field = {"kind": "uniform", "params": params, "seed": 2}
+    incidents = {
+        "rate": 0.6, "n_incidents": 60, "service_time": 1.0, "background_weight": 1.0,
+        "hotspots": [[300, 6.0, 4.0]], "sites": {"count": 25, "seed": 4},
+    }  # fmt: skip
+    env = gym.make("uav_dispatch/Dispatch-v0", field=field, n_uavs=4, incidents=incidents)
+    policy = CoveragePolicy()
+    obs, info = env.reset(seed=2)
+    policy.reset(env, seed=2)
+    assert policy._site_rows is not None and policy.points.size == 25
+    differ = 0
+    for step in range(50):
+        if step in (0, 12, 37):
+            np.testing.assert_allclose(policy.covers(info), slow_covers(env, info), rtol=1e-6)
+        choice = policy.act(obs, info)
+        differ += choice != OraclePolicy().act(obs, info)
+        obs, _, _, _, info = env.step(choice)
+    assert differ > 0
 
 
 @pytest.mark.parametrize("env_id", [HOTSPOTS, "uav_dispatch/Dispatch-Tiny-v0"])

@@ -15,11 +15,15 @@ scenario's incident model (its background and hotspot weights:
 assignment (``k`` free at the incident, after its arrival plus the mean service time; the
 others as they are), each UAV answering after ``max(ready - t', 0)`` plus its flight time.
 It uses only what an online dispatcher knows: the incident model, never the episode's stream.
+With demand sites (``incidents.sites``) the next incident is drawn from the sites and their
+weights, as the episodes are, and a UAV's flight time to each site is a column of the site
+trees (one look-up per site; a full tree search per cell on a city map otherwise).
 
 ``weight=0`` is the oracle rule exactly (same ETAs, same tie tolerance). The default
 :data:`DEFAULT_WEIGHT` was chosen by a seed sweep on ``hotspots`` and ``paper_10x10``
-(``docs/baselines.md``). One decision costs a few K x (free cells) numpy operations on rows of
-the oracle's all-pairs table (cached per cell): tens of microseconds on the shipped scenarios.
+(``docs/baselines.md``). One decision costs a few K x (demand cells) numpy operations on rows
+of the oracle's all-pairs table or of the site trees (cached per cell): tens of microseconds on
+the shipped fields, about a millisecond with 2,000 sites and 20 UAVs.
 """
 
 from __future__ import annotations
@@ -31,9 +35,10 @@ from typing import Any
 import numpy as np
 
 from uav_dispatch.planner.rule import soonest
+from uav_dispatch.planner.site_trees import SiteTrees
 from uav_dispatch.policies.dispatch import DEFAULT_TIE_RTOL, DispatchPolicy, register_policy
 from uav_dispatch.policies.specs import parse_options
-from uav_dispatch.sim.incidents import incident_weights
+from uav_dispatch.sim.routes import Routes
 
 #: Weight of the cover term (measured: see the module docstring).
 DEFAULT_WEIGHT = 2.0
@@ -60,6 +65,7 @@ class CoveragePolicy(DispatchPolicy):
         self.tie_rtol = DEFAULT_TIE_RTOL
         self._field: Any = None
         self._rows: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._site_rows: tuple[SiteTrees, np.ndarray] | None = None
 
     def __repr__(self) -> str:
         return f"CoveragePolicy(weight={self.weight})"
@@ -73,15 +79,24 @@ class CoveragePolicy(DispatchPolicy):
         self.service = incidents.service_time
         if base.field is not self._field:  # a regenerated field: new demand and new rows
             self._field = base.field
-            weights = incident_weights(base.field, incidents)
-            self.demand = weights / weights.sum()
+            # The cells incidents land on (the demand sites, or every free cell) and their
+            # probabilities: the scenario's incident model.
+            sampler = base.sim.get_state().sampler
+            self.points, self.demand = sampler.cells, sampler.probabilities
+            self._site_rows = _site_rows(base.sim.routes, sampler.sites)
             self._rows.clear()
 
     def _row(self, cell: int) -> np.ndarray:
-        """float64 distances from ``cell`` to every free cell (the table is symmetric)."""
+        """float64 distances from ``cell`` to every demand cell (``self.points``)."""
         row = self._rows.get(cell)
         if row is None:
-            row = np.asarray(self.oracle.free_distances_to(cell), dtype=np.float64)
+            if self._site_rows is not None:
+                trees, rows = self._site_rows
+                row = trees.dist[rows, trees.compact[cell]].astype(np.float64)
+            else:  # the all-pairs row (symmetric), at the demand cells
+                row = np.asarray(self.oracle.free_distances_to(cell), dtype=np.float64)
+                if self.points.size != row.size:
+                    row = row[self.oracle.free_index[self.points]]
             self._rows[cell] = row
             if len(self._rows) > ROW_CACHE_SIZE:
                 self._rows.popitem(last=False)
@@ -126,6 +141,17 @@ class CoveragePolicy(DispatchPolicy):
         covers = np.minimum(without, after) @ demand
         covers[~np.isfinite(etas)] = np.inf
         return covers
+
+
+def _site_rows(routes: Routes, sites: np.ndarray | None) -> tuple[SiteTrees, np.ndarray] | None:
+    """The site trees that hold every demand site and the sites' rows in them (``None``
+    without sites, or when the sites' trees are split over several sets)."""
+    if sites is None or sites.size == 0:
+        return None
+    trees = routes.tree(int(sites[0]))
+    if trees is None or (trees.row_of[sites] < 0).any():
+        return None
+    return trees, trees.row_of[sites]
 
 
 def make_coverage(argument: str) -> CoveragePolicy:
