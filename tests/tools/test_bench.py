@@ -333,3 +333,25 @@ def test_quick_city_bench_measures_the_engine_and_its_peers(tmp_path, capsys):
     assert peers["scipy"]["max_rel_diff"] < 1e-9  # scipy agrees with the engine
     assert "| random-64-64-20 |" in capsys.readouterr().out
     assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_city_markdown_sites_only_has_no_empty_engine_tables_and_one_load_line():
+    """``bench city --sites-only`` prints the demand-site tables only (it printed the engine
+    tables' headers with no rows, and the load line twice)."""
+    from uav_dispatch.tools.benchmarks.city import city_markdown
+
+    rates = {"dispatch_single": 2.0e4, "dispatch_vector": 2.5e5, "fleet_single": 5e3,
+             "fleet_vector": 1.0e6, "fleet_vector_threads": 1.1e6}  # fmt: skip
+    cold = {"oracle_s": 15.0, "trees_s": 413.1, "trees_per_s": 4.89, "roots": 2020,
+            "trees_mb": 576.0, "file_mb": 576.2, "total_s": 428.1, "cached": False}  # fmt: skip
+    berlin = {**rates, "cold": cold, "load_s": 0.79, "peak_rss_gb": 1.5,
+              "anywhere": {"dispatch_single": 31.4, "fleet_single": 25.1}}  # fmt: skip
+    load = [1.2, 1.5, 1.4]
+    sites = {"sites": 2000, "cache": "/tmp/cache", "num_envs": 64, "fleets": 16,
+             "Berlin_1_256": berlin, "paper_60x60": rates, "load_average": load}  # fmt: skip
+    results = {"sites": sites, "targets": [], "machine": {"cpu": "test"}, "load_average": load}
+    text = city_markdown(results)
+    assert "free cells" not in text and "| map | peer |" not in text
+    assert text.count("Load average at the end") == 1
+    assert "| Berlin_1_256 | 2,020 | 15.0 + 413.1 s | 4.89 |" in text
+    assert "| preparation cold <= 300 s | 428 s | FAIL |" in text

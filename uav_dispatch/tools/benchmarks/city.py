@@ -333,13 +333,14 @@ def run_city_bench(
 
 
 def city_markdown(results: dict[str, Any]) -> str:
-    """The results as Markdown tables."""
-    lines = [
+    """The results as Markdown tables (the engine's tables only where its maps ran: not
+    with ``--sites-only``)."""
+    names = [n for n in (*MAPS, *QUICK_MAPS, "paper_60x60") if n in results]
+    lines = [] if not names else [
         "| map | free cells | prepare (cold) | load | saved | peak RSS | K=10 median / p99 "
         "| K=100 median / p99 | one full tree |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    names = [n for n in (*MAPS, *QUICK_MAPS, "paper_60x60") if n in results]
+    ]  # fmt: skip
     for name in names:
         r = results[name]
         rss = f"{r['peak_rss_gb']:.2f} GB" if "peak_rss_gb" in r else "-"
@@ -350,7 +351,9 @@ def city_markdown(results: dict[str, Any]) -> str:
             f"| {r['k100']['median_ms']:.2f} / {r['k100']['p99_ms']:.2f} ms "
             f"| {r['tree_s'] * 1e3:,.0f} ms |"
         )
-    lines += ["", "| map | peer | build / prepare | per target | note |", "|---|---|---:|---:|---|"]
+    if names:
+        lines += ["", "| map | peer | build / prepare | per target | note |"]
+        lines.append("|---|---|---:|---:|---|")
     for name in names:
         peers = results.get(f"{name}.peers", {})
         for peer, label in (("scipy", "scipy sparse Dijkstra"), ("dense", "dense engine")):
@@ -376,7 +379,9 @@ def city_markdown(results: dict[str, Any]) -> str:
         lines += ["", "| target | measured | status |", "|---|---|---|"]
         lines += [f"| {a} | {b} | {c} |" for a, b, c in results["targets"]]
     if "sites" in results:
-        lines += ["", sites_markdown(results["sites"])]
+        lines += ["", sites_markdown(results["sites"])]  # with its own load line
+        lines += ["", machine_markdown(results["machine"])]
+        return "\n".join(lines).lstrip("\n")
     load = ", ".join(f"{x:.2f}" for x in results["load_average"])
     lines += ["", f"Load average at the end (1, 5, 15 min): {load}", "",
               machine_markdown(results["machine"])]  # fmt: skip
