@@ -3,6 +3,7 @@
     python baselines/hindsight_ladder.py             # every scenario of SCENARIOS (hours)
     python baselines/hindsight_ladder.py --scenarios tiny,paper_10x10,hotspots --episodes 20
     python baselines/hindsight_ladder.py --quick     # 2 episodes of tiny (a smoke run)
+    python baselines/hindsight_ladder.py --table-only  # table.md from the folders already run
 
 The long scenarios (``LONG``: the 60x60 field, rooms, city and the Berlin street map) run at
 most their own number of episodes and hindsight seconds per episode, whatever ``--episodes``
@@ -37,6 +38,7 @@ from uav_dispatch.cli import run_or_exit
 from uav_dispatch.envs.registry import SCENARIO_IDS
 from uav_dispatch.policies.dispatch import make_policy
 from uav_dispatch.tools.evaluation.scores import gap_closed_interval, mean_interval
+from uav_dispatch.tools.io import atomic_open
 
 OUT = Path(__file__).resolve().parent / "results" / Path(__file__).stem
 #: Earlier evaluations of the learned dispatchers (``docs/TRAINING.md``, seeds 20000-20099).
@@ -183,6 +185,15 @@ def main() -> None:
         "--seed", type=int, default=20_000, help="seed of episode 0 (20000: the learned runs')"
     )
     parser.add_argument("--hindsight-time-limit", default="60", help="seconds per episode (60)")
+    parser.add_argument(
+        "--out", type=Path, default=OUT, help="output folder (default baselines/results/...)"
+    )
+    parser.add_argument(
+        "--table-only",
+        action="store_true",
+        help="no evaluation: table.md from the scenarios' folders of earlier runs (the same "
+        "--episodes and --hindsight-time-limit), e.g. after running scenarios one by one",
+    )
     args = parser.parse_args()
     scenarios = ("tiny",) if args.quick else tuple(args.scenarios.split(","))
     episodes = "2" if args.quick else str(args.episodes)
@@ -191,13 +202,18 @@ def main() -> None:
     for name in scenarios:
         count, seconds = settings(name, int(episodes), float(limit))
         limits[name] = seconds
+        if args.table_only:
+            if not (args.out / name / "summary.json").is_file():
+                raise SystemExit(f"--table-only: {args.out / name} holds no evaluation; run it")
+            continue
         run_or_exit(["evaluate", "--config", name, "--policies", LADDER, "--episodes",
                      str(count), "--seed", str(args.seed), "--hindsight-time-limit",
-                     f"{seconds:g}", "--out", str(OUT / name), "--no-progress"])  # fmt: skip
+                     f"{seconds:g}", "--out", str(args.out / name), "--no-progress"])  # fmt: skip
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     command = (
         f"python baselines/hindsight_ladder.py --scenarios {','.join(scenarios)} --episodes "
         f"{episodes} --seed {args.seed} --hindsight-time-limit {limit}"
+        + (" --table-only" if args.table_only else "")
     )
     speed_scenario = "hotspots" if "hotspots" in scenarios else scenarios[-1]
     online = ["oracle", "coverage", "rollout"]
@@ -206,16 +222,18 @@ def main() -> None:
         row
         for name in scenarios
         if (LEARNED / name / "results.csv").is_file()
-        for row in learned_rows(OUT, name, LEARNED / name / "results.csv")
+        for row in learned_rows(args.out, name, LEARNED / name / "results.csv")
     ]
-    ladder = "\n".join([ladder_table(OUT, scenarios), *learned])
+    ladder = "\n".join([ladder_table(args.out, scenarios), *learned])
     text = (
         f"{ladder}\n\nHindsight solver:\n\n"
-        f"{solver_table(OUT, scenarios, limits)}\n\nOnline policies' speed on {speed_scenario}:\n\n"
+        f"{solver_table(args.out, scenarios, limits)}\n\n"
+        f"Online policies' speed on {speed_scenario}:\n\n"
         f"{rates}\n\nCommand: `{command}`; machine: {platform.machine()}, "
         f"{os.cpu_count()} cores; load average when it ended (1, 5, 15 min): {load}\n"
     )
-    (OUT / "table.md").write_text(text, encoding="utf-8")
+    with atomic_open(args.out / "table.md", encoding="utf-8") as handle:
+        handle.write(text)
     print(text)
 
 

@@ -195,15 +195,22 @@ def test_hindsight_ladder_quick_run_writes_the_table(tmp_path):
     from pathlib import Path
 
     script = Path(__file__).resolve().parents[2] / "baselines" / "hindsight_ladder.py"
-    done = subprocess.run(
-        [sys.executable, str(script), "--quick"], cwd=tmp_path, capture_output=True, text=True,
-        timeout=600,
-    )  # fmt: skip
+    out = tmp_path / "ladder"
+    command = [sys.executable, str(script), "--quick", "--out", str(out)]
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    table = (script.parent / "results" / "hindsight_ladder" / "table.md").read_text()
+    table = (out / "table.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("| tiny |")]
     assert len(rows) >= 7 and "| tiny | hindsight |" in table
     assert "| tiny | oracle |" in table and "| 0.000 [0.000, 0.000] |" in table
+    # The table again from the folder, without evaluating.
+    (out / "table.md").unlink()
+    done = subprocess.run([*command, "--table-only"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "| tiny | hindsight |" in (out / "table.md").read_text()
+    missing = [sys.executable, str(script), "--table-only", "--out", str(tmp_path / "none")]
+    done = subprocess.run(missing, capture_output=True, text=True, timeout=600)
+    assert done.returncode != 0 and "holds no evaluation" in done.stderr
 
 
 def test_hindsight_ladder_caps_the_long_scenarios():
