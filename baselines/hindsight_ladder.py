@@ -121,6 +121,15 @@ def learned_rows(folder: Path, name: str, earlier: Path) -> list[str]:
     return rows
 
 
+def learned_results(name: str) -> Path | None:
+    """The earlier evaluation of scenario ``name``'s learned dispatchers: ``docs/results/<name>/``
+    (the training comparison), or the ``<name>/`` folder of its own report there (Berlin's)."""
+    for path in (LEARNED / name / "results.csv", LEARNED / name / name / "results.csv"):
+        if path.is_file():
+            return path
+    return None
+
+
 def settings(name: str, episodes: int, limit: float) -> tuple[int, float]:
     """Episodes and hindsight seconds per episode of scenario ``name`` (``LONG`` caps both)."""
     most_episodes, most_seconds = LONG.get(name, (episodes, limit))
@@ -221,8 +230,8 @@ def main() -> None:
     learned = [
         row
         for name in scenarios
-        if (LEARNED / name / "results.csv").is_file()
-        for row in learned_rows(args.out, name, LEARNED / name / "results.csv")
+        if (earlier := learned_results(name)) is not None
+        for row in learned_rows(args.out, name, earlier)
     ]
     ladder = "\n".join([ladder_table(args.out, scenarios), *learned])
     text = (
