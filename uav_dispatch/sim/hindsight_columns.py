@@ -117,32 +117,6 @@ def _canonical(
 
 
 @numba.njit(cache=True)
-def _serve_arrivals(
-    k: int, code: int, lo: float, hi: float, j: int, times: np.ndarray, inc: np.ndarray,
-    dist: np.ndarray, bases: np.ndarray, speeds: np.ndarray, returns: bool,
-    plan_cells: np.ndarray, plan_times: np.ndarray, plan_len: np.ndarray,
-) -> tuple[float, float]:  # fmt: skip
-    """Smallest and largest arrival at incident ``j`` of a one-UAV state of ``code`` whose
-    free times are ``[lo, hi]``: from its base (code 0) or its idle cell (codes above ``n``)
-    one value; after incident ``code - 1`` the exact arrival at a single free time, else the
-    (widened) range of :func:`~uav_dispatch.sim.hindsight._arrival_range`."""
-    n = times.size
-    t = times[j]
-    if code == 0:
-        a = t + dist[bases[k], j] / speeds[k]
-        return a, a
-    if code <= n and lo == hi:
-        a = _arrival_at(k, code - 1, lo, j, times, inc, dist, bases, speeds, returns,
-                        plan_cells, plan_times, plan_len)  # fmt: skip
-        return a, a
-    if code <= n:
-        return _arrival_range(k, code - 1, lo, hi, j, times, inc, dist, bases, speeds, returns,
-                              plan_cells, plan_times, plan_len)  # fmt: skip
-    a = t + dist[code - 1 - n, j] / speeds[k]
-    return a, a
-
-
-@numba.njit(cache=True)
 def _price_columns(
     k: int, pi: np.ndarray, beam: int, n_out: int,
     times: np.ndarray, service: np.ndarray, inc: np.ndarray, dist: np.ndarray,
@@ -189,6 +163,7 @@ def _price_columns(
     head = np.full(codes, -1, dtype=np.int64)
     chain = np.full(cap, -1, dtype=np.int64)
     count = 1
+    v = speeds[k]
     for j in range(n):
         t = times[j]
         # No canonical code after the last incident: its labels stay apart (more columns).
@@ -204,15 +179,32 @@ def _price_columns(
                 ex = exact[x]
                 add = 0.0
                 if serve == 1:
-                    a_lo, a_hi = _serve_arrivals(k, c2, lo2, hi2, j, times, inc, dist, bases,
-                                                 speeds, returns, plan_cells, plan_times,
-                                                 plan_len)  # fmt: skip
+                    if c2 == 0:
+                        a_lo = t + dist[bases[k], j] / v
+                        a_hi = a_lo
+                    elif c2 <= n and lo2 == hi2:
+                        a_lo = _arrival_at(k, c2 - 1, lo2, j, times, inc, dist, bases, speeds,
+                                           returns, plan_cells, plan_times, plan_len)  # fmt: skip
+                        a_hi = a_lo
+                    elif c2 <= n:
+                        a_lo, a_hi = _arrival_range(k, c2 - 1, lo2, hi2, j, times, inc, dist,
+                                                    bases, speeds, returns, plan_cells,
+                                                    plan_times, plan_len)  # fmt: skip
+                    else:
+                        a_lo = t + dist[c2 - 1 - n, j] / v
+                        a_hi = a_lo
                     c2 = 1 + j
                     lo2 = a_lo + service[j]
                     hi2 = a_hi + service[j]
                     add = a_lo - t - pi[j]
-                # Canonical code at the next decision: certainly home, or idle (stay).
-                c2 = _canonical(k, c2, hi2, t_next, n, inc, bases, returns, plan_times, plan_len)
+                if 1 <= c2 <= n:
+                    # Canonical code at the next decision: certainly home, or idle (stay).
+                    i = c2 - 1
+                    if returns and inc[i] != bases[k]:
+                        if hi2 + plan_times[k, i, plan_len[k, i] - 1] < t_next:
+                            c2 = 0
+                    elif hi2 < t_next:
+                        c2 = 0 if inc[i] == bases[k] else 1 + n + inc[i]
                 if c2 < 1 or c2 > n:
                     lo2 = 0.0
                     hi2 = 0.0
@@ -236,10 +228,18 @@ def _price_columns(
             y = order[z]
             c3 = c_code[y]
             if c3 < 1 or c3 > n:
-                if kept[c3] > 0:  # the state needs no free time: the cheapest is all
-                    continue
-                kept[c3] = 1
-            elif kept[c3] < beam and c_exact[y]:
+                if kept[c3] == 0:  # the state needs no free time: the cheapest is all
+                    kept[c3] = 1
+                    code[out] = c3
+                    lo[out] = 0.0
+                    hi[out] = 0.0
+                    red[out] = c_red[y]
+                    exact[out] = c_exact[y]
+                    parents[j, out] = c_from[y]
+                    took[j, out] = c_took[y]
+                    out += 1
+                continue
+            if kept[c3] < beam and c_exact[y]:
                 duplicate = False
                 if c_exact[y]:
                     w = head[c3]
@@ -253,25 +253,30 @@ def _price_columns(
                 kept[c3] += 1
                 chain[out] = head[c3]
                 head[c3] = out
+                code[out] = c3
+                lo[out] = c_lo[y]
+                hi[out] = c_hi[y]
+                red[out] = c_red[y]
+                exact[out] = c_exact[y]
+                parents[j, out] = c_from[y]
+                took[j, out] = c_took[y]
+                out += 1
             elif spill[c3] < 0:
                 spill[c3] = out
+                code[out] = c3
+                lo[out] = c_lo[y]
+                hi[out] = c_hi[y]
+                red[out] = c_red[y]
+                exact[out] = c_exact[y]
+                parents[j, out] = c_from[y]
+                took[j, out] = c_took[y]
+                out += 1
             else:
                 w = spill[c3]
                 if c_lo[y] != lo[w] or c_hi[y] != hi[w] or not c_exact[y]:
                     exact[w] = False
                 lo[w] = min(lo[w], c_lo[y])
                 hi[w] = max(hi[w], c_hi[y])
-                continue
-            # A new label in slot out (the states without a free time keep none).
-            timed = 1 <= c3 <= n
-            code[out] = c3
-            lo[out] = c_lo[y] if timed else 0.0
-            hi[out] = c_hi[y] if timed else 0.0
-            red[out] = c_red[y]
-            exact[out] = c_exact[y]
-            parents[j, out] = c_from[y]
-            took[j, out] = c_took[y]
-            out += 1
         count = out
     order = np.argsort(red[:count])
     bound = red[order[0]]
@@ -549,9 +554,20 @@ def _bucket_bound(
                 if piece >= 1:
                     s = lo[x] if piece == 1 else points[piece - 2]
                     e = hi[x] if piece == pieces else np.nextafter(points[piece - 1], -np.inf)
-                    a_lo, a_hi = _serve_arrivals(k, c2, s, e, j, times, inc, dist, bases,
-                                                 speeds, returns, plan_cells, plan_times,
-                                                 plan_len)  # fmt: skip
+                    if c2 == 0:
+                        a_lo = t + dist[bases[k], j] / v
+                        a_hi = a_lo
+                    elif c2 <= n and s == e:
+                        a_lo = _arrival_at(k, c2 - 1, s, j, times, inc, dist, bases, speeds,
+                                           returns, plan_cells, plan_times, plan_len)  # fmt: skip
+                        a_hi = a_lo
+                    elif c2 <= n:
+                        a_lo, a_hi = _arrival_range(k, c2 - 1, s, e, j, times, inc, dist,
+                                                    bases, speeds, returns, plan_cells,
+                                                    plan_times, plan_len)  # fmt: skip
+                    else:
+                        a_lo = t + dist[c2 - 1 - n, j] / v
+                        a_hi = a_lo
                     c2 = 1 + j
                     lo2 = a_lo + service[j]
                     hi2 = a_hi + service[j]
@@ -565,23 +581,26 @@ def _bucket_bound(
                     hi3 = hi2
                     if 1 <= c2 <= n:
                         i = c2 - 1
-                        # Free times before `edge` are home (return: F + T_last < t_next) or
-                        # idle (stay: F < t_next) at the next decision, in state `settled`.
                         if returns and inc[i] != bases[k]:
-                            edge = t_next - plan_times[k, i, plan_len[k, i] - 1]
-                            settled = 0
+                            home = t_next - plan_times[k, i, plan_len[k, i] - 1]
+                            if part == 0:
+                                if hi2 < home:
+                                    continue
+                                # Covers every free time F with F + T_last >= t_next.
+                                lo3 = max(lo2, home - 1e-9 * (abs(home) + 1.0))
+                            else:
+                                if not lo2 < home:
+                                    continue
+                                c3 = 0
                         else:
-                            edge = t_next
-                            settled = 0 if inc[i] == bases[k] else 1 + n + inc[i]
-                        if part == 0:
-                            if hi2 < edge:
-                                continue
-                            # Covers every free time F >= edge.
-                            lo3 = max(lo2, edge - 1e-9 * (abs(edge) + 1.0))
-                        else:
-                            if not lo2 < edge:
-                                continue
-                            c3 = settled
+                            if part == 0:
+                                if hi2 < t_next:
+                                    continue
+                                lo3 = max(lo2, t_next - 1e-9 * (abs(t_next) + 1.0))
+                            else:
+                                if not lo2 < t_next:
+                                    continue
+                                c3 = 0 if inc[i] == bases[k] else 1 + n + inc[i]
                     elif part == 1:
                         continue
                     if 1 <= c3 <= n and upper < np.inf:
