@@ -97,26 +97,6 @@ def _uav_costs(
 
 # ---------------------------------------------------------------------- heuristic pricing
 @numba.njit(cache=True)
-def _canonical(
-    k: int, code: int, f: float, t_next: float, n: int, inc: np.ndarray, bases: np.ndarray,
-    returns: bool, plan_times: np.ndarray, plan_len: np.ndarray,
-) -> int:  # fmt: skip
-    """The code of a one-UAV state at the next decision: 0 once it is certainly home, the
-    idle-at-cell code once a ``stay`` UAV is idle, else unchanged (``_uav_dp``'s rule with an
-    exact free time)."""
-    if code < 1 or code > n:
-        return code
-    i = code - 1
-    if returns and inc[i] != bases[k]:
-        if f + plan_times[k, i, plan_len[k, i] - 1] < t_next:
-            return 0
-        return code
-    if f < t_next:
-        return 0 if inc[i] == bases[k] else 1 + n + inc[i]
-    return code
-
-
-@numba.njit(cache=True)
 def _price_columns(
     k: int, pi: np.ndarray, beam: int, n_out: int,
     times: np.ndarray, service: np.ndarray, inc: np.ndarray, dist: np.ndarray,
