@@ -37,8 +37,15 @@ import numpy as np
 from uav_dispatch.cli import run_or_exit
 from uav_dispatch.envs.registry import SCENARIO_IDS
 from uav_dispatch.policies.dispatch import make_policy
+from uav_dispatch.tools.evaluation.progress import progress_path
 from uav_dispatch.tools.evaluation.scores import gap_closed_interval, mean_interval
-from uav_dispatch.tools.io import atomic_open
+from uav_dispatch.tools.io import (
+    MARK_NAME,
+    atomic_open,
+    claim_folder,
+    folder_entries,
+    mark_written,
+)
 
 OUT = Path(__file__).resolve().parent / "results" / Path(__file__).stem
 #: Earlier evaluations of the learned dispatchers (``docs/TRAINING.md``, seeds 20000-20099).
@@ -50,6 +57,8 @@ SCENARIOS = ("tiny", "paper_10x10", "hotspots", "paper_60x60", "rooms", "city", 
 #: UAVs on the Berlin map): every policy of the ladder runs on each episode.
 LONG = {"paper_60x60": (10, 30), "rooms": (10, 30), "city": (10, 30), "berlin": (5, 30)}
 LADDER = "random,nearest_idle,nearest_straight_line,oracle,coverage,rollout,hindsight"
+#: The command the ladder's folder mark names.
+LADDER_COMMAND = "baselines/hindsight_ladder.py"
 
 
 def fmt(x: float | None, sign: bool = False) -> str:
@@ -119,6 +128,29 @@ def learned_rows(folder: Path, name: str, earlier: Path) -> list[str]:
             f"{interval(*regret[1:], True)} | {fmt(share[0])}{interval(*share[1:])} |"
         )
     return rows
+
+
+def claim_ladder_folder(folder: Path, overwrite: bool) -> Path:
+    """Claim ``folder`` for the ladder (:func:`~uav_dispatch.tools.io.claim_folder`), or stop
+    in one line naming why it is refused."""
+    try:
+        return claim_folder(folder, overwrite=overwrite, command=LADDER_COMMAND)
+    except (ValueError, PermissionError) as error:
+        raise SystemExit(f"hindsight_ladder.py: {error}") from None
+
+
+def written_entries(out: Path, scenarios: tuple[str, ...]) -> list[str]:
+    """What the ladder's runs wrote into ``out``: each scenario's evaluation folder with
+    everything in it, and its progress file beside it."""
+    entries: list[str] = []
+    for name in scenarios:
+        # Everything in it, evaluate's own mark included.
+        inside = [*(folder_entries(out / name) or []), MARK_NAME]
+        entries += [f"{name}/{entry}" for entry in inside if (out / name / entry).exists()]
+        entries.append(name)
+        if progress_path(out / name).is_file():
+            entries.append(progress_path(out / name).name)
+    return entries
 
 
 def learned_results(name: str) -> Path | None:
@@ -198,6 +230,11 @@ def main() -> None:
         "--out", type=Path, default=OUT, help="output folder (default baselines/results/...)"
     )
     parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="write into --out even when another command or a person wrote it",
+    )
+    parser.add_argument(
         "--table-only",
         action="store_true",
         help="no evaluation: table.md from the scenarios' folders of earlier runs (the same "
@@ -207,17 +244,24 @@ def main() -> None:
     scenarios = ("tiny",) if args.quick else tuple(args.scenarios.split(","))
     episodes = "2" if args.quick else str(args.episodes)
     limit = "5" if args.quick else args.hindsight_time_limit
+    # The folder is the ladder's: a user's folder is refused before any work (unless
+    # --overwrite); each scenario's folder is then evaluate's own, checked by evaluate.
+    if args.table_only:
+        for name in scenarios:
+            if not (args.out / name / "summary.json").is_file():
+                raise SystemExit(f"--table-only: {args.out / name} holds no evaluation; run it")
+    out = claim_ladder_folder(args.out, args.overwrite)
     limits = {}
     for name in scenarios:
         count, seconds = settings(name, int(episodes), float(limit))
         limits[name] = seconds
         if args.table_only:
-            if not (args.out / name / "summary.json").is_file():
-                raise SystemExit(f"--table-only: {args.out / name} holds no evaluation; run it")
             continue
         run_or_exit(["evaluate", "--config", name, "--policies", LADDER, "--episodes",
                      str(count), "--seed", str(args.seed), "--hindsight-time-limit",
-                     f"{seconds:g}", "--out", str(args.out / name), "--no-progress"])  # fmt: skip
+                     f"{seconds:g}", "--out", str(out / name), "--no-progress"])  # fmt: skip
+        # Listed at once, so that a rerun after an interruption may replace it.
+        mark_written(out, written_entries(out, (name,)), LADDER_COMMAND)
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     command = (
         f"python baselines/hindsight_ladder.py --scenarios {','.join(scenarios)} --episodes "
@@ -231,18 +275,19 @@ def main() -> None:
         row
         for name in scenarios
         if (earlier := learned_results(name)) is not None
-        for row in learned_rows(args.out, name, earlier)
+        for row in learned_rows(out, name, earlier)
     ]
-    ladder = "\n".join([ladder_table(args.out, scenarios), *learned])
+    ladder = "\n".join([ladder_table(out, scenarios), *learned])
     text = (
         f"{ladder}\n\nHindsight solver:\n\n"
-        f"{solver_table(args.out, scenarios, limits)}\n\n"
+        f"{solver_table(out, scenarios, limits)}\n\n"
         f"Online policies' speed on {speed_scenario}:\n\n"
         f"{rates}\n\nCommand: `{command}`; machine: {platform.machine()}, "
         f"{os.cpu_count()} cores; load average when it ended (1, 5, 15 min): {load}\n"
     )
-    with atomic_open(args.out / "table.md", encoding="utf-8") as handle:
+    with atomic_open(out / "table.md", encoding="utf-8") as handle:
         handle.write(text)
+    mark_written(out, [*written_entries(out, scenarios), "table.md"], LADDER_COMMAND)
     print(text)
 
 

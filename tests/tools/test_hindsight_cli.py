@@ -211,6 +211,21 @@ def test_hindsight_ladder_quick_run_writes_the_table(tmp_path):
     missing = [sys.executable, str(script), "--table-only", "--out", str(tmp_path / "none")]
     done = subprocess.run(missing, capture_output=True, text=True, timeout=600)
     assert done.returncode != 0 and "holds no evaluation" in done.stderr
+    assert not (tmp_path / "none").exists()  # refused before anything is made
+    # A user's folder is refused before any work, and nothing in it is touched.
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    done = subprocess.run(
+        [sys.executable, str(script), "--quick", "--out", str(mine)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode != 0 and "not written by uav-dispatch" in done.stderr
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    assert (mine / "notes.txt").read_text() == "keep"
+    # A rerun into the ladder's own folder replaces what it wrote.
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
 
 
 def test_hindsight_ladder_caps_the_long_scenarios():
