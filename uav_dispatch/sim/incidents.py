@@ -93,11 +93,11 @@ class IncidentSampler:
         self.config = config
         weights = incident_weights(field, config)
         self.sites: np.ndarray | None = None
-        self._cells = field.free_cells
+        self.cells = field.free_cells
         self._uniform = not config.hotspots
         if config.sites is not None:
             self.sites = config.sites.cells_on(field)
-            self._cells = self.sites
+            self.cells = self.sites
             if config.sites.weights == "uniform":
                 weights = np.ones(self.sites.size)
                 self._uniform = True
@@ -112,7 +112,6 @@ class IncidentSampler:
                     )
         cdf = np.cumsum(weights)
         self._cdf = cdf / cdf[-1]
-        self.cells = self._cells
         self.probabilities = np.asarray(weights, dtype=np.float64) / np.sum(weights)
         for array in (self.cells, self.probabilities):
             array.setflags(write=False)
@@ -122,7 +121,7 @@ class IncidentSampler:
         config = self.config
         n = config.n_incidents
         times = np.cumsum(rng.exponential(1.0 / config.rate, size=n))
-        free = self._cells
+        free = self.cells
         if self._uniform:
             picks = rng.integers(0, free.size, size=n)
         else:
@@ -139,7 +138,7 @@ class IncidentSampler:
         """
         m, h = shape
         gaps = np.cumsum(rng.exponential(1.0 / self.config.rate, size=(m, h)), axis=1)
-        free = self._cells  # the demand sites, where the scenario has them
+        free = self.cells  # the demand sites, where the scenario has them
         if self._uniform:
             picks = rng.integers(0, free.size, size=(m, h))
         else:
