@@ -22,6 +22,9 @@ Search (``docs/hindsight.md`` has the argument):
    raised by subgradient steps; on episodes of up to :data:`COLUMNS_MAX_INCIDENTS` incidents,
    column generation first (:mod:`uav_dispatch.sim.hindsight_columns`: the set partition's
    master LP, the Lagrangian bound at its duals, and the integer master's plan);
+   after the interval DP, on the episodes it does not solve, simulated annealing improves the
+   incumbent (:mod:`uav_dispatch.sim.hindsight_anneal`: single reassignments and swaps
+   anywhere in the episode, each evaluated exactly);
 3. depth-first branch and bound over the compiled transition, children in bound then ETA
    order, pruned by a valid lower bound (:func:`_bound`): the cost so far plus, for every
    undecided incident, the smallest lower bound over its reachable UAVs of that UAV's

@@ -24,6 +24,7 @@ from uav_dispatch.sim.hindsight import (
     HindsightSolver,
     compile_problem,
 )
+from uav_dispatch.sim.hindsight_anneal import ANNEAL_MOVES_PER_INCIDENT, ANNEAL_SHARE, anneal
 from uav_dispatch.sim.hindsight_columns import column_generation
 from uav_dispatch.sim.simulator import DispatchSimulator
 
@@ -37,6 +38,7 @@ def warm_up() -> None:
     solver = HindsightSolver(compile_problem(sim))
     actions = solver.greedy()
     solver.local_search(actions, math.inf)
+    anneal(solver.p, actions, -math.inf)
     solver.interval_bound(math.inf)
     solver.branch_and_bound(actions, math.inf)
     solver.bound_after(actions[:2])
@@ -53,7 +55,9 @@ def solve_simulator(
 
     Steps: the greedy plan; the window local search (at most ``local_share`` of the time);
     the interval DP (:data:`DP_SHARE` of the time left; exact while its labels stay few,
-    then merging; its bound and witness plan); unless that closed the gap, column generation
+    then merging; its bound and witness plan); unless that closed the gap, simulated
+    annealing of the plan (:mod:`uav_dispatch.sim.hindsight_anneal`, :data:`ANNEAL_SHARE` of
+    the time left, at most :data:`ANNEAL_MOVES_PER_INCIDENT` moves per incident), column generation
     (:data:`COLUMNS_SHARE` of the time left, on episodes of at most
     :data:`COLUMNS_MAX_INCIDENTS` incidents: the bound at the master's duals and the integer
     master's plan, :mod:`uav_dispatch.sim.hindsight_columns`), then the Lagrangian bound by
@@ -99,6 +103,26 @@ def solve_simulator(
     def closes(bound: float) -> bool:
         return bool(served) and bound >= cost - OPTIMAL_RTOL * 1e-3 * abs(cost)
 
+    if not closes(dp_bound) and served:
+        now = time.perf_counter()
+        moves_left = ANNEAL_MOVES_PER_INCIDENT * solver.p.n
+        annealed, annealed_cost, moves = anneal(
+            solver.p,
+            actions,
+            now + ANNEAL_SHARE * (deadline - now),
+            scale=greedy_cost / served,
+            max_moves=moves_left,
+        )
+        evaluated += moves
+        if annealed_cost < cost:
+            # The window search polishes the annealed plan (it ends in a local minimum of
+            # single moves and swaps, not of whole windows).
+            polished, more = solver.local_search(
+                annealed, time.perf_counter() + 0.05 * (deadline - now)
+            )
+            evaluated += more
+            if polished < cost:
+                actions, cost = annealed, polished
     duals = None
     if not closes(dp_bound) and served and solver.p.n <= COLUMNS_MAX_INCIDENTS:
         now = time.perf_counter()
