@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -87,6 +88,29 @@ def test_a_kill_between_the_two_renames_is_recovered(tmp_path):
     make_folder(tmp_path / ".out.tmp-user", {"notes.txt": "mine"})
     io.recover_folder(tmp_path / "out")
     assert contents(tmp_path / ".out.tmp-user") == {"notes.txt": "mine"}
+
+
+def test_a_kill_while_the_stage_is_marked_is_recovered(tmp_path):
+    # SIGKILL inside staged_folder's first write_mark: the stage holds only the mark's
+    # temporary file (the name atomic_path gives it), and no mark yet.
+    target = tmp_path / "out"
+    stage = make_folder(tmp_path / ".out.tmp-abc", {})
+    with pytest.raises(RuntimeError), io.atomic_path(stage / io.MARK_NAME) as temporary:
+        temporary.write_text('{"comm')
+        kept = tmp_path / "kept.json"
+        shutil.copy(temporary, kept)  # the file a kill would have left
+        raise RuntimeError("killed")
+    shutil.move(kept, temporary)
+    assert [p.name for p in stage.iterdir()] == [temporary.name]
+    io.recover_folder(target)
+    assert not stage.exists() and leftovers(tmp_path) == []
+    # Anything else beside it in an unmarked stage keeps the folder.
+    for extra in ("notes.txt", ".uav-dispatch.json.xyz.tmp.json.bak"):
+        stage = make_folder(tmp_path / ".out.tmp-def", {extra: "mine"})
+        (stage / temporary.name).write_text("{")
+        io.recover_folder(target)
+        assert (stage / extra).read_text() == "mine"
+        shutil.rmtree(stage)
 
 
 def test_check_output_folder(tmp_path):

@@ -606,8 +606,26 @@ def recover_folder(target: str | os.PathLike[str]) -> None:
         os.rename(olds.pop(), target)
     stale = [*olds, *_beside(target, "tmp-")]
     for folder in stale:
-        if folder in olds or read_mark(folder) is not None or not any(folder.iterdir()):
+        if folder in olds or read_mark(folder) is not None or _unmarked_stage(folder):
             shutil.rmtree(folder, ignore_errors=True)
+
+
+def _unmarked_stage(folder: Path) -> bool:
+    """Whether a staging folder without a mark is this package's all the same: empty, or
+    holding only the temporary file of its first mark (a kill while :func:`staged_folder`
+    wrote it, before the rename that publishes it)."""
+    mark_temp = side_name(folder / MARK_NAME, "")
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return False
+    return all(
+        name.startswith(mark_temp)
+        and name.endswith(f".tmp{Path(MARK_NAME).suffix}")
+        and (folder / name).is_file()
+        and not (folder / name).is_symlink()
+        for name in names
+    )
 
 
 #: Linux ``renameat2`` flag that swaps two paths atomically.
