@@ -38,6 +38,14 @@ ANNEAL_TEMPERATURES = (1.5, 1e-4)
 
 
 @numba.njit(cache=True)
+def _cached_state(
+    s_fc: np.ndarray, s_ft: np.ndarray, s_pend: np.ndarray, s_plan: np.ndarray, i: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A copy of the cached fleet state at decision ``i``, to replay from."""
+    return s_fc[i].copy(), s_ft[i].copy(), s_pend[i].copy(), s_plan[i].copy()
+
+
+@numba.njit(cache=True)
 def _fill_states(
     actions: np.ndarray, start: int, times: np.ndarray, service: np.ndarray, inc: np.ndarray,
     dist: np.ndarray, bases: np.ndarray, speeds: np.ndarray, returns: bool,
@@ -49,13 +57,9 @@ def _fill_states(
     state before its ``_ready``): row ``i`` gets the fleet state at decision ``i`` after
     ``_ready``, ``cum[i]`` the cost of the decisions before ``i``."""
     n = times.size
-    k_count = speeds.size
-    fc = s_fc[start].copy()
-    ft = s_ft[start].copy()
-    pend = s_pend[start].copy()
-    plan = s_plan[start].copy()
-    q = np.empty(k_count, dtype=np.int64)
-    r = np.empty(k_count)
+    fc, ft, pend, plan = _cached_state(s_fc, s_ft, s_pend, s_plan, start)
+    q = np.empty(speeds.size, dtype=np.int64)
+    r = np.empty(speeds.size)
     for i in range(start, n):
         _ready(times[i], fc, ft, pend, plan, bases, plan_cells, plan_times, plan_len, q, r)
         s_fc[i] = fc
@@ -102,13 +106,9 @@ def _move_cost(
     ``start .. last``: the cached cost before ``start``, the replay from there, and the cached
     rest from the first decision after ``last`` whose state equals the cached one."""
     n = times.size
-    k_count = speeds.size
-    fc = s_fc[start].copy()
-    ft = s_ft[start].copy()
-    pend = s_pend[start].copy()
-    plan = s_plan[start].copy()
-    q = np.empty(k_count, dtype=np.int64)
-    r = np.empty(k_count)
+    fc, ft, pend, plan = _cached_state(s_fc, s_ft, s_pend, s_plan, start)
+    q = np.empty(speeds.size, dtype=np.int64)
+    r = np.empty(speeds.size)
     total = cum[start]
     for i in range(start, n):
         t = times[i]
