@@ -12,7 +12,8 @@ geometrically over the run, and the best plan seen is returned.
 
 The window local search of the solver changes a few consecutive decisions at a time; the
 annealing changes decisions anywhere in the episode and walks through worse plans, which on
-the 150-incident ``hotspots`` episodes finds plans about 10 % cheaper (``docs/hindsight.md``).
+the 150-incident ``hotspots`` episodes gives plans about 8 % cheaper than the solver found
+without it, at 30 s and at 60 s per episode (``docs/hindsight.md``, ``docs/baselines.md``).
 """
 
 from __future__ import annotations
