@@ -133,10 +133,10 @@ def _anneal(
     bases: np.ndarray, speeds: np.ndarray, returns: bool, mask: np.ndarray,
     plan_cells: np.ndarray, plan_times: np.ndarray, plan_len: np.ndarray,
     best_actions: np.ndarray,
-) -> tuple[float, float]:  # fmt: skip
+) -> float:  # fmt: skip
     """``moves`` annealing moves from ``actions`` (changed in place: the plan where the walk
     ends), the temperature falling geometrically from ``temp_from`` to ``temp_to``; the best
-    plan seen goes into ``best_actions``. Returns ``(cost of actions, cost of best_actions)``.
+    plan seen goes into ``best_actions``. Returns its cost.
     """
     np.random.seed(seed)
     n = times.size
@@ -152,15 +152,12 @@ def _anneal(
     cost = cum[n]
     best = cost
     best_actions[:] = actions
-    choices = np.zeros(n, dtype=np.int64)
-    for i in range(n):
-        for k in range(k_count):
-            if mask[i, k]:
-                choices[i] += 1
+    # Incidents with a choice: at least two UAVs can reach them.
+    movable = mask.sum(axis=1) >= 2
     ratio = temp_to / temp_from
     for move in range(moves):
         i = np.random.randint(n)
-        if choices[i] < 2:
+        if not movable[i]:
             continue
         if np.random.random() < 0.5:
             k = np.random.randint(k_count)
@@ -197,7 +194,7 @@ def _anneal(
         else:
             actions[i] = old_i
             actions[j] = old_j
-    return cost, best
+    return best
 
 
 def anneal(
@@ -242,7 +239,7 @@ def anneal(
         share = max(ANNEAL_CHUNK / rate / span, ANNEAL_CHUNK / budget)
         temp_from = hot * (cold / hot) ** done
         temp_to = hot * (cold / hot) ** min(done + share, 1.0)
-        _, cost = _anneal(walk, ANNEAL_CHUNK, temp_from, temp_to, SWAP_REACH,
+        cost = _anneal(walk, ANNEAL_CHUNK, temp_from, temp_to, SWAP_REACH,
                           seed + moves // ANNEAL_CHUNK, p.times, p.service, p.inc, p.dist,
                           p.bases, p.speeds, p.returns, p.mask, p.plan_cells, p.plan_times,
                           p.plan_len, chunk_best)  # fmt: skip

@@ -105,24 +105,22 @@ def solve_simulator(
 
     if not closes(dp_bound) and served:
         now = time.perf_counter()
-        moves_left = ANNEAL_MOVES_PER_INCIDENT * solver.p.n
         annealed, annealed_cost, moves = anneal(
             solver.p,
             actions,
             now + ANNEAL_SHARE * (deadline - now),
             scale=greedy_cost / served,
-            max_moves=moves_left,
+            max_moves=ANNEAL_MOVES_PER_INCIDENT * solver.p.n,
         )
         evaluated += moves
         if annealed_cost < cost:
             # The window search polishes the annealed plan (it ends in a local minimum of
-            # single moves and swaps, not of whole windows).
-            polished, more = solver.local_search(
+            # single moves and swaps, not of whole windows); it never makes a plan worse.
+            cost, more = solver.local_search(
                 annealed, time.perf_counter() + 0.05 * (deadline - now)
             )
             evaluated += more
-            if polished < cost:
-                actions, cost = annealed, polished
+            actions = annealed
     duals = None
     if not closes(dp_bound) and served and solver.p.n <= COLUMNS_MAX_INCIDENTS:
         now = time.perf_counter()

@@ -65,7 +65,7 @@ from typing import IO, Any
 import numpy as np
 
 from uav_dispatch import __version__
-from uav_dispatch.render.animation import NAME_LIMIT, atomic_path, side_name
+from uav_dispatch.render.animation import NAME_LIMIT, atomic_path, side_name, stale_temporaries
 from uav_dispatch.tools.context import current_command, running_command
 from uav_dispatch.tools.signals import deferred
 
@@ -614,18 +614,11 @@ def _unmarked_stage(folder: Path) -> bool:
     """Whether a staging folder without a mark is this package's all the same: empty, or
     holding only the temporary file of its first mark (a kill while :func:`staged_folder`
     wrote it, before the rename that publishes it)."""
-    mark_temp = side_name(folder / MARK_NAME, "")
     try:
-        names = os.listdir(folder)
+        names = set(os.listdir(folder))
     except OSError:
         return False
-    return all(
-        name.startswith(mark_temp)
-        and name.endswith(f".tmp{Path(MARK_NAME).suffix}")
-        and (folder / name).is_file()
-        and not (folder / name).is_symlink()
-        for name in names
-    )
+    return names == {p.name for p in stale_temporaries(folder / MARK_NAME)}
 
 
 #: Linux ``renameat2`` flag that swaps two paths atomically.
