@@ -141,6 +141,48 @@ def test_function_local_imports_are_only_optional_or_slow_ones() -> None:
             assert allowed, f"{path.relative_to(ROOT)}:{line} imports {module} inside a function"
 
 
+#: Import names of the distributions that differ from them.
+IMPORT_NAMES = {"pyyaml": "yaml"}
+#: Packages that only the commands of an extra import, and that extra (``train``: ``rl``).
+EXTRA_PACKAGES = {"uav_dispatch.tools.training": "rl"}
+
+
+def _import_names(specs: list[str]) -> set[str]:
+    names = {re.split(r"[<>=!~\[ ;]", spec)[0].lower() for spec in specs}
+    return {IMPORT_NAMES.get(name, name.replace("-", "_")) for name in names}
+
+
+def test_module_level_imports_are_core_dependencies() -> None:
+    """A plain ``pip install`` must import every module: each third-party module imported at
+    module level is in ``[project] dependencies`` (optional extras are imported lazily), or,
+    in a package of :data:`EXTRA_PACKAGES`, in that extra."""
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    core = _import_names(project["dependencies"])
+    stdlib = set(sys.stdlib_module_names) | {"__future__"}
+    for name, path in modules():
+        allowed = set(core)
+        for package, extra in EXTRA_PACKAGES.items():
+            if name == package or name.startswith(package + "."):
+                allowed |= _import_names(project["optional-dependencies"][extra])
+        # Imports under ``if TYPE_CHECKING:`` are for annotations only; they never run.
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        typing_only = {
+            inner.lineno
+            for node in ast.walk(tree)
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+            for inner in ast.walk(node)
+            if isinstance(inner, (ast.Import, ast.ImportFrom))
+        }
+        for module, line in imports(path, local=False):
+            top = module.split(".")[0]
+            if top in stdlib or top == "uav_dispatch" or line in typing_only:
+                continue
+            where = f"{path.relative_to(ROOT)}:{line}"
+            assert top in allowed, f"{where} imports {module} at module level"
+
+
 def test_docstrings_and_comments_cite_only_the_repository() -> None:
     # Spelled in pieces so that this file does not match its own pattern.
     names = ("DESIGN" + " section", "DESIGN" + " §", "PERF" + "-NOTES", r"\.\./" + "shared")
