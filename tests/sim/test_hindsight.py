@@ -250,23 +250,3 @@ def test_arrival_range_holds_every_free_time_in_the_interval(after_service: str)
             assert low <= exact <= high, (i, j, k, lo, hi, f)
         checked += 1
     assert checked > 100
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("after_service", ["return", "stay"])
-def test_lagrangian_bound_is_below_the_optimum_for_any_multipliers(after_service: str) -> None:
-    """``L(lam)`` bounds every plan from below whatever ``lam`` (random, large, negative),
-    with exact and with forced-merged per-UAV DPs; the subgradient's best too."""
-    rng = np.random.default_rng(9)
-    for case in range(5):
-        config = _config(300 + case, 8, after_service=after_service, walled=case == 4)
-        env = _sim(config, case)
-        solver = HindsightSolver(compile_problem(env.sim))
-        optimum, _ = _brute_force(env.sim)
-        for scale in (0.0, 1.0, 5.0, 50.0):
-            lam = rng.normal(scale, 1.0 + scale, size=solver.p.n)
-            for eps, key_cap in ((0.0, 1000), (1.0, 1)):
-                value, _ = solver.lagrangian_value(lam, eps=eps, key_cap=key_cap)
-                assert value <= optimum + 1e-9 * (1 + abs(optimum)), (case, scale, eps)
-        best, _ = solver.lagrangian_bound(math.inf, optimum, max_iterations=200)
-        assert best <= optimum + 1e-9 * (1 + abs(optimum))

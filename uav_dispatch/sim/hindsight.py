@@ -17,14 +17,13 @@ Search (``docs/hindsight.md`` has the argument):
    of the decisions of a window of ``w`` consecutive incidents (``K**w <= 1024``), the rest
    kept, each evaluated exactly to the episode's end; windows slide until no change helps;
 2. bounds: an interval DP over the incidents (:func:`_dp_stage`; exact while its labels
-   stay few, so it solves small episodes outright), and a Lagrangian relaxation of "each
-   incident served once" whose per-UAV problems are one-UAV interval DPs (:func:`_uav_dp`),
-   raised by subgradient steps; on episodes of up to :data:`COLUMNS_MAX_INCIDENTS` incidents,
-   column generation first (:mod:`uav_dispatch.sim.hindsight_columns`: the set partition's
-   master LP, the Lagrangian bound at its duals, and the integer master's plan);
-   after the interval DP, on the episodes it does not solve, simulated annealing improves the
-   incumbent (:mod:`uav_dispatch.sim.hindsight_anneal`: single reassignments and swaps
-   anywhere in the episode, each evaluated exactly);
+   stay few, so it solves small episodes outright); on the episodes it does not solve,
+   simulated annealing improves the incumbent (:mod:`uav_dispatch.sim.hindsight_anneal`:
+   single reassignments and swaps anywhere in the episode, each evaluated exactly), then the
+   Lagrangian relaxation of "each incident served once", whose per-UAV problems are solved
+   exactly (:mod:`uav_dispatch.sim.hindsight_pricing`), raised by subgradient steps and
+   column generation over the set partition's master LP, whose integer master also makes a
+   plan (:mod:`uav_dispatch.sim.hindsight_columns`);
 3. depth-first branch and bound over the compiled transition, children in bound then ETA
    order, pruned by a valid lower bound (:func:`_bound`): the cost so far plus, for every
    undecided incident, the smallest lower bound over its reachable UAVs of that UAV's
@@ -59,12 +58,8 @@ CHUNK_NODES = 20_000
 WINDOW_COMBINATIONS = 1024
 #: Share of the time left after the local search that the interval DP may take.
 DP_SHARE = 0.05
-#: Share of the time left after the interval DP that column generation may take.
-COLUMNS_SHARE = 0.85
-#: Column generation runs on episodes of at most this many incidents. On longer ones (150
-#: incidents on ``hotspots``) its pricing does not converge within a minute and the bound at
-#: the unconverged duals is weaker than the one subgradient steps reach in that time.
-COLUMNS_MAX_INCIDENTS = 100
+#: Share of the time left after the annealing that the Lagrangian bound may take.
+DUAL_SHARE = 0.85
 
 Status = Literal["optimal", "gap"]
 
@@ -906,134 +901,6 @@ def _dp_stage(
     return out
 
 
-# ---------------------------------------------------------------------- Lagrangian bound
-# Relax "each incident is served exactly once" with multipliers lam: the episode's cost is at
-# least sum(lam) + sum over UAVs of min over the subsets S it could serve of (its own cost of
-# serving exactly S, in order) - lam(S). Each UAV's problem is a one-UAV interval DP (few codes,
-# so many labels per code and few merges); any lam gives a valid bound, subgradient steps
-# raise it.
-
-
-@numba.njit(cache=True)
-def _uav_dp(
-    k: int, lam: np.ndarray, eps: float, key_cap: int,
-    times: np.ndarray, service: np.ndarray, inc: np.ndarray, dist: np.ndarray,
-    bases: np.ndarray, speeds: np.ndarray, returns: bool, mask: np.ndarray,
-    plan_cells: np.ndarray, plan_times: np.ndarray, plan_len: np.ndarray, n_cells: int,
-    chosen: np.ndarray,
-) -> float:  # fmt: skip
-    """A lower bound on ``min over S of cost_k(S) - lam(S)`` (UAV ``k`` alone serving the
-    incidents of ``S``, in order, by the simulator's rules); ``chosen`` (bool ``(n,)``) gets
-    the subset of the cheapest final label."""
-    n = times.size
-    codes = 1 + n + n_cells
-    cap = (min(codes, n + 2)) * key_cap + 1
-    comp = np.zeros(cap, dtype=np.int64)
-    lo = np.zeros(cap)
-    hi = np.zeros(cap)
-    cost = np.zeros(cap)
-    o_comp = np.zeros(cap, dtype=np.int64)
-    o_lo = np.zeros(cap)
-    o_hi = np.zeros(cap)
-    o_cost = np.zeros(cap)
-    o_from = np.zeros(cap, dtype=np.int64)
-    o_took = np.zeros(cap, dtype=np.bool_)
-    parents = np.zeros((n, cap), dtype=np.int32)
-    took = np.zeros((n, cap), dtype=np.bool_)
-    head = np.full(codes, -1, dtype=np.int64)
-    chain = np.full(cap, -1, dtype=np.int64)
-    count = 1
-    for j in range(n):
-        t = times[j]
-        t_next = times[j + 1] if j + 1 < n else np.inf
-        out = 0
-        for x in range(count):
-            for serve in range(2):
-                if serve == 1 and not mask[j, k]:
-                    break
-                code = comp[x]
-                c2 = code
-                lo2 = lo[x]
-                hi2 = hi[x]
-                add = 0.0
-                if serve == 1:
-                    if code == 0:
-                        a_lo = t + dist[bases[k], j] / speeds[k]
-                        a_hi = a_lo
-                    elif code <= n:
-                        a_lo, a_hi = _arrival_range(k, code - 1, lo[x], hi[x], j, times, inc,
-                                                    dist, bases, speeds, returns, plan_cells,
-                                                    plan_times, plan_len)  # fmt: skip
-                    else:
-                        a_lo = t + dist[code - 1 - n, j] / speeds[k]
-                        a_hi = a_lo
-                    c2 = 1 + j
-                    lo2 = a_lo + service[j]
-                    hi2 = a_hi + service[j]
-                    add = a_lo - t - lam[j]
-                if 1 <= c2 <= n:
-                    i = c2 - 1
-                    if returns and inc[i] != bases[k]:
-                        if hi2 + plan_times[k, i, plan_len[k, i] - 1] < t_next:
-                            c2 = 0
-                    elif hi2 < t_next:
-                        c2 = 0 if inc[i] == bases[k] else 1 + n + inc[i]
-                    if c2 != 1 + i:
-                        lo2 = 0.0
-                        hi2 = 0.0
-                new_cost = cost[x] + add
-                target = -1
-                widest = np.inf
-                length = 0
-                y = head[c2]
-                while y >= 0:
-                    length += 1
-                    width = 0.0
-                    if 1 <= c2 <= n:
-                        width = max(hi2, o_hi[y]) - min(lo2, o_lo[y])
-                    if width < widest:
-                        widest = width
-                        target = y
-                    y = chain[y]
-                if target >= 0 and (widest <= eps or length >= key_cap):
-                    o_lo[target] = min(o_lo[target], lo2)
-                    o_hi[target] = max(o_hi[target], hi2)
-                    if new_cost < o_cost[target]:
-                        o_cost[target] = new_cost
-                        o_from[target] = x
-                        o_took[target] = serve == 1
-                else:
-                    o_comp[out] = c2
-                    o_lo[out] = lo2
-                    o_hi[out] = hi2
-                    o_cost[out] = new_cost
-                    o_from[out] = x
-                    o_took[out] = serve == 1
-                    chain[out] = head[c2]
-                    head[c2] = out
-                    out += 1
-        for y in range(out):
-            head[o_comp[y]] = -1
-            chain[y] = -1
-            comp[y] = o_comp[y]
-            lo[y] = o_lo[y]
-            hi[y] = o_hi[y]
-            cost[y] = o_cost[y]
-            parents[j, y] = o_from[y]
-            took[j, y] = o_took[y]
-        count = out
-    best = 0
-    for y in range(count):
-        if cost[y] < cost[best]:
-            best = y
-    chosen[:] = False
-    x = best
-    for j in range(n - 1, -1, -1):
-        chosen[j] = took[j, x]
-        x = parents[j, x]
-    return cost[best]
-
-
 # ---------------------------------------------------------------------- driver
 class HindsightSolver:
     """The search on one compiled episode
@@ -1249,85 +1116,6 @@ class HindsightSolver:
             plan[j] = actions[j][x]
             x = int(parents[j][x])
         return float(cost[best]), plan, total
-
-    def lagrangian_value(
-        self, lam: np.ndarray, eps: float = 0.0, key_cap: int = 128
-    ) -> tuple[float, np.ndarray]:
-        """``L(lam)``, a lower bound on the sum of responses of every plan for any
-        multipliers ``lam`` (one per incident), and how many UAVs' subsets cover each
-        incident (the subgradient is ``1 - covered``)."""
-        p = self.p
-        served = p.mask.any(axis=1)
-        lam = np.where(served, lam, 0.0).astype(np.float64)
-        chosen = np.zeros(p.n, dtype=np.bool_)
-        covered = np.zeros(p.n)
-        value = float(lam.sum())
-        for k in range(p.k):
-            value += _uav_dp(
-                k,
-                lam,
-                eps,
-                key_cap,
-                p.times,
-                p.service,
-                p.inc,
-                p.dist,
-                p.bases,
-                p.speeds,
-                p.returns,
-                p.mask,
-                p.plan_cells,
-                p.plan_times,
-                p.plan_len,
-                p.cells.size,
-                chosen,
-            )
-            covered += chosen
-        return value, covered
-
-    def lagrangian_bound(
-        self,
-        deadline: float,
-        upper: float,
-        eps: float = 0.0,
-        key_caps: tuple[int, ...] = (4, 32),
-        max_iterations: int = 10_000,
-        start: np.ndarray | None = None,
-    ) -> tuple[float, int]:
-        """The best Lagrangian bound on the sum of responses found by subgradient steps
-        (Polyak steps towards ``upper``, the incumbent's cost) from ``lam = start`` (default
-        0) before ``deadline``; returns it and the iterations run.
-
-        The time is split evenly between the per-UAV DPs of ``key_caps`` labels per code, in
-        order, each phase going on from the last one's multipliers: few labels make fast
-        steps while the multipliers are far off, more make a tighter bound near the end.
-        """
-        p = self.p
-        served = p.mask.any(axis=1)
-        lam = np.zeros(p.n) if start is None else np.asarray(start, dtype=np.float64).copy()
-        best = -math.inf
-        iterations = 0
-        began = time.perf_counter()
-        for phase, key_cap in enumerate(key_caps):
-            stop = began + (deadline - began) * (phase + 1) / len(key_caps)
-            theta, stale = 1.0, 0
-            while iterations < max_iterations and time.perf_counter() < stop:
-                iterations += 1
-                value, covered = self.lagrangian_value(lam, eps, key_cap)
-                if value > best + 1e-12 * abs(best if math.isfinite(best) else 1.0):
-                    best, stale = value, 0
-                else:
-                    stale += 1
-                    if stale >= 10:
-                        theta, stale = theta / 2.0, 0
-                g = np.where(served, 1.0 - covered, 0.0)
-                norm = float(g @ g)
-                if norm == 0.0 or best >= upper:
-                    return best, iterations
-                if theta < 1e-6:
-                    break
-                lam = lam + theta * max(upper - value, 1e-9 * abs(upper)) / norm * g
-        return best, iterations
 
     def local_search(self, actions: np.ndarray, deadline: float) -> tuple[float, int]:
         """Window passes until no window improves the plan or the deadline; ``actions`` is

@@ -1,9 +1,10 @@
 """The hindsight solver's schedule: which of its steps runs, for how long, in what order.
 
 :func:`solve_simulator` runs the steps of :mod:`uav_dispatch.sim.hindsight` (greedy plan,
-window local search, interval DP, Lagrangian bound, branch and bound) and the column
-generation of :mod:`uav_dispatch.sim.hindsight_columns` (which builds on the former) within
-one time limit; :func:`warm_up` compiles all their kernels. ``docs/hindsight.md`` describes
+window local search, interval DP, branch and bound), the annealing of
+:mod:`uav_dispatch.sim.hindsight_anneal` and the Lagrangian bound of
+:mod:`uav_dispatch.sim.hindsight_pricing` within one time limit; :func:`warm_up` compiles all
+their kernels. ``docs/hindsight.md`` describes
 the schedule and why its bounds hold.
 """
 
@@ -16,16 +17,15 @@ import numpy as np
 
 from uav_dispatch.sim.config import FieldConfig, IncidentConfig, UavConfig
 from uav_dispatch.sim.hindsight import (
-    COLUMNS_MAX_INCIDENTS,
-    COLUMNS_SHARE,
     DP_SHARE,
+    DUAL_SHARE,
     OPTIMAL_RTOL,
     HindsightPlan,
     HindsightSolver,
     compile_problem,
 )
 from uav_dispatch.sim.hindsight_anneal import ANNEAL_MOVES_PER_INCIDENT, ANNEAL_SHARE, anneal
-from uav_dispatch.sim.hindsight_columns import column_generation
+from uav_dispatch.sim.hindsight_pricing import dual_bound
 from uav_dispatch.sim.simulator import DispatchSimulator
 
 
@@ -42,9 +42,7 @@ def warm_up() -> None:
     solver.interval_bound(math.inf)
     solver.branch_and_bound(actions, math.inf)
     solver.bound_after(actions[:2])
-    solver.lagrangian_bound(math.inf, solver.cost(actions), max_iterations=2)
-    solver.lagrangian_value(np.ones(solver.p.n))
-    column_generation(solver, [actions], math.inf)
+    dual_bound(solver, [actions], time.perf_counter() + 1.0, solver.cost(actions))
 
 
 def solve_simulator(
@@ -57,13 +55,12 @@ def solve_simulator(
     the interval DP (:data:`DP_SHARE` of the time left; exact while its labels stay few,
     then merging; its bound and witness plan); unless that closed the gap, simulated
     annealing of the plan (:mod:`uav_dispatch.sim.hindsight_anneal`, :data:`ANNEAL_SHARE` of
-    the time left, at most :data:`ANNEAL_MOVES_PER_INCIDENT` moves per incident), column generation
-    (:data:`COLUMNS_SHARE` of the time left, on episodes of at most
-    :data:`COLUMNS_MAX_INCIDENTS` incidents: the bound at the master's duals and the integer
-    master's plan, :mod:`uav_dispatch.sim.hindsight_columns`), then the Lagrangian bound by
-    subgradient steps from those duals (half the time left); the branch and bound for the
+    the time left, at most :data:`ANNEAL_MOVES_PER_INCIDENT` moves per incident), the
+    Lagrangian bound with exact pricing (:data:`DUAL_SHARE` of the time left: subgradient
+    steps, then column generation, and the integer master's plan,
+    :func:`~uav_dispatch.sim.hindsight_pricing.dual_bound`); the branch and bound for the
     rest. The value is the best plan's mean replayed in ``sim``; the bound the best of the
-    DP's, column generation's, the Lagrangian's and the search's.
+    DP's, the Lagrangian's and the search's.
 
     Args:
         sim: A simulator at the start of an episode.
@@ -121,24 +118,13 @@ def solve_simulator(
             )
             evaluated += more
             actions = annealed
-    duals = None
-    if not closes(dp_bound) and served and solver.p.n <= COLUMNS_MAX_INCIDENTS:
-        now = time.perf_counter()
-        columns = column_generation(
-            solver, [greedy, actions], now + COLUMNS_SHARE * (deadline - now), upper=cost
-        )
-        evaluated += columns.rounds
-        duals = columns.pi
-        dp_bound = max(dp_bound, columns.bound)
-        if columns.actions is not None and columns.cost < cost:
-            actions, cost = columns.actions, columns.cost
     if not closes(dp_bound) and served:
         now = time.perf_counter()
-        lagrangian, iterations = solver.lagrangian_bound(
-            now + 0.5 * (deadline - now), cost, start=duals
-        )
-        evaluated += iterations
-        dp_bound = max(dp_bound, lagrangian)
+        dual = dual_bound(solver, [greedy, actions], now + DUAL_SHARE * (deadline - now), cost)
+        evaluated += dual.evaluations
+        dp_bound = max(dp_bound, dual.bound)
+        if dual.actions is not None and dual.cost < cost:
+            actions, cost = dual.actions, dual.cost
     closed = closes(dp_bound)
     if closed or not served:
         plan, lower, expansions = actions, min(dp_bound, cost), 0
