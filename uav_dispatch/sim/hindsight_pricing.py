@@ -20,8 +20,10 @@ The free times where ``a_ij`` jumps are the simulator's float comparisons ``F + 
 each lower piece is extended ``EDGE`` (relative) to the left over the higher one, so that
 rounding at a jump can only lower the function, and the result is lowered by ``SLACK``
 (relative) for the rounding of the arithmetic: the value is a lower bound of the exact
-minimum that meets it to about 1e-10. :func:`best_set` follows the functions forwards from the
-start to the set that attains it, and the set's cost is then the compiled replay's.
+minimum that meets it to about 1e-10. Past a horizon (a response to ``i`` longer than it)
+``V_i`` is a constant lower bound (:func:`_tail_floor`); :func:`exact_pricing` doubles the
+horizon until the set the functions lead to (:func:`_follow`) replays at their minimum, which
+proves it exact. :func:`dual_bound` raises the Lagrangian bound these minima give.
 """
 
 from __future__ import annotations
@@ -45,9 +47,9 @@ from uav_dispatch.sim.hindsight_columns import ColumnGeneration, _uav_costs
 EDGE = 1e-10
 #: Rounding allowance of the result, relative to the size of the numbers it adds up.
 SLACK = 1e-12
-#: The first horizon (longest response followed exactly) of the pricing, as a multiple of
-#: the largest multiplier: a longer response to one incident costs more than the multiplier
-#: of any one later incident can make up.
+#: The pricing's first horizon (the longest response to one incident its value functions
+#: follow exactly), as a multiple of the largest multiplier; it doubles until the minimum is
+#: proven exact. Twice the largest multiplier was exact at the first try on hotspots.
 HORIZON_FACTOR = 2.0
 
 
@@ -76,21 +78,29 @@ def _push(x: np.ndarray, y: np.ndarray, s: np.ndarray, count: int, x0: float, x1
 
 
 @numba.njit(cache=True)
+def _segment_at(x: np.ndarray, start: int, count: int, at: float) -> int:
+    """The last of segments ``start .. start + count - 1`` whose start is at most ``at`` (the
+    first one when ``at`` is before them all)."""
+    lo = start
+    hi = start + count - 1
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if x[mid] <= at:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@numba.njit(cache=True)
 def _value(x: np.ndarray, y: np.ndarray, s: np.ndarray, start: int, count: int,
            at: float) -> float:  # fmt: skip
     """The function stored in segments ``start .. start + count - 1`` of ``x, y, s`` at
     ``at``: 0 past its end, its first segment's line before its start."""
     if count == 0 or at >= x[start + count]:
         return 0.0
-    lo = start
-    hi = start + count - 1
-    while lo < hi:  # the last segment whose start is <= at
-        mid = (lo + hi + 1) // 2
-        if x[mid] <= at:
-            lo = mid
-        else:
-            hi = mid - 1
-    return y[lo] + s[lo] * (at - x[lo])
+    q = _segment_at(x, start, count, at)
+    return y[q] + s[q] * (at - x[q])
 
 
 @numba.njit(cache=True)
@@ -215,14 +225,7 @@ def _term(k: int, i: int, j: int, start: float, stop: float, pi: np.ndarray,
             if vjn == 0 or x >= end_j:
                 count = _push(gx, gy, gs, count, f, w, f + base, 1.0)
                 break
-            lo = vj0
-            hi = vj0 + vjn - 1
-            while lo < hi:
-                mid = (lo + hi + 1) // 2
-                if vx[mid] <= x:
-                    lo = mid
-                else:
-                    hi = mid - 1
+            lo = _segment_at(vx, vj0, vjn, x)
             seg_end = min(vx[lo + 1] - shift, w)
             if not seg_end > f:  # rounding at a breakpoint: step onto the next one
                 seg_end = min(np.nextafter(vx[lo + 1], np.inf) - shift, w)
@@ -259,14 +262,7 @@ def _tail_floor(k: int, i: int, h: float, pi: np.ndarray, times: np.ndarray,
         elif x < vx[start]:
             least = lm[start]
         else:
-            lo = start
-            hi = start + count - 1
-            while lo < hi:
-                mid = (lo + hi + 1) // 2
-                if vx[mid] <= x:
-                    lo = mid
-                else:
-                    hi = mid - 1
+            lo = _segment_at(vx, start, count, x)
             least = min(earliest + vy[lo] + vs[lo] * (x - vx[lo]), lm[lo + 1])
         best = min(best, least - times[j] - pi[j])
     return best
@@ -607,78 +603,102 @@ def dual_bound(
     at the LP's own duals that finds no column proves the LP's value a bound. The integer
     master over the pool makes a plan with the time left (:data:`INTEGER_SHARE`).
     """
-    p = solver.p
-    served = p.mask.any(axis=1)
-    result = DualResult()
     started = time.perf_counter()
-    tol = 1e-9 * (1.0 + abs(upper))
-    cg = ColumnGeneration(solver)
-    for plan in plans:
-        cg.add_plan(plan)
+    ascent = _DualAscent(solver, plans, upper)
+    if ascent.start(deadline):
+        span = deadline - started
+        ascent.subgradient(started + SUBGRADIENT_SHARE * span)
+        ascent.columns(deadline - INTEGER_SHARE * span if math.isfinite(span) else deadline)
+        ascent.integer_master(deadline)
+    ascent.result.columns = len(ascent.cg.costs)
+    return ascent.result
 
-    def evaluate(pi: np.ndarray) -> tuple[float, list[np.ndarray]]:
-        value, sets = lagrangian(p, pi)
-        result.evaluations += 1
+
+class _DualAscent:
+    """The state of :func:`dual_bound`: the best multipliers, the column pool, the result."""
+
+    def __init__(self, solver: HindsightSolver, plans: list[np.ndarray], upper: float) -> None:
+        self.solver = solver
+        self.p = solver.p
+        self.served = self.p.mask.any(axis=1)
+        self.upper = upper
+        self.tol = 1e-9 * (1.0 + abs(upper))
+        self.result = DualResult()
+        self.cg = ColumnGeneration(solver)
+        for plan in plans:
+            self.cg.add_plan(plan)
+
+    def evaluate(self, pi: np.ndarray) -> tuple[float, list[np.ndarray]]:
+        """``L(pi)`` and each UAV's set; the sets join the pool, the best bound is kept."""
+        value, sets = lagrangian(self.p, pi)
+        self.result.evaluations += 1
         for k, chosen in enumerate(sets):
-            cg.add_columns(k, chosen[None, :])
-        if value > result.bound:
-            result.bound, result.pi = value, np.where(served, pi, 0.0)
+            self.cg.add_columns(k, chosen[None, :])
+        if value > self.result.bound:
+            self.result.bound, self.result.pi = value, np.where(self.served, pi, 0.0)
         return value, sets
 
-    def closed() -> bool:
-        return result.bound >= upper - tol
+    def closed(self) -> bool:
+        """The bound meets the incumbent: nothing left to prove."""
+        return self.result.bound >= self.upper - self.tol
 
-    mean = upper / max(int(served.sum()), 1)
-    for level in START_LEVELS:
-        evaluate(np.where(served, level * mean, 0.0))
-        if closed() or time.perf_counter() >= deadline:
-            result.columns = len(cg.costs)
-            return result
-    stop = started + SUBGRADIENT_SHARE * (deadline - started)
-    assert result.pi is not None
-    pi = result.pi.copy()
-    theta, stale, best = 1.0, 0, result.bound
-    while time.perf_counter() < stop and theta > 1e-4 and not closed():
-        value, sets = evaluate(pi)
-        if result.bound > best + tol:
-            best, stale = result.bound, 0
-        else:
-            stale += 1
-            if stale >= 10:
-                theta, stale = theta / 2.0, 0
-        covered = np.sum(sets, axis=0)
-        g = np.where(served, 1.0 - covered, 0.0)
-        norm = float(g @ g)
-        if norm == 0.0:
-            break
-        pi = pi + theta * max(upper - value, tol) / norm * g
-    stop = deadline - INTEGER_SHARE * (deadline - started) if math.isfinite(deadline) else deadline
-    while time.perf_counter() < stop and not closed():
-        result.lp_value = cg.solve_lp()
-        lp_pi = cg.pi.copy()
-        weight = SMOOTHING
-        while True:
-            assert result.pi is not None
-            trial = weight * result.pi + (1.0 - weight) * lp_pi
-            _, sets = evaluate(trial)
-            found = False
-            for k, chosen in enumerate(sets):
-                if not chosen.any():
-                    continue
-                cost = _uav_costs(k, chosen[None, :], p.times, p.inc, p.dist, p.service,
-                                  p.bases, p.speeds, p.returns, p.plan_cells, p.plan_times,
-                                  p.plan_len)[0]  # fmt: skip
-                if cost - float(lp_pi @ chosen) - cg.mu[k] < -tol:
-                    found = True
-            if found or weight == 0.0 or time.perf_counter() >= stop:
-                break
-            weight = max(0.0, weight - 0.25)
-        if not found and weight == 0.0:
-            result.converged = True
-            break
-    result.columns = len(cg.costs)
-    actions = cg.solve_integer(max(deadline - time.perf_counter(), 0.05))
-    if actions is not None:
-        result.actions = actions
-        result.cost = solver.cost(actions)
-    return result
+    def start(self, deadline: float) -> bool:
+        """The constant multipliers; whether there is time and a gap left after them."""
+        mean = self.upper / max(int(self.served.sum()), 1)
+        for level in START_LEVELS:
+            self.evaluate(np.where(self.served, level * mean, 0.0))
+            if self.closed() or time.perf_counter() >= deadline:
+                return False
+        return True
+
+    def subgradient(self, stop: float) -> None:
+        """Polyak steps towards the incumbent's cost from the best multipliers, the step
+        halved after 10 evaluations without a better bound."""
+        assert self.result.pi is not None
+        pi = self.result.pi.copy()
+        theta, stale, best = 1.0, 0, self.result.bound
+        while time.perf_counter() < stop and theta > 1e-4 and not self.closed():
+            value, sets = self.evaluate(pi)
+            if self.result.bound > best + self.tol:
+                best, stale = self.result.bound, 0
+            else:
+                stale += 1
+                if stale >= 10:
+                    theta, stale = theta / 2.0, 0
+            g = np.where(self.served, 1.0 - np.sum(sets, axis=0), 0.0)
+            norm = float(g @ g)
+            if norm == 0.0:
+                return
+            pi = pi + theta * max(self.upper - value, self.tol) / norm * g
+
+    def columns(self, stop: float) -> None:
+        """Column generation with duals smoothed towards the best multipliers, until
+        ``stop`` or until the LP's own duals price no column (converged)."""
+        p, cg = self.p, self.cg
+        while time.perf_counter() < stop and not self.closed():
+            self.result.lp_value = cg.solve_lp()
+            lp_pi = cg.pi.copy()
+            weight = SMOOTHING
+            while True:
+                assert self.result.pi is not None
+                _, sets = self.evaluate(weight * self.result.pi + (1.0 - weight) * lp_pi)
+                found = False
+                for k, chosen in enumerate(sets):
+                    if chosen.any():
+                        cost = _uav_costs(k, chosen[None, :], p.times, p.inc, p.dist,
+                                          p.service, p.bases, p.speeds, p.returns,
+                                          p.plan_cells, p.plan_times, p.plan_len)[0]  # fmt: skip
+                        found |= bool(cost - float(lp_pi @ chosen) - cg.mu[k] < -self.tol)
+                if found or weight == 0.0 or time.perf_counter() >= stop:
+                    break
+                weight = max(0.0, weight - 0.25)
+            if not found and weight == 0.0:
+                self.result.converged = True
+                return
+
+    def integer_master(self, deadline: float) -> None:
+        """The integer master over the pool: a plan, until ``deadline``."""
+        actions = self.cg.solve_integer(max(deadline - time.perf_counter(), 0.05))
+        if actions is not None:
+            self.result.actions = actions
+            self.result.cost = self.solver.cost(actions)
