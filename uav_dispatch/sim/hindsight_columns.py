@@ -70,14 +70,14 @@ def _uav_costs(
 
 # ---------------------------------------------------------------------- the master
 class ColumnGeneration:
-    """Column generation on one compiled episode (see the module docstring).
+    """The column pool and master problems of one compiled episode (see the module
+    docstring).
 
     Args:
         solver: The episode's :class:`HindsightSolver`.
     """
 
     def __init__(self, solver: HindsightSolver) -> None:
-        self.solver = solver
         p: HindsightProblem = solver.p
         self.p = p
         self.rows = np.flatnonzero(p.mask.any(axis=1))
@@ -86,12 +86,10 @@ class ColumnGeneration:
         self.uav: list[int] = []
         self.sets: list[np.ndarray] = []
         self.costs: list[float] = []
-        self._seen: set[tuple[int, bytes]] = set()
+        self._cost: dict[tuple[int, bytes], float] = {}  # every set seen, with its cost
         self._hits: list[np.ndarray] = []
         self.pi = np.zeros(p.n)
         self.mu = np.zeros(p.k)
-        self.lp_value = math.inf
-        self.x = np.zeros(0)
 
     # -- the pool
     def add_plan(self, actions: np.ndarray) -> int:
@@ -109,22 +107,31 @@ class ColumnGeneration:
         p = self.p
         fresh = []
         for row in sets:
-            key = (k, np.packbits(row).tobytes())
-            if key in self._seen or not row.any():
-                continue
-            self._seen.add(key)
-            fresh.append(row.copy())
+            if row.any() and self._key(k, row) not in self._cost:
+                fresh.append(row.copy())
         if not fresh:
             return 0
         block = np.array(fresh, dtype=np.bool_)
         costs = _uav_costs(k, block, p.times, p.inc, p.dist, p.service, p.bases, p.speeds,
                            p.returns, p.plan_cells, p.plan_times, p.plan_len)  # fmt: skip
         for row, c in zip(block, costs.tolist(), strict=True):
+            self._cost[self._key(k, row)] = c
             if math.isfinite(c):
                 self.uav.append(k)
                 self.sets.append(row)
                 self.costs.append(c)
         return len(fresh)
+
+    def cost(self, k: int, row: np.ndarray) -> float:
+        """``cost_k`` of the set ``row`` (0 for the empty set), from the pool once it is in."""
+        if not row.any():
+            return 0.0
+        self.add_columns(k, row[None, :])
+        return self._cost[self._key(k, row)]
+
+    @staticmethod
+    def _key(k: int, row: np.ndarray) -> tuple[int, bytes]:
+        return k, np.packbits(row).tobytes()
 
     def _matrices(self) -> tuple[scipy.sparse.csc_array, scipy.sparse.csc_array, np.ndarray]:
         """The master's equality (incidents) and inequality (UAVs) rows over the pool."""
@@ -146,7 +153,7 @@ class ColumnGeneration:
         return a_eq, a_ub, np.asarray(self.costs)
 
     def solve_lp(self) -> float:
-        """Solve the master LP over the pool; sets ``pi``, ``mu``, ``x``; returns its value."""
+        """Solve the master LP over the pool; sets ``pi`` and ``mu``; returns its value."""
         a_eq, a_ub, c = self._matrices()
         res = scipy.optimize.linprog(
             c,
@@ -162,9 +169,7 @@ class ColumnGeneration:
         self.pi = np.zeros(self.p.n)
         self.pi[self.rows] = res.eqlin.marginals
         self.mu = np.asarray(res.ineqlin.marginals, dtype=np.float64)
-        self.x = np.asarray(res.x)
-        self.lp_value = float(res.fun)
-        return self.lp_value
+        return float(res.fun)
 
     def solve_integer(self, time_limit: float) -> np.ndarray | None:
         """The integer master over the pool: a plan (one UAV index per incident) or None."""

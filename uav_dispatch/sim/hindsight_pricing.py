@@ -674,7 +674,7 @@ class _DualAscent:
     def columns(self, stop: float) -> None:
         """Column generation with duals smoothed towards the best multipliers, until
         ``stop`` or until the LP's own duals price no column (converged)."""
-        p, cg = self.p, self.cg
+        cg = self.cg
         while time.perf_counter() < stop and not self.closed():
             self.result.lp_value = cg.solve_lp()
             lp_pi = cg.pi.copy()
@@ -682,13 +682,10 @@ class _DualAscent:
             while True:
                 assert self.result.pi is not None
                 _, sets = self.evaluate(weight * self.result.pi + (1.0 - weight) * lp_pi)
-                found = False
-                for k, chosen in enumerate(sets):
-                    if chosen.any():
-                        cost = _uav_costs(k, chosen[None, :], p.times, p.inc, p.dist,
-                                          p.service, p.bases, p.speeds, p.returns,
-                                          p.plan_cells, p.plan_times, p.plan_len)[0]  # fmt: skip
-                        found |= bool(cost - float(lp_pi @ chosen) - cg.mu[k] < -self.tol)
+                found = any(
+                    chosen.any() and cg.cost(k, chosen) - lp_pi @ chosen - cg.mu[k] < -self.tol
+                    for k, chosen in enumerate(sets)
+                )
                 if found or weight == 0.0 or time.perf_counter() >= stop:
                     break
                 weight = max(0.0, weight - 0.25)
